@@ -1,0 +1,94 @@
+"""Exceptions of sliding-force.
+
+Every error the package raises on purpose derives from :class:`SlidingForceError`;
+those about bad input also derive from :class:`ValueError`, so that
+``except ValueError`` keeps working for callers that do not know this package.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Sequence
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .simulator import SimulationResult
+
+__all__ = [
+    "SlidingForceError",
+    "ModelError",
+    "FrameNotFound",
+    "UnreachableTarget",
+    "InconsistentInitialState",
+    "SingularConfiguration",
+    "SimulationDiverged",
+]
+
+
+class SlidingForceError(Exception):
+    """Root of every exception raised by sliding-force."""
+
+
+class ModelError(SlidingForceError, ValueError):
+    """A robot description cannot be used (missing file, unsupported joint, ...)."""
+
+
+class FrameNotFound(ModelError):
+    """The requested frame is not in the model.
+
+    Attributes:
+        frame: The name that was asked for.
+        available: The frame names the model has.
+    """
+
+    def __init__(self, frame: str, available: Sequence[str]):
+        self.frame = frame
+        self.available = list(available)
+        super().__init__(
+            f"frame {frame!r} is not in the model; the model has the frames: "
+            + ", ".join(self.available)
+            + ". Pass one of them as the task frame."
+        )
+
+
+class UnreachableTarget(SlidingForceError, ValueError):
+    """No configuration puts the task frame where it was asked to be.
+
+    Attributes:
+        residual: The smallest task-space distance reached [m].
+    """
+
+    def __init__(self, message: str, residual: float):
+        self.residual = float(residual)
+        super().__init__(message)
+
+
+class InconsistentInitialState(SlidingForceError, ValueError):
+    """The initial state violates the contact constraint by more than allowed."""
+
+
+class SingularConfiguration(SlidingForceError, ValueError):
+    """A Jacobian is too close to singular for the computation to mean anything.
+
+    Attributes:
+        sigma_min: The smallest singular value found.
+    """
+
+    def __init__(self, message: str, sigma_min: float):
+        self.sigma_min = float(sigma_min)
+        super().__init__(message)
+
+
+class SimulationDiverged(SlidingForceError):
+    """A simulation stopped because its state can no longer be trusted.
+
+    Attributes:
+        time: Simulated time at which the run stopped [s].
+        cause: Short text naming the cause (``"nan"``, ``"contact lost"``, ...).
+        result: The :class:`~sliding_force.simulator.SimulationResult` of
+            everything computed up to ``time``; its ``status`` names the cause.
+    """
+
+    def __init__(self, time: float, cause: str, result: "SimulationResult | None" = None):
+        self.time = float(time)
+        self.cause = cause
+        self.result = result
+        super().__init__(f"simulation stopped at t = {time:.6g} s: {cause}")

@@ -1,0 +1,309 @@
+"""Robot model: a URDF loaded into Pinocchio, one task frame and its task axes.
+
+The task coordinates are ``X = f(q) ∈ Rᵐ``: the position of one frame along
+``m`` world axes (``"xz"`` for the paper's planar arm, ``"xyz"`` for a spatial
+arm).  The task Jacobian ``J = ∂f/∂q ∈ R^{m×n}`` is made of the matching rows of
+Pinocchio's ``LOCAL_WORLD_ALIGNED`` frame Jacobian.
+
+A :class:`RobotModel` owns its ``pin.Model`` and one ``pin.Data``.  The simulator
+and every controller each hold their own :class:`RobotModel` (use :meth:`copy`),
+so that no two users share a ``pin.Data`` behind each other's back.
+"""
+
+from __future__ import annotations
+
+import copy as _copy
+import warnings
+from pathlib import Path
+from typing import NamedTuple, Sequence
+
+import numpy as np
+import pinocchio as pin
+
+from .errors import FrameNotFound, ModelError, UnreachableTarget
+
+__all__ = ["RobotModel", "Kinematics", "parse_axes"]
+
+_AXIS_INDEX = {"x": 0, "y": 1, "z": 2}
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+# Joint types the controller can drive: one velocity per configuration entry
+# (revolute, prismatic, helical) and the unbounded revolute joints, which
+# Pinocchio stores as (cos, sin).
+_SUPPORTED_JOINT_PREFIXES = (
+    "JointModelR",  # JointModelRX/RY/RZ, JointModelRevoluteUnaligned, JointModelRUB*
+    "JointModelP",  # JointModelPX/PY/PZ, JointModelPrismaticUnaligned
+    "JointModelRevolute",
+    "JointModelPrismatic",
+    "JointModelH",  # helical
+)
+
+
+def parse_axes(axes: str | Sequence[str]) -> tuple[int, ...]:
+    """Turn ``"xz"`` (or ``["x", "z"]``) into world-axis indices ``(0, 2)``.
+
+    Raises:
+        ValueError: For an unknown or repeated axis, or an empty selection.
+    """
+    names = list(axes)
+    if not names:
+        raise ValueError("task axes are empty; give one or more of 'x', 'y', 'z', e.g. 'xz'")
+    bad = [a for a in names if a not in _AXIS_INDEX]
+    if bad:
+        raise ValueError(f"unknown task axis {bad[0]!r}; task axes are letters of 'xyz', e.g. 'xz'")
+    if len(set(names)) != len(names):
+        raise ValueError(f"task axes {''.join(names)!r} repeat an axis; name each axis once")
+    return tuple(_AXIS_INDEX[a] for a in names)
+
+
+class Kinematics(NamedTuple):
+    """Task-space kinematics at one state.
+
+    Attributes:
+        X: Task position ``f(q)``, shape ``(m,)`` [m].
+        J: Task Jacobian ``∂f/∂q``, shape ``(m, n)``.
+        Xdot: Task velocity ``J q̇``, shape ``(m,)`` [m/s].
+        Jdot_qdot: Drift ``J̇ q̇`` (task acceleration at ``q̈ = 0``), shape ``(m,)`` [m/s²].
+    """
+
+    X: np.ndarray
+    J: np.ndarray
+    Xdot: np.ndarray
+    Jdot_qdot: np.ndarray
+
+
+class RobotModel:
+    """A fixed-base arm with one task frame.
+
+    Args:
+        model: A Pinocchio model (it is used as given, not copied).
+        frame: Name of the task frame (the end effector).
+        axes: World axes of the task coordinates, e.g. ``"xz"`` or ``"xyz"``.
+        name: A label for reports; defaults to the model's name.
+
+    Raises:
+        FrameNotFound: If ``frame`` is not a frame of ``model`` (the message
+            lists the frames it has).
+        ModelError: For a joint the controller cannot drive (floating base,
+            spherical, planar, mimic, ...).
+    """
+
+    def __init__(self, model: pin.Model, frame: str, axes: str | Sequence[str] = "xyz", *, name: str | None = None):
+        self.model = model
+        self.data = model.createData()
+        self.axes = parse_axes(axes)
+        self.axes_names = "".join("xyz"[i] for i in self.axes)
+        self.name = name or model.name
+        if not model.existFrame(frame):
+            raise FrameNotFound(frame, [f.name for f in model.frames])
+        self.frame = frame
+        self.frame_id = model.getFrameId(frame)
+        _check_joints(model)
+        self._zero_v = np.zeros(model.nv)
+
+    # -- construction -------------------------------------------------------------
+
+    @classmethod
+    def from_urdf(
+        cls,
+        path: str | Path,
+        frame: str,
+        axes: str | Sequence[str] = "xyz",
+        *,
+        name: str | None = None,
+    ) -> "RobotModel":
+        """Load a URDF file.
+
+        Args:
+            path: Path of the ``.urdf`` file.
+            frame: Task frame (a link or fixed-joint name of the URDF).
+            axes: Task axes, e.g. ``"xz"``.
+            name: Label for reports (defaults to the URDF's robot name).
+
+        Raises:
+            ModelError: If the file does not exist or Pinocchio cannot parse it.
+            FrameNotFound: If ``frame`` is not in the URDF.
+        """
+        path = Path(path)
+        if not path.is_file():
+            raise ModelError(f"URDF file {str(path)!r} does not exist; give the path of a .urdf file")
+        try:
+            model = pin.buildModelFromUrdf(str(path))
+        except (RuntimeError, ValueError) as exc:  # Pinocchio raises RuntimeError on parse errors
+            raise ModelError(f"Pinocchio could not read URDF {str(path)!r}: {exc}") from exc
+        robot = cls(model, frame, axes, name=name)
+        robot.urdf_path = path
+        return robot
+
+    def copy(self) -> "RobotModel":
+        """An independent copy: its own ``pin.Model`` and its own ``pin.Data``."""
+        new = _copy.copy(self)
+        new.model = self.model.copy()
+        new.data = new.model.createData()
+        new._zero_v = np.zeros(self.model.nv)
+        return new
+
+    # -- sizes and names ----------------------------------------------------------
+
+    @property
+    def nq(self) -> int:
+        """Size of the configuration vector."""
+        return self.model.nq
+
+    @property
+    def nv(self) -> int:
+        """Number of joint velocities (degrees of freedom ``n``)."""
+        return self.model.nv
+
+    @property
+    def m(self) -> int:
+        """Number of task coordinates."""
+        return len(self.axes)
+
+    @property
+    def frame_names(self) -> list[str]:
+        """Names of every frame of the model."""
+        return [f.name for f in self.model.frames]
+
+    @property
+    def joint_names(self) -> list[str]:
+        """Names of the actuated joints, in configuration order."""
+        return list(self.model.names)[1:]
+
+    @property
+    def gravity_vector(self) -> np.ndarray:
+        """Gravity acceleration in the world frame [m/s²]."""
+        return np.array(self.model.gravity.linear)
+
+    def neutral(self) -> np.ndarray:
+        """The model's neutral configuration."""
+        return pin.neutral(self.model)
+
+    # -- kinematics ---------------------------------------------------------------
+
+    def position(self, q: np.ndarray) -> np.ndarray:
+        """Task position ``X = f(q)`` [m], shape ``(m,)``."""
+        pin.framesForwardKinematics(self.model, self.data, q)
+        return self.data.oMf[self.frame_id].translation[list(self.axes)]
+
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
+        """Task Jacobian ``J(q) = ∂f/∂q``, shape ``(m, n)``."""
+        J6 = pin.computeFrameJacobian(self.model, self.data, q, self.frame_id, _LWA)
+        return J6[self.axes, :]
+
+    def kinematics(self, q: np.ndarray, v: np.ndarray) -> Kinematics:
+        """Task position, Jacobian, velocity and drift ``J̇q̇`` at ``(q, q̇)``.
+
+        ``J̇q̇`` is the frame's classical linear acceleration at ``q̈ = 0``.
+        """
+        model, data, fid = self.model, self.data, self.frame_id
+        pin.forwardKinematics(model, data, q, v, self._zero_v)
+        pin.computeJointJacobians(model, data)
+        pin.updateFramePlacement(model, data, fid)
+        J = pin.getFrameJacobian(model, data, fid, _LWA)[self.axes, :]
+        axes = list(self.axes)
+        X = data.oMf[fid].translation[axes]
+        Jdot_qdot = pin.getFrameClassicalAcceleration(model, data, fid, _LWA).linear[axes]
+        return Kinematics(X, J, J @ v, Jdot_qdot)
+
+    # -- dynamics (for the simulator and model-based baselines) -------------------
+
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        """Joint-space inertia ``H(q)``, shape ``(n, n)``, symmetric."""
+        H = pin.crba(self.model, self.data, q)
+        return np.triu(H) + np.triu(H, 1).T
+
+    def nonlinear_effects(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """``C(q, q̇) q̇ + g(q)`` [N·m], shape ``(n,)``."""
+        return pin.nonLinearEffects(self.model, self.data, q, v).copy()
+
+    def gravity(self, q: np.ndarray) -> np.ndarray:
+        """Gravity torque ``g(q)`` [N·m], shape ``(n,)``."""
+        return pin.computeGeneralizedGravity(self.model, self.data, q).copy()
+
+    def coriolis(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Coriolis and centripetal torque ``C(q, q̇) q̇`` [N·m], shape ``(n,)``."""
+        return self.nonlinear_effects(q, v) - self.gravity(q)
+
+    # -- configuration space ------------------------------------------------------
+
+    def integrate(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """``q ⊕ dq`` on the configuration manifold (``pin.integrate``)."""
+        return pin.integrate(self.model, q, dq)
+
+    def inverse_kinematics(
+        self,
+        X_target: np.ndarray,
+        q_guess: np.ndarray | None = None,
+        *,
+        tol: float = 1e-12,
+        max_iter: int = 200,
+        damping: float = 1e-6,
+    ) -> np.ndarray:
+        """A configuration whose task position is ``X_target`` (damped Newton).
+
+        Iterates ``q ← q ⊕ Jᵀ(J Jᵀ + d² I)⁻¹ (X_target − f(q))`` from ``q_guess``.
+        It finds the solution nearest the guess (elbow up or down follows it).
+
+        Args:
+            X_target: Task position to reach, shape ``(m,)`` [m].
+            q_guess: Starting configuration (default: neutral).
+            tol: Task-space distance accepted as reached [m].
+            max_iter: Newton iterations before giving up.
+            damping: Damping ``d`` of the pseudo-inverse [m].
+
+        Raises:
+            UnreachableTarget: If the iteration ends farther than ``tol`` from the
+                target; the message gives the distance reached.
+        """
+        X_target = np.asarray(X_target, dtype=float)
+        if X_target.shape != (self.m,):
+            raise ValueError(f"X_target has shape {X_target.shape}; the task has {self.m} axes ({self.axes_names})")
+        q = self.neutral() if q_guess is None else np.array(q_guess, dtype=float)
+        err = np.inf
+        for _ in range(max_iter):
+            e = X_target - self.position(q)
+            err = float(np.linalg.norm(e))
+            if err <= tol:
+                return q
+            J = self.jacobian(q)
+            dq = J.T @ np.linalg.solve(J @ J.T + damping**2 * np.eye(self.m), e)
+            # Limit the step so that Newton stays in the basin of the guess.
+            step = np.linalg.norm(dq)
+            if step > 0.5:
+                dq *= 0.5 / step
+            q = self.integrate(q, dq)
+        raise UnreachableTarget(
+            f"the task frame {self.frame!r} cannot reach X = {X_target.tolist()} from the given guess: "
+            f"the closest it got is {err:.3g} m away after {max_iter} iterations. "
+            "Move the target into the workspace or give a better q_guess.",
+            residual=err,
+        )
+
+    def smallest_singular_value(self, q: np.ndarray) -> float:
+        """Smallest singular value of ``J(q)``: distance to a singularity."""
+        return float(np.linalg.svd(self.jacobian(q), compute_uv=False)[-1])
+
+    def __repr__(self) -> str:
+        return f"RobotModel({self.name!r}, frame={self.frame!r}, axes={self.axes_names!r}, n={self.nv})"
+
+
+def _check_joints(model: pin.Model) -> None:
+    for jid in range(1, model.njoints):
+        joint = model.joints[jid]
+        kind = joint.shortname()
+        name = model.names[jid]
+        if "Mimic" in kind:
+            raise ModelError(
+                f"joint {name!r} is a mimic joint ({kind}); sliding-force drives independent joints only. "
+                "Remove the <mimic> tag or lock the joint."
+            )
+        if kind in ("JointModelFreeFlyer", "JointModelPlanar", "JointModelSpherical", "JointModelSphericalZYX") or (
+            kind == "JointModelComposite"
+        ):
+            raise ModelError(
+                f"joint {name!r} is a {kind}: floating or multi-axis joints are not supported; "
+                "sliding-force controls fixed-base arms with revolute, continuous or prismatic joints."
+            )
+        if not kind.startswith(_SUPPORTED_JOINT_PREFIXES):
+            warnings.warn(f"joint {name!r} has type {kind}, which sliding-force has not been tested with", stacklevel=3)

@@ -1,0 +1,556 @@
+"""Constrained rigid-contact simulation of an arm pressing on a surface.
+
+Plant (NOTES.md)::
+
+    H(q) q̈ + C(q, q̇) q̇ + g(q) = τ + J_φᵀ λ,      φ(X(q)) = 0
+
+solved at every evaluation by :func:`constrained_forward_dynamics` (Pinocchio's
+KKT solve) with the acceleration-level constraint plus Baumgarte drift
+correction of natural frequency ``ω`` (critically damped)::
+
+    J_φ q̈ = −(J̇_φ q̇ + 2 ω J_φ q̇ + ω² d),    d = φ/‖∇φ‖ [m]
+
+Two control modes:
+
+* ``"continuous"``: the controller's internal states are ODE states beside
+  ``(q, q̇)``, and the torque is evaluated at every integrator stage;
+* ``"sampled"``: the controller runs every ``period`` seconds (a whole
+  multiple of the integration step ``dt``), its states advance by forward
+  Euler, and the torque is held in between (zero-order hold).
+
+Integrators: fixed-step ``"rk4"`` (on the configuration manifold, through
+``pin.integrate``), or any of scipy's ``solve_ivp`` methods (``"Radau"``,
+``"BDF"``, ``"LSODA"``, ``"RK45"``, ...) run over each step ``dt`` with
+tolerances ``rtol``/``atol``, for checking.
+
+The simulator never knows which controller it drives: it calls the
+:class:`~sliding_force.controllers.base.Controller` interface only.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import time as _time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from .controllers.base import Controller, Measurement
+from .errors import InconsistentInitialState, SimulationDiverged
+from .robot import RobotModel
+from .scenarios import Reference
+from .surfaces import Surface, joint_constraint
+
+__all__ = ["Simulator", "SimulationResult", "constrained_forward_dynamics", "CONTROL_MODES", "simulate"]
+
+CONTROL_MODES = ("continuous", "sampled")
+_SCIPY_METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
+
+
+def constrained_forward_dynamics(robot: RobotModel, q, v, tau, Jphi, gamma):
+    """Solve ``H q̈ = τ − (C q̇ + g) + J_φᵀ λ`` with ``J_φ q̈ = −γ``.
+
+    The one place that calls ``pin.forwardDynamics(model, data, q, v, tau, J, γ)``
+    (deprecated in Pinocchio's C++ API; replace it here only).
+
+    Returns:
+        ``(q̈, λ)``: joint accelerations, shape ``(n,)``, and the contact force
+        along the unit normal [N], shape ``(r,)`` (``λ > 0`` pushes the arm out).
+    """
+    a = pin.forwardDynamics(robot.model, robot.data, q, v, tau, Jphi, gamma)
+    return a, robot.data.lambda_c.copy()
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """Time series of one run, sampled at the output period.
+
+    Arrays have one row per output instant ``N``; ``n`` joints, ``m`` task
+    axes, ``r`` constraints, ``p`` controller states.
+
+    Attributes:
+        t: Time [s], shape ``(N,)``.
+        q: Joint positions, ``(N, nq)``.
+        v: Joint velocities, ``(N, n)``.
+        X: Task position, ``(N, m)`` [m].
+        Xdot: Task velocity, ``(N, m)`` [m/s].
+        X_d: Desired task position, ``(N, m)`` [m].
+        Xdot_d: Desired task velocity, ``(N, m)`` [m/s].
+        lam: Contact force ``λ`` [N], ``(N, r)``.
+        lam_d: Desired contact force ``λ_d`` [N], ``(N, r)``.
+        tau: Applied joint torque, ``(N, n)`` [N·m].
+        phi: Signed distance to the surface ``φ/‖∇φ‖`` [m], ``(N, r)``.
+        z: Controller states, ``(N, p)``.
+        normal: Unit outward normal at ``X``, ``(N, r, m)``.
+        axes: Task axis names, e.g. ``"xz"``.
+        joint_names: Joint names.
+        status: ``"ok"`` or the cause that stopped the run.
+        wall_time_s: Wall-clock time of the run [s].
+        info: Settings of the run (control mode, steps, controller parameters).
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    X: np.ndarray
+    Xdot: np.ndarray
+    X_d: np.ndarray
+    Xdot_d: np.ndarray
+    lam: np.ndarray
+    lam_d: np.ndarray
+    tau: np.ndarray
+    phi: np.ndarray
+    z: np.ndarray
+    normal: np.ndarray
+    axes: str
+    joint_names: tuple
+    status: str = "ok"
+    wall_time_s: float = 0.0
+    info: dict = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        """True if the run reached its end time."""
+        return self.status == "ok"
+
+    @property
+    def duration(self) -> float:
+        """Simulated time covered [s]."""
+        return float(self.t[-1] - self.t[0]) if len(self.t) else 0.0
+
+    def tangential_error(self) -> np.ndarray:
+        """``Q_X ΔX`` at each output instant, ``(N, m)`` [m]."""
+        dX = self.X - self.X_d
+        normal_part = np.einsum("nrm,nm->nr", self.normal, dX)
+        return dX - np.einsum("nrm,nr->nm", self.normal, normal_part)
+
+    def csv_columns(self) -> list[str]:
+        n = self.v.shape[1]
+        nq = self.q.shape[1]
+        r = self.lam.shape[1]
+        sfx = (lambda i: "") if r == 1 else (lambda i: str(i + 1))
+        return (
+            ["t"] + [f"q{i + 1}" for i in range(nq)] + [f"dq{i + 1}" for i in range(n)]
+            + list(self.axes) + [f"{a}_d" for a in self.axes]
+            + [f"lambda{sfx(i)}" for i in range(r)] + [f"lambda_d{sfx(i)}" for i in range(r)]
+            + [f"tau{i + 1}" for i in range(n)] + [f"phi{sfx(i)}" for i in range(r)]
+        )
+
+    def save_csv(self, path: str | Path) -> Path:
+        """Write ``t, q1..qn, dq1..dqn, <axes>, <axes>_d, lambda, lambda_d, tau1..taun, phi``."""
+        path = Path(path)
+        data = np.column_stack([self.t, self.q, self.v, self.X, self.X_d, self.lam, self.lam_d, self.tau, self.phi])
+        with path.open("w", newline="") as fh:
+            writer = csv.writer(fh)
+            writer.writerow(self.csv_columns())
+            writer.writerows(data.tolist())
+        return path
+
+
+class Simulator:
+    """Constrained dynamics of ``robot`` on ``surface`` driven by ``controller``.
+
+    Args:
+        robot: The true robot (the plant).  The simulator works on its own copy.
+        surface: The rigid surface (in the robot's task coordinates).
+        controller: Any :class:`~sliding_force.controllers.base.Controller`.
+        reference: The desired task, used for logging ``X_d`` and ``λ_d`` only.
+        control: ``"continuous"`` or ``"sampled"``.
+        period: Control period ``T_s`` [s] (sampled mode); a whole multiple of ``dt``.
+        dt: Integration step [s] (the fixed step of RK4, or the interval over
+            which a scipy method is called).
+        integrator: ``"rk4"`` or a ``scipy.integrate.solve_ivp`` method name.
+        output_period: Period of the logged time series [s]; a whole multiple of ``dt``.
+        baumgarte: Natural frequency ``ω`` of the drift correction [rad/s]
+            (``0`` disables it).  ``ω dt`` should stay well below 1.
+        rtol: Relative tolerance of scipy methods.
+        atol: Absolute tolerance of scipy methods.
+        max_velocity: A joint speed above this is a blow-up [rad/s].
+        max_constraint_error: A distance to the surface above this is a
+            constraint failure [m].
+        contact_tolerance: ``λ < −contact_tolerance`` is a loss of contact [N].
+
+    Raises:
+        ValueError: For an unknown mode or integrator, non-positive steps, or a
+            period or output period that is not a whole multiple of ``dt``.
+    """
+
+    def __init__(
+        self,
+        robot: RobotModel,
+        surface: Surface,
+        controller: Controller,
+        reference: Reference,
+        *,
+        control: str = "continuous",
+        period: float = 1e-3,
+        dt: float = 1e-4,
+        integrator: str = "rk4",
+        output_period: float = 1e-3,
+        baumgarte: float = 50.0,
+        rtol: float = 1e-9,
+        atol: float = 1e-11,
+        max_velocity: float = 1e3,
+        max_constraint_error: float = 1e-3,
+        contact_tolerance: float = 0.0,
+    ):
+        if control not in CONTROL_MODES:
+            raise ValueError(f"unknown control mode {control!r}; choose 'continuous' or 'sampled'")
+        if integrator != "rk4" and integrator not in _SCIPY_METHODS:
+            raise ValueError(f"unknown integrator {integrator!r}; choose 'rk4' or one of {', '.join(_SCIPY_METHODS)}")
+        if not dt > 0:
+            raise ValueError(f"integration step dt must be positive; got {dt}")
+        if surface.dim != robot.m:
+            raise ValueError(
+                f"the surface lives in {surface.dim}-D task space but the robot's task has {robot.m} axes "
+                f"({robot.axes_names}); give the surface in task coordinates"
+            )
+        if integrator != "rk4" and robot.nq != robot.nv:
+            raise ValueError("scipy integrators need nq == nv (no continuous joints); use integrator='rk4'")
+        self.robot = robot.copy()
+        self.surface = surface
+        self.controller = controller
+        self.reference = reference
+        self.control = control
+        self.dt = float(dt)
+        self.integrator = integrator
+        self.output_period = float(output_period)
+        self.steps_per_output = _whole_multiple(output_period, dt, "output period")
+        self.period = float(period)
+        self.steps_per_sample = _whole_multiple(period, dt, "control period") if control == "sampled" else 1
+        self.baumgarte = float(baumgarte)
+        self.rtol, self.atol = float(rtol), float(atol)
+        self.max_velocity = float(max_velocity)
+        self.max_constraint_error = float(max_constraint_error)
+        self.contact_tolerance = float(contact_tolerance)
+
+    # -- one evaluation of the constrained dynamics -------------------------------------
+
+    def _evaluate(self, t, q, v, z, tau_hold, force_prev):
+        """Everything at one state: ``(q̈, ż, τ, λ, kinematics, d, J_φ)``."""
+        kin = self.robot.kinematics(q, v)
+        dist, Jphi, drift = joint_constraint(self.surface, kin.X, kin.Xdot, kin.J, kin.Jdot_qdot)
+        w = self.baumgarte
+        gamma = drift + (2.0 * w) * (Jphi @ v) + (w * w) * dist
+        if tau_hold is None:
+            y = Measurement(t, q, v, kin.X, kin.Xdot, force_prev)
+            tau = self.controller.torque(t, z, y)
+            a, lam = constrained_forward_dynamics(self.robot, q, v, tau, Jphi, gamma)
+            zdot = self.controller.state_derivative(t, z, y._replace(force=lam))
+        else:
+            tau = tau_hold
+            a, lam = constrained_forward_dynamics(self.robot, q, v, tau, Jphi, gamma)
+            zdot = None
+        return a, zdot, tau, lam, kin, dist, Jphi
+
+    # -- initial state ----------------------------------------------------------------
+
+    def consistent_state(self, q0, v0, *, tolerance: float = 1e-3):
+        """Project ``(q₀, q̇₀)`` onto ``φ = 0``, ``J_φ q̇ = 0``.
+
+        Newton steps ``q ← q ⊖ J_φᵀ(J_φ J_φᵀ)⁻¹ d`` remove the distance ``d``;
+        the normal part of ``q̇`` is removed by ``q̇ ← Q q̇``.
+
+        Args:
+            q0: Initial configuration.
+            v0: Initial joint velocity.
+            tolerance: Largest distance [m] and normal speed [m/s] that are
+                corrected; larger ones are rejected.
+
+        Raises:
+            InconsistentInitialState: If ``q₀`` is farther than ``tolerance``
+                from the surface, ``q̇₀`` has a normal speed above
+                ``tolerance``, or Newton cannot reach the surface.
+        """
+        robot, surface = self.robot, self.surface
+        q = np.array(q0, dtype=float)
+        v = np.zeros(robot.nv) if v0 is None else np.array(v0, dtype=float)
+        if q.shape != (robot.nq,) or v.shape != (robot.nv,):
+            raise InconsistentInitialState(
+                f"initial state has shapes q {q.shape}, v {v.shape}; the robot needs q ({robot.nq},) and v ({robot.nv},)"
+            )
+        X = robot.position(q)
+        d0 = surface.distance(X)
+        if np.max(np.abs(d0)) > tolerance:
+            raise InconsistentInitialState(
+                f"the initial end effector is {float(np.max(np.abs(d0))):.3g} m from the surface (tolerance {tolerance} m): "
+                "start the arm on the surface, e.g. q0 = robot.inverse_kinematics(X0, q_guess) with X0 on the surface"
+            )
+        for _ in range(50):
+            kin = robot.kinematics(q, v)
+            d = surface.distance(kin.X)
+            if np.max(np.abs(d)) < 1e-14:
+                break
+            Jphi = surface.normal_jacobian(kin.X) @ kin.J
+            q = robot.integrate(q, -Jphi.T @ np.linalg.solve(Jphi @ Jphi.T, d))
+        else:
+            raise InconsistentInitialState(
+                f"could not bring the end effector onto the surface (distance left {float(np.max(np.abs(d))):.3g} m): "
+                "the surface may be out of reach, or the start singular"
+            )
+        kin = robot.kinematics(q, v)
+        Jphi = surface.normal_jacobian(kin.X) @ kin.J
+        vn = Jphi @ v
+        if np.max(np.abs(vn)) > tolerance:
+            raise InconsistentInitialState(
+                f"the initial velocity moves the end effector off the surface at {float(np.max(np.abs(vn))):.3g} m/s "
+                f"(tolerance {tolerance} m/s); give a velocity tangent to the surface"
+            )
+        v = v - Jphi.T @ np.linalg.solve(Jphi @ Jphi.T, vn)
+        return q, v
+
+    # -- the run ------------------------------------------------------------------------
+
+    def run(
+        self,
+        q0,
+        v0=None,
+        duration: float = 5.0,
+        *,
+        t0: float = 0.0,
+        on_failure: str = "raise",
+        progress: bool = False,
+        consistency_tolerance: float = 1e-3,
+    ) -> SimulationResult:
+        """Simulate from ``(q₀, q̇₀)`` at ``t₀`` for ``duration`` seconds.
+
+        Args:
+            q0: Initial configuration (made consistent, see :meth:`consistent_state`).
+            v0: Initial joint velocity (default zero).
+            duration: Simulated time [s]; a whole multiple of ``dt``.
+            t0: Initial time [s].
+            on_failure: ``"raise"`` raises :class:`SimulationDiverged` (its
+                ``result`` holds what was computed); ``"return"`` returns that
+                result, whose ``status`` names the cause.
+            progress: Show a progress bar (after 2 s of wall time).
+            consistency_tolerance: See :meth:`consistent_state`.
+
+        Raises:
+            SimulationDiverged: On NaN, blow-up, constraint failure or loss of
+                contact, with ``on_failure="raise"``.
+            InconsistentInitialState: If the start cannot be made consistent.
+        """
+        if on_failure not in ("raise", "return"):
+            raise ValueError(f"on_failure must be 'raise' or 'return'; got {on_failure!r}")
+        n_steps = _whole_multiple(duration, self.dt, "duration")
+        wall0 = _time.perf_counter()
+        robot, ctrl = self.robot, self.controller
+        q, v = self.consistent_state(q0, v0, tolerance=consistency_tolerance)
+        kin = robot.kinematics(q, v)
+        # Force "sensed" before any torque is applied: the force with τ = 0.
+        _, _, _, force, _, _, _ = self._evaluate(t0, q, v, None, np.zeros(robot.nv), None)
+        z = np.asarray(ctrl.reset(t0, Measurement(t0, q, v, kin.X, kin.Xdot, force)), dtype=float).copy()
+        sampled = self.control == "sampled"
+
+        n_out = n_steps // self.steps_per_output + 1
+        log = _Log(n_out, robot, self.surface, z.size)
+        status = "ok"
+        tau_hold = None
+        zdot_hold = None
+        force_prev = force
+        dt = self.dt
+        bar = _progress_bar(n_steps, progress)
+        k = 0
+        try:
+            while True:
+                t = t0 + k * dt
+                if sampled and k % self.steps_per_sample == 0:
+                    if zdot_hold is not None:
+                        z = z + self.period * zdot_hold
+                    y = Measurement(t, q, v, *robot.kinematics(q, v)[::2], force_prev)
+                    tau_hold = np.asarray(ctrl.torque(t, z, y), dtype=float)
+                    zdot_hold = np.asarray(ctrl.state_derivative(t, z, y), dtype=float)
+                first = self._evaluate(t, q, v, z, tau_hold, force_prev)
+                force_prev = first[3]
+                if k % self.steps_per_output == 0:
+                    log.record(t, q, v, z, first, self.reference.sample(t))
+                cause = self._check(q, v, z, first)
+                if cause is not None:
+                    status = cause
+                    break
+                if k == n_steps:
+                    break
+                if self.integrator == "rk4":
+                    q, v, z, force_prev = self._rk4(t, q, v, z, tau_hold, first)
+                else:
+                    q, v, z, force_prev = self._scipy(t, q, v, z, tau_hold, force_prev)
+                k += 1
+                if sampled and k % self.steps_per_sample == 0:
+                    # The force sensor reads the force under the torque still held.
+                    force_prev = self._evaluate(t + dt, q, v, z, tau_hold, force_prev)[3]
+                if bar is not None and k % 1000 == 0:
+                    bar.update(1000)
+        except (np.linalg.LinAlgError, FloatingPointError, RuntimeError) as exc:
+            status = f"numerical failure ({type(exc).__name__}: {exc})"
+        finally:
+            if bar is not None:
+                bar.close()
+        result = log.result(
+            axes=robot.axes_names, joint_names=tuple(robot.joint_names), status=status,
+            wall_time_s=_time.perf_counter() - wall0,
+            info=self._info(ctrl, duration, t0),
+        )
+        if status != "ok" and on_failure == "raise":
+            raise SimulationDiverged(t0 + k * dt, status, result)
+        return result
+
+    def _check(self, q, v, z, first):
+        a, _, tau, lam, _, dist, _ = first
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v)) and np.all(np.isfinite(z))
+                and np.all(np.isfinite(tau)) and np.all(np.isfinite(a))):
+            return "nan or inf in the state"
+        vmax = float(np.max(np.abs(v)))
+        if vmax > self.max_velocity:
+            return f"blow-up: joint speed {vmax:.3g} rad/s above {self.max_velocity:g}"
+        dmax = float(np.max(np.abs(dist)))
+        if dmax > self.max_constraint_error:
+            return f"constraint failure: {dmax:.3g} m from the surface"
+        lmin = float(np.min(lam))
+        if lmin < -self.contact_tolerance:
+            return f"contact lost: lambda = {lmin:.4g} N < 0"
+        return None
+
+    def _rk4(self, t, q, v, z, tau_hold, first):
+        dt, h2 = self.dt, 0.5 * self.dt
+        integ = self.robot.integrate
+        ev = self._evaluate
+        a1, zd1 = first[0], first[1]
+        f = first[3]
+        cont = tau_hold is None
+        q2, v2 = integ(q, h2 * v), v + h2 * a1
+        z2 = z + h2 * zd1 if cont else z
+        a2, zd2, _, f, *_ = ev(t + h2, q2, v2, z2, tau_hold, f)
+        q3, v3 = integ(q, h2 * v2), v + h2 * a2
+        z3 = z + h2 * zd2 if cont else z
+        a3, zd3, _, f, *_ = ev(t + h2, q3, v3, z3, tau_hold, f)
+        q4, v4 = integ(q, dt * v3), v + dt * a3
+        z4 = z + dt * zd3 if cont else z
+        a4, zd4, _, f, *_ = ev(t + dt, q4, v4, z4, tau_hold, f)
+        s = dt / 6.0
+        q_new = integ(q, s * (v + 2.0 * v2 + 2.0 * v3 + v4))
+        v_new = v + s * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        z_new = z + s * (zd1 + 2.0 * zd2 + 2.0 * zd3 + zd4) if cont else z
+        return q_new, v_new, z_new, f
+
+    def _scipy(self, t, q, v, z, tau_hold, force_prev):
+        from scipy.integrate import solve_ivp
+
+        nq, nv = self.robot.nq, self.robot.nv
+        cont = tau_hold is None
+        state = {"f": force_prev}
+
+        def rhs(s, x):
+            qq, vv, zz = x[:nq], x[nq : nq + nv], x[nq + nv :]
+            a, zd, _, f, *_ = self._evaluate(s, qq, vv, zz, tau_hold, state["f"])
+            state["f"] = f
+            return np.concatenate((vv, a, zd if cont else np.zeros(zz.size)))
+
+        x0 = np.concatenate((q, v, z))
+        sol = solve_ivp(rhs, (t, t + self.dt), x0, method=self.integrator, rtol=self.rtol, atol=self.atol)
+        if not sol.success:
+            raise RuntimeError(f"scipy {self.integrator} failed: {sol.message}")
+        x = sol.y[:, -1]
+        return x[:nq], x[nq : nq + nv], x[nq + nv :], state["f"]
+
+    def _info(self, ctrl, duration, t0) -> dict:
+        return {
+            "controller": getattr(ctrl, "name", type(ctrl).__name__),
+            "controller_parameters": ctrl.parameters(),
+            "control": self.control,
+            "period_s": self.period if self.control == "sampled" else None,
+            "dt_s": self.dt,
+            "integrator": self.integrator,
+            "output_period_s": self.output_period,
+            "baumgarte_rad_s": self.baumgarte,
+            "duration_s": float(duration),
+            "t0_s": float(t0),
+            "robot": self.robot.name,
+            "surface": repr(self.surface),
+        }
+
+
+def simulate(scenario, controller: Controller, *, duration: float | None = None, **options) -> SimulationResult:
+    """Run ``controller`` on a :class:`~sliding_force.scenarios.Scenario`.
+
+    ``options`` split between :class:`Simulator` (``control``, ``period``,
+    ``dt``, ...) and :meth:`Simulator.run` (``on_failure``, ``progress``, ...).
+    """
+    run_keys = {"on_failure", "progress", "consistency_tolerance", "t0"}
+    run_opts = {k: options.pop(k) for k in list(options) if k in run_keys}
+    sim = Simulator(scenario.robot, scenario.surface, controller, scenario.reference, **options)
+    return sim.run(scenario.q0, scenario.v0, scenario.duration if duration is None else duration, **run_opts)
+
+
+# -- helpers ----------------------------------------------------------------------------
+
+
+def _whole_multiple(value: float, step: float, what: str) -> int:
+    if not value > 0:
+        raise ValueError(f"{what} must be positive; got {value}")
+    ratio = value / step
+    k = int(round(ratio))
+    if k < 1 or abs(ratio - k) > 1e-9 * max(1.0, ratio):
+        raise ValueError(
+            f"{what} {value:g} s is not a whole multiple of the integration step dt = {step:g} s; "
+            f"choose dt = {value:g}/k for a whole k, or a {what} of k*{step:g} s"
+        )
+    return k
+
+
+def _progress_bar(n_steps: int, enabled: bool):
+    if not enabled:
+        return None
+    from tqdm.auto import tqdm
+
+    return tqdm(total=n_steps, unit="step", delay=2.0, mininterval=0.5, desc="simulating", leave=False)
+
+
+class _Log:
+    """Preallocated output buffers."""
+
+    def __init__(self, n, robot: RobotModel, surface: Surface, nz: int):
+        m, r, nv = robot.m, surface.r, robot.nv
+        self.n = 0
+        self.t = np.empty(n)
+        self.q = np.empty((n, robot.nq))
+        self.v = np.empty((n, nv))
+        self.X = np.empty((n, m))
+        self.Xdot = np.empty((n, m))
+        self.X_d = np.empty((n, m))
+        self.Xdot_d = np.empty((n, m))
+        self.lam = np.empty((n, r))
+        self.lam_d = np.empty((n, r))
+        self.tau = np.empty((n, nv))
+        self.phi = np.empty((n, r))
+        self.z = np.empty((n, nz))
+        self.normal = np.empty((n, r, m))
+        self.surface = surface
+
+    def record(self, t, q, v, z, first, desired):
+        i = self.n
+        _, _, tau, lam, kin, dist, _ = first
+        self.t[i] = t
+        self.q[i] = q
+        self.v[i] = v
+        self.X[i] = kin.X
+        self.Xdot[i] = kin.Xdot
+        self.X_d[i] = desired.X
+        self.Xdot_d[i] = desired.Xdot
+        self.lam[i] = lam
+        self.lam_d[i] = desired.force
+        self.tau[i] = tau
+        self.phi[i] = dist
+        self.z[i] = z
+        self.normal[i] = self.surface.normal_jacobian(kin.X)
+        self.n = i + 1
+
+    def result(self, **meta) -> SimulationResult:
+        n = self.n
+        arrays = {k: getattr(self, k)[:n].copy() for k in
+                  ("t", "q", "v", "X", "Xdot", "X_d", "Xdot_d", "lam", "lam_d", "tau", "phi", "z", "normal")}
+        for a in arrays.values():
+            a.setflags(write=False)
+        return SimulationResult(**arrays, **meta)
