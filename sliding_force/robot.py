@@ -100,6 +100,9 @@ class RobotModel:
         self.frame_id = model.getFrameId(frame)
         _check_joints(model)
         self._zero_v = np.zeros(model.nv)
+        # Row selection of the task axes: a slice when the axes are evenly spaced
+        # (x, z -> 0:3:2), which numpy takes without copying; else an index array.
+        self._rows = _row_selector(self.axes)
 
     # -- construction -------------------------------------------------------------
 
@@ -183,27 +186,24 @@ class RobotModel:
 
     def position(self, q: np.ndarray) -> np.ndarray:
         """Task position ``X = f(q)`` [m], shape ``(m,)``."""
-        pin.framesForwardKinematics(self.model, self.data, q)
-        return self.data.oMf[self.frame_id].translation[list(self.axes)]
+        pin.forwardKinematics(self.model, self.data, q)
+        return pin.updateFramePlacement(self.model, self.data, self.frame_id).translation[self._rows]
 
     def jacobian(self, q: np.ndarray) -> np.ndarray:
         """Task Jacobian ``J(q) = ∂f/∂q``, shape ``(m, n)``."""
-        J6 = pin.computeFrameJacobian(self.model, self.data, q, self.frame_id, _LWA)
-        return J6[self.axes, :]
+        return pin.computeFrameJacobian(self.model, self.data, q, self.frame_id, _LWA)[self._rows]
 
     def kinematics(self, q: np.ndarray, v: np.ndarray) -> Kinematics:
         """Task position, Jacobian, velocity and drift ``J̇q̇`` at ``(q, q̇)``.
 
         ``J̇q̇`` is the frame's classical linear acceleration at ``q̈ = 0``.
         """
-        model, data, fid = self.model, self.data, self.frame_id
+        model, data, fid, rows = self.model, self.data, self.frame_id, self._rows
         pin.forwardKinematics(model, data, q, v, self._zero_v)
         pin.computeJointJacobians(model, data)
-        pin.updateFramePlacement(model, data, fid)
-        J = pin.getFrameJacobian(model, data, fid, _LWA)[self.axes, :]
-        axes = list(self.axes)
-        X = data.oMf[fid].translation[axes]
-        Jdot_qdot = pin.getFrameClassicalAcceleration(model, data, fid, _LWA).linear[axes]
+        X = pin.updateFramePlacement(model, data, fid).translation[rows]
+        J = pin.getFrameJacobian(model, data, fid, _LWA)[rows]
+        Jdot_qdot = pin.getFrameClassicalAcceleration(model, data, fid, _LWA).linear[rows]
         return Kinematics(X, J, J @ v, Jdot_qdot)
 
     # -- dynamics (for the simulator and model-based baselines) -------------------
@@ -286,6 +286,15 @@ class RobotModel:
 
     def __repr__(self) -> str:
         return f"RobotModel({self.name!r}, frame={self.frame!r}, axes={self.axes_names!r}, n={self.nv})"
+
+
+def _row_selector(axes: tuple[int, ...]):
+    if len(axes) == 1:
+        return slice(axes[0], axes[0] + 1)
+    step = axes[1] - axes[0]
+    if step > 0 and all(b - a == step for a, b in zip(axes, axes[1:])):
+        return slice(axes[0], axes[-1] + 1, step)
+    return np.array(axes)
 
 
 def _check_joints(model: pin.Model) -> None:

@@ -1,24 +1,16 @@
-"""The ``sliding-force`` command line.
-
-``sliding-force paper --out DIR`` reproduces the paper's Figs. 1-3 and writes
-``trajectory.csv`` and ``metrics.json``.  Run ``sliding-force --help`` for the
-sub-commands.  (argparse suffices here: sub-commands with typed options and no
-extra dependency.)
-"""
+"""``sliding-force paper``: the paper's Figs. 1-3, ``trajectory.csv`` and ``metrics.json``."""
 
 from __future__ import annotations
 
 import argparse
-import json
-import sys
 from pathlib import Path
 
-__all__ = ["main", "build_parser", "paper_controller"]
+__all__ = ["register", "run", "paper_controller", "add_run_options", "print_summary", "positive"]
 
 SWITCHING_CHOICES = {"sign": "sign", "smooth": "tanh", "tanh": "tanh", "sat": "sat"}
 
 
-def _positive(text: str) -> float:
+def positive(text: str) -> float:
     value = float(text)
     if not value > 0:
         raise argparse.ArgumentTypeError(f"must be positive; got {text}")
@@ -28,8 +20,8 @@ def _positive(text: str) -> float:
 def paper_controller(scenario, *, uncertainty: float = 0.25, switching: str = "sign", reading: str = "task",
                      tangent_projection: bool = True, **gains):
     """The paper's controller for a scenario, with link lengths in ``Ĵ`` scaled by ``1 + uncertainty``."""
-    from .controllers import CartesianSlidingPD
-    from .uncertainty import scaled_link_lengths
+    from ..controllers import CartesianSlidingPD
+    from ..uncertainty import scaled_link_lengths
 
     if not 1.0 + uncertainty > 0:
         raise ValueError(f"uncertainty {uncertainty} makes the link scale 1 + u non-positive; use u > -1")
@@ -38,15 +30,15 @@ def paper_controller(scenario, *, uncertainty: float = 0.25, switching: str = "s
                               tangent_projection=tangent_projection, **gains)
 
 
-def _add_run_options(p: argparse.ArgumentParser) -> None:
+def add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, required=True, help="output folder (created)")
     p.add_argument("--uncertainty", type=float, default=0.25,
                    help="Jacobian error: link lengths in J-hat scaled by 1 + u (negative allowed; default 0.25)")
     p.add_argument("--control", choices=("continuous", "sampled"), default="continuous", help="control mode")
-    p.add_argument("--period", type=_positive, default=1e-3, help="control period T_s in seconds (sampled mode)")
-    p.add_argument("--dt", type=_positive, default=None,
+    p.add_argument("--period", type=positive, default=1e-3, help="control period T_s in seconds (sampled mode)")
+    p.add_argument("--dt", type=positive, default=None,
                    help="integration step in seconds (default: 1e-4, or the period if it is smaller)")
-    p.add_argument("--duration", type=_positive, default=None, help="simulated time in seconds (default: scenario's)")
+    p.add_argument("--duration", type=positive, default=None, help="simulated time in seconds (default: scenario's)")
     p.add_argument("--switching", choices=tuple(SWITCHING_CHOICES), default="sign",
                    help="sign (the paper) or smooth (tanh boundary layer)")
     p.add_argument("--reading", choices=("task", "joint"), default="task", help="reading of eq. 15 (NOTES item 4)")
@@ -56,18 +48,18 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="sliding-force", description=__doc__.split("\n\n")[0])
-    sub = parser.add_subparsers(dest="command", required=True)
-    p = sub.add_parser("paper", help="reproduce the paper's wall task (Figs. 1-3)")
-    _add_run_options(p)
-    return parser
+def register(sub) -> None:
+    """Add ``sliding-force paper`` to the sub-command parsers."""
+    p = sub.add_parser("paper", help="reproduce the paper's wall task (Figs. 1-3)",
+                       description="Reproduce the paper's wall task: Figs. 1-3, trajectory.csv, metrics.json.")
+    add_run_options(p)
+    p.set_defaults(func=run)
 
 
-def _cmd_paper(args) -> int:
-    from .io import save_run
-    from .scenarios import paper_wall
-    from .simulator import simulate
+def run(args) -> int:
+    from ..io import save_run
+    from ..scenarios import paper_wall
+    from ..simulator import simulate
 
     scenario = paper_wall()
     controller = paper_controller(scenario, uncertainty=args.uncertainty, switching=SWITCHING_CHOICES[args.switching],
@@ -80,11 +72,11 @@ def _cmd_paper(args) -> int:
         f" {args.period * 1e3:g} ms" if args.control == "sampled" else "") + f", {args.switching}"
     summary = save_run(result, args.out, title=title, figures=not args.no_figures, extra=extra)
     if not args.quiet:
-        _print_summary(summary, args.out)
+        print_summary(summary, args.out)
     return 0 if result.ok else 1
 
 
-def _print_summary(summary: dict, out: Path) -> None:
+def print_summary(summary: dict, out: Path) -> None:
     rows = [
         ("status", summary["status"]),
         ("tangential RMS [1 s, T]", f"{summary['tangential_rms_m']:.3g} m"),
@@ -99,20 +91,3 @@ def _print_summary(summary: dict, out: Path) -> None:
     for k, v in rows:
         print(f"{k:<{width}}  {v}")
     print(f"wrote {out}/")
-
-
-def main(argv=None) -> int:
-    from .errors import SlidingForceError
-
-    args = build_parser().parse_args(argv)
-    try:
-        if args.command == "paper":
-            return _cmd_paper(args)
-    except (SlidingForceError, ValueError, FileNotFoundError) as exc:
-        print(f"sliding-force: error: {exc}", file=sys.stderr)
-        return 2
-    return 0
-
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
