@@ -7,7 +7,8 @@ those about bad input also derive from :class:`ValueError`, so that
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Sequence
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:  # pragma: no cover
     from .simulator import SimulationResult
@@ -87,7 +88,7 @@ class SimulationDiverged(SlidingForceError):
             everything computed up to ``time``; its ``status`` names the cause.
     """
 
-    def __init__(self, time: float, cause: str, result: "SimulationResult | None" = None):
+    def __init__(self, time: float, cause: str, result: SimulationResult | None = None):
         self.time = float(time)
         self.cause = cause
         self.result = result

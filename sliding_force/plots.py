@@ -6,8 +6,8 @@ no display matplotlib picks its ``Agg`` backend by itself).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import matplotlib.pyplot as plt
 import numpy as np

@@ -14,8 +14,9 @@ from __future__ import annotations
 
 import copy as _copy
 import warnings
+from collections.abc import Sequence
 from pathlib import Path
-from typing import NamedTuple, Sequence
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -114,7 +115,7 @@ class RobotModel:
         axes: str | Sequence[str] = "xyz",
         *,
         name: str | None = None,
-    ) -> "RobotModel":
+    ) -> RobotModel:
         """Load a URDF file.
 
         Args:
@@ -138,7 +139,7 @@ class RobotModel:
         robot.urdf_path = path
         return robot
 
-    def copy(self) -> "RobotModel":
+    def copy(self) -> RobotModel:
         """An independent copy: its own ``pin.Model`` and its own ``pin.Data``."""
         new = _copy.copy(self)
         new.model = self.model.copy()
@@ -207,6 +208,35 @@ class RobotModel:
         return Kinematics(X, J, J @ v, Jdot_qdot)
 
     # -- dynamics (for the simulator and model-based baselines) -------------------
+
+    def dynamics_terms(self, q: np.ndarray, v: np.ndarray) -> Kinematics:
+        """Task kinematics at ``(q, q̇)`` after ``pin.computeAllTerms``.
+
+        Also leaves ``H``, ``C q̇ + g`` and the joint Jacobians of this model's
+        ``pin.Data`` at ``(q, q̇)``, so that :meth:`constrained_acceleration`
+        can follow without recomputing them (the simulator's hot path).
+        """
+        model, data, fid, rows = self.model, self.data, self.frame_id, self._rows
+        pin.computeAllTerms(model, data, q, v)  # data.a is the acceleration at q̈ = 0
+        X = pin.updateFramePlacement(model, data, fid).translation[rows]
+        J = pin.getFrameJacobian(model, data, fid, _LWA)[rows]
+        Jdot_qdot = pin.getFrameClassicalAcceleration(model, data, fid, _LWA).linear[rows]
+        return Kinematics(X, J, J @ v, Jdot_qdot)
+
+    def constrained_acceleration(self, tau: np.ndarray, Jphi: np.ndarray, gamma: np.ndarray):
+        """Solve ``H q̈ = τ − (C q̇ + g) + J_φᵀ λ`` with ``J_φ q̈ = −γ``.
+
+        Must follow :meth:`dynamics_terms` at the same state.  This is the one
+        call of ``pin.forwardDynamics(model, data, τ, J, γ)`` in the package
+        (that entry point is deprecated in Pinocchio's C++ API: replace it here).
+
+        Returns:
+            ``(q̈, λ)``: joint accelerations, shape ``(n,)``, and the contact
+            force along the unit normal [N], shape ``(r,)`` (``λ > 0`` pushes
+            the arm out of the surface).
+        """
+        a = pin.forwardDynamics(self.model, self.data, tau, Jphi, gamma)
+        return a, self.data.lambda_c.copy()
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """Joint-space inertia ``H(q)``, shape ``(n, n)``, symmetric."""

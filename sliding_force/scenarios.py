@@ -7,9 +7,10 @@ The paper's wall task (``NOTES.md``, "The paper's set-up") is built by
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 

@@ -30,13 +30,11 @@ The simulator never knows which controller it drives: it calls the
 from __future__ import annotations
 
 import csv
-import math
 import time as _time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
 
 from .controllers.base import Controller, Measurement
 from .errors import InconsistentInitialState, SimulationDiverged
@@ -51,17 +49,18 @@ _SCIPY_METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
 
 
 def constrained_forward_dynamics(robot: RobotModel, q, v, tau, Jphi, gamma):
-    """Solve ``H q̈ = τ − (C q̇ + g) + J_φᵀ λ`` with ``J_φ q̈ = −γ``.
+    """Solve ``H q̈ = τ − (C q̇ + g) + J_φᵀ λ`` with ``J_φ q̈ = −γ`` at ``(q, q̇)``.
 
-    The one place that calls ``pin.forwardDynamics(model, data, q, v, tau, J, γ)``
-    (deprecated in Pinocchio's C++ API; replace it here only).
+    Convenience for one-off use; the simulator's hot path calls
+    :meth:`RobotModel.dynamics_terms` then :meth:`RobotModel.constrained_acceleration`
+    (which holds the package's one call of ``pin.forwardDynamics``).
 
     Returns:
         ``(q̈, λ)``: joint accelerations, shape ``(n,)``, and the contact force
         along the unit normal [N], shape ``(r,)`` (``λ > 0`` pushes the arm out).
     """
-    a = pin.forwardDynamics(robot.model, robot.data, q, v, tau, Jphi, gamma)
-    return a, robot.data.lambda_c.copy()
+    robot.dynamics_terms(q, v)
+    return robot.constrained_acceleration(np.asarray(tau, float), np.asarray(Jphi, float), np.asarray(gamma, float))
 
 
 @dataclass(frozen=True)
@@ -231,18 +230,19 @@ class Simulator:
 
     def _evaluate(self, t, q, v, z, tau_hold, force_prev):
         """Everything at one state: ``(q̈, ż, τ, λ, kinematics, d, J_φ)``."""
-        kin = self.robot.kinematics(q, v)
+        robot = self.robot
+        kin = robot.dynamics_terms(q, v)
         dist, Jphi, drift = joint_constraint(self.surface, kin.X, kin.Xdot, kin.J, kin.Jdot_qdot)
         w = self.baumgarte
         gamma = drift + (2.0 * w) * (Jphi @ v) + (w * w) * dist
         if tau_hold is None:
             y = Measurement(t, q, v, kin.X, kin.Xdot, force_prev)
             tau = self.controller.torque(t, z, y)
-            a, lam = constrained_forward_dynamics(self.robot, q, v, tau, Jphi, gamma)
+            a, lam = robot.constrained_acceleration(tau, Jphi, gamma)
             zdot = self.controller.state_derivative(t, z, y._replace(force=lam))
         else:
             tau = tau_hold
-            a, lam = constrained_forward_dynamics(self.robot, q, v, tau, Jphi, gamma)
+            a, lam = robot.constrained_acceleration(tau, Jphi, gamma)
             zdot = None
         return a, zdot, tau, lam, kin, dist, Jphi
 

@@ -17,7 +17,7 @@ def positive(text: str) -> float:
     return value
 
 
-def paper_controller(scenario, *, uncertainty: float = 0.25, switching: str = "sign", reading: str = "task",
+def paper_controller(scenario, *, uncertainty: float = 0.25, switching: str = "sign", reading: str = "joint",
                      tangent_projection: bool = True, **gains):
     """The paper's controller for a scenario, with link lengths in ``Ĵ`` scaled by ``1 + uncertainty``."""
     from ..controllers import CartesianSlidingPD
@@ -41,7 +41,8 @@ def add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--duration", type=positive, default=None, help="simulated time in seconds (default: scenario's)")
     p.add_argument("--switching", choices=tuple(SWITCHING_CHOICES), default="sign",
                    help="sign (the paper) or smooth (tanh boundary layer)")
-    p.add_argument("--reading", choices=("task", "joint"), default="task", help="reading of eq. 15 (NOTES item 4)")
+    p.add_argument("--reading", choices=("joint", "task"), default="joint",
+                   help="reading of eq. 15 (NOTES item 4): joint (a, default: measured better) or task (b)")
     p.add_argument("--no-tangent-projection", action="store_true", help="the paper's plain form (NOTES item 1)")
     p.add_argument("--integrator", default="rk4", help="rk4, or a scipy method: Radau, BDF, LSODA, ...")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")

@@ -6,8 +6,11 @@ robots under Jacobian uncertainty", IFAC 2005, read as ``NOTES.md`` fixes it.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
+from .._linalg import solve
 from ..robot import RobotModel
 from ..scenarios import Reference
 from ..surfaces import Surface
@@ -79,7 +82,12 @@ class CartesianSlidingPD(Controller):
         switching: ``"sign"`` (paper), ``"tanh"`` or ``"sat"``.
         eps_p: Boundary-layer width for ``S_qp`` [m/s] (smoothed switching only).
         eps_f: Boundary-layer width for ``S_qf`` [N·s] (smoothed switching only).
-        reading: ``"task"`` or ``"joint"`` (see above).
+        reading: ``"joint"`` (default) or ``"task"`` (see above).  Measured on the
+            paper's task (``sims/paper_table.py``, README): with ``sign``
+            switching, continuous control and 25 % error, "joint" leaves a
+            force RMS error of 0.30-0.33 N and "task" 0.39-0.55 N; "task" has a
+            force-loop gain about 10x higher (:mod:`sliding_force.analysis`),
+            so it needs a control period 10x shorter when sampled.
         tangent_projection: Project the position channel on the tangent plane.
         damping: ``d`` of the damped pseudo-inverse [m]; 0 uses the exact inverse
             for a square ``Ĵ``.
@@ -112,7 +120,7 @@ class CartesianSlidingPD(Controller):
         switching: str = "sign",
         eps_p: float = 1e-3,
         eps_f: float = 1e-3,
-        reading: str = "task",
+        reading: str = "joint",
         tangent_projection: bool = True,
         damping: float = 0.0,
         null_damping: float = 10.0,
@@ -153,10 +161,18 @@ class CartesianSlidingPD(Controller):
         self.damping = float(damping)
         self.null_damping = float(null_damping)
         self.redundant = n > m
+        self._damp2 = self.damping**2 * np.eye(m)
+        self._eye_n = np.eye(n)
+        self._zdot = np.zeros(self.n_states)
         # Set by reset():
         self.t0 = 0.0
         self.S_p0 = np.zeros(m)
         self.dF0 = np.zeros(r)
+
+    @property
+    def force_integral_index(self) -> int:
+        """Index of ``ΔF`` in the states ``z`` (see :mod:`sliding_force.analysis`)."""
+        return self.m
 
     # -- pieces of the law (public so that tests can check each) ----------------------
 
@@ -173,32 +189,35 @@ class CartesianSlidingPD(Controller):
         Q_X = self.surface.tangent_projector(y.X)
         if self.tangent_projection:
             S_p = Q_X @ S_p
-        S_dp = self.S_p0 * np.exp(-self.kappa_p * (t - self.t0))
+        S_dp = self.S_p0 * math.exp(-self.kappa_p * (t - self.t0))
         return S_p, S_dp, S_p - S_dp, dX, Q_X
 
-    def force_surface(self, t: float, dF: np.ndarray):
-        """``(S_qf)``: eq. 9's force sliding surface ``ΔF − ΔF(t₀) e^{−κ_f (t − t₀)}``."""
-        return dF - self.dF0 * np.exp(-self.kappa_f * (t - self.t0))
+    def force_surface(self, t: float, dF: np.ndarray) -> np.ndarray:
+        """``S_qf = ΔF − ΔF(t₀) e^{−κ_f (t − t₀)}`` (eq. 9's force sliding surface)."""
+        return dF - self.dF0 * math.exp(-self.kappa_f * (t - self.t0))
 
     def inverse_jacobian(self, Jh: np.ndarray, x: np.ndarray) -> np.ndarray:
         """``Ĵ⁻¹ x`` (square, undamped) or ``Ĵᵀ(Ĵ Ĵᵀ + d² I)⁻¹ x``."""
         if not self.redundant and self.damping == 0.0:
-            return np.linalg.solve(Jh, x)
-        return Jh.T @ np.linalg.solve(Jh @ Jh.T + self.damping**2 * np.eye(self.m), x)
+            return solve(Jh, x)
+        return Jh.T @ solve(Jh @ Jh.T + self._damp2, x)
 
     def constraint_projector(self, Jphi: np.ndarray) -> np.ndarray:
         """Joint-space ``Q = I − J_φᵀ(J_φ J_φᵀ)⁻¹ J_φ`` (eq. 6), shape ``(n, n)``."""
-        return np.eye(self.n) - Jphi.T @ np.linalg.solve(Jphi @ Jphi.T, Jphi)
+        return self._eye_n - Jphi.T @ solve(Jphi @ Jphi.T, Jphi)
 
     def nominal_reference(self, t: float, z: np.ndarray, y: Measurement):
         """``(q̇_r, Ĵ, Ĵ_φ, S_qf)``: eq. 15 in the chosen reading."""
-        I_p, dF, I_f = self.split_states(z)
-        S_p, S_dp, S_qp, dX, Q_X = self.position_surface(t, y)
+        m, r = self.m, self.r
+        I_p, dF, I_f = z[:m], z[m : m + r], z[m + r :]
         d = self.reference.sample(t)
+        dX = y.X - d.X
+        Q_X = self.surface.tangent_projector(y.X)
+        S_dp = self.S_p0 * math.exp(-self.kappa_p * (t - self.t0))
         v_p = d.Xdot - self.alpha * dX + S_dp - self.gamma_p * I_p
         if self.tangent_projection:
             v_p = Q_X @ v_p
-        S_qf = self.force_surface(t, dF)
+        S_qf = dF - self.dF0 * math.exp(-self.kappa_f * (t - self.t0))
         S_vf = S_qf + self.gamma_F * I_f
         N = self.surface.normal_jacobian(y.X)
         Jh = self.model.jacobian(y.q)
@@ -223,26 +242,36 @@ class CartesianSlidingPD(Controller):
     def torque(self, t: float, z: np.ndarray, y: Measurement) -> np.ndarray:
         """Eq. 19."""
         qdot_r, Jh, Jphi, S_qf = self.nominal_reference(t, z, y)
-        _, dF, I_f = self.split_states(z)
+        m, r = self.m, self.r
+        dF, I_f = z[m : m + r], z[m + r :]
         lam_d = self.reference.sample(t).force
-        S_hat = y.v - qdot_r
-        tau = -self.Kd @ S_hat + Jphi.T @ (-lam_d + self.eta * dF + self.gamma_F * (np.tanh(self.mu * S_qf) + self.eta * I_f))
+        tau = self.Kd @ (qdot_r - y.v) + Jphi.T @ (
+            self.eta * dF - lam_d + self.gamma_F * (np.tanh(self.mu * S_qf) + self.eta * I_f)
+        )
         if self.redundant:
-            Jpinv = Jh.T @ np.linalg.inv(Jh @ Jh.T + self.damping**2 * np.eye(self.m))
+            Jpinv = Jh.T @ np.linalg.inv(Jh @ Jh.T + self._damp2)
             tau -= self.null_damping * (y.v - Jpinv @ (Jh @ y.v))
         return tau
 
     def state_derivative(self, t: float, z: np.ndarray, y: Measurement) -> np.ndarray:
         """``(sw(S_qp), λ − λ_d, sw(S_qf))``."""
-        _, dF, _ = self.split_states(z)
-        _, _, S_qp, _, _ = self.position_surface(t, y)
-        S_qf = self.force_surface(t, dF)
-        lam_d = self.reference.sample(t).force
-        return np.concatenate((self._sw_p(S_qp), y.force - lam_d, self._sw_f(S_qf)))
+        m, r = self.m, self.r
+        d = self.reference.sample(t)
+        S_p = (y.Xdot - d.Xdot) + self.alpha * (y.X - d.X)
+        if self.tangent_projection:
+            S_p = self.surface.tangent_projector(y.X) @ S_p
+        S_qp = S_p - self.S_p0 * math.exp(-self.kappa_p * (t - self.t0))
+        S_qf = z[m : m + r] - self.dF0 * math.exp(-self.kappa_f * (t - self.t0))
+        out = self._zdot
+        out[:m] = self._sw_p(S_qp)
+        out[m : m + r] = y.force - d.force
+        out[m + r :] = self._sw_f(S_qf)
+        return out.copy()
 
     def parameters(self) -> dict:
+        Kd = self.Kd
         return {
-            "alpha": self.alpha, "Kd": float(self.Kd[0, 0]) if np.allclose(self.Kd, self.Kd[0, 0] * np.eye(self.n)) else self.Kd.tolist(),
+            "alpha": self.alpha, "Kd": float(Kd[0, 0]) if np.allclose(Kd, Kd[0, 0] * np.eye(self.n)) else Kd.tolist(),
             "eta": self.eta, "gamma_p": self.gamma_p, "gamma_F": self.gamma_F, "beta": self.beta,
             "kappa_p": self.kappa_p, "kappa_f": self.kappa_f, "mu": self.mu, "switching": self.switching,
             "eps_p": self.eps_p, "eps_f": self.eps_f, "reading": self.reading,
