@@ -30,6 +30,7 @@ The simulator never knows which controller it drives: it calls the
 from __future__ import annotations
 
 import csv
+import math
 import time as _time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -239,7 +240,7 @@ class Simulator:
             y = Measurement(t, q, v, kin.X, kin.Xdot, force_prev)
             tau = self.controller.torque(t, z, y)
             a, lam = robot.constrained_acceleration(tau, Jphi, gamma)
-            zdot = self.controller.state_derivative(t, z, y._replace(force=lam))
+            zdot = self.controller.state_derivative(t, z, Measurement(t, q, v, kin.X, kin.Xdot, lam))
         else:
             tau = tau_hold
             a, lam = robot.constrained_acceleration(tau, Jphi, gamma)
@@ -399,16 +400,16 @@ class Simulator:
 
     def _check(self, q, v, z, first):
         a, _, tau, lam, _, dist, _ = first
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v)) and np.all(np.isfinite(z))
-                and np.all(np.isfinite(tau)) and np.all(np.isfinite(a))):
+        # One sum per array: it is finite iff every entry is (cheaper than np.isfinite(...).all()).
+        if not math.isfinite(q.sum() + v.sum() + z.sum() + tau.sum() + a.sum()):
             return "nan or inf in the state"
-        vmax = float(np.max(np.abs(v)))
+        vmax = float(np.abs(v).max())
         if vmax > self.max_velocity:
             return f"blow-up: joint speed {vmax:.3g} rad/s above {self.max_velocity:g}"
-        dmax = float(np.max(np.abs(dist)))
+        dmax = float(np.abs(dist).max())
         if dmax > self.max_constraint_error:
             return f"constraint failure: {dmax:.3g} m from the surface"
-        lmin = float(np.min(lam))
+        lmin = float(lam.min())
         if lmin < -self.contact_tolerance:
             return f"contact lost: lambda = {lmin:.4g} N < 0"
         return None

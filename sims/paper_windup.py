@@ -1,0 +1,59 @@
+"""Wind-up check (NOTES item 1): a 20 s run must end with errors no larger than at 5 s.
+
+Prints, for the default reading and both switchings at ±25 % Jacobian error,
+the tangential and force RMS errors over [4, 5] s and over [19, 20] s, and the
+size of the controller's integrals at 5 s and 20 s.
+
+    python sims/paper_windup.py [--duration 20] [--no-tangent-projection]
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import os
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+
+import sliding_force as sf
+from sliding_force import metrics
+from sliding_force.cli.paper import paper_controller
+
+
+def window_rms(res, t_a, t_b):
+    m = (res.t >= t_a) & (res.t <= t_b)
+    etan = metrics.tangential_error_norm(res)[m]
+    df = (res.lam - res.lam_d)[m]
+    return float(np.sqrt(np.mean(etan**2))), float(np.sqrt(np.mean(df**2)))
+
+
+def run(case):
+    u, switching, duration, projection = case
+    scn = sf.paper_wall()
+    ctrl = paper_controller(scn, uncertainty=u, switching=switching, tangent_projection=projection)
+    res = sf.simulate(scn, ctrl, duration=duration, dt=1e-4, on_failure="return")
+    i5 = int(np.searchsorted(res.t, 5.0))
+    return case, res.status, window_rms(res, 4, 5), window_rms(res, duration - 1, duration), \
+        float(np.linalg.norm(res.z[min(i5, len(res.t) - 1)])), float(np.linalg.norm(res.z[-1])), float(res.t[-1])
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--duration", type=float, default=20.0)
+    parser.add_argument("--no-tangent-projection", action="store_true")
+    parser.add_argument("--jobs", type=int, default=os.cpu_count())
+    args = parser.parse_args()
+    cases = list(itertools.product((0.25, -0.25), ("sign", "tanh"), [args.duration], [not args.no_tangent_projection]))
+    T = args.duration
+    print(f"| Ĵ links | switching | status | tangential RMS [4,5] s | tangential RMS [{T - 1:g},{T:g}] s "
+          f"| force RMS [4,5] s | force RMS [{T - 1:g},{T:g}] s | ‖z‖ at 5 s | ‖z‖ at end |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    with ProcessPoolExecutor(args.jobs) as pool:
+        for (u, sw, _, _), status, (e5, f5), (e20, f20), z5, z20, t_end in pool.map(run, cases):
+            print(f"| x{1 + u:g} | {'smooth' if sw == 'tanh' else sw} | {status} (t = {t_end:g} s) | {e5:.3g} | {e20:.3g} "
+                  f"| {f5:.3g} | {f20:.3g} | {z5:.3g} | {z20:.3g} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
