@@ -12,7 +12,10 @@ import numpy as np
 
 from .robot import RobotModel
 
-__all__ = ["exact", "scaled_link_lengths"]
+__all__ = [
+    "exact", "scaled_link_lengths", "per_link_scales", "multiplicative", "MultiplicativeJacobianError", "second_urdf",
+    "make_estimate", "MODELS",
+]
 
 
 def exact(robot: RobotModel) -> RobotModel:
@@ -57,3 +60,110 @@ def scaled_link_lengths(robot: RobotModel, scale) -> RobotModel:
     est.data = model.createData()
     est.name = f"{robot.name} (links x {np.round(s, 4).tolist()})"
     return est
+
+
+def per_link_scales(robot: RobotModel, delta: float, seed: int) -> np.ndarray:
+    """Independent link scales drawn uniformly in ``[1 − δ, 1 + δ]`` (seeded).
+
+    Raises:
+        ValueError: If ``δ`` is negative or not below 1.
+    """
+    if not 0.0 <= delta < 1.0:
+        raise ValueError(f"per-link uncertainty delta must be in [0, 1); got {delta}")
+    rng = np.random.default_rng(seed)
+    return rng.uniform(1.0 - delta, 1.0 + delta, size=robot.model.njoints - 1)
+
+
+class MultiplicativeJacobianError(RobotModel):
+    """``Ĵ(q) = (I + Δ) J(q)`` with a constant ``m×m`` matrix ``Δ``.
+
+    Built by :func:`multiplicative`; it is a :class:`RobotModel` whose
+    :meth:`jacobian` returns the perturbed Jacobian (controllers ask for
+    nothing else).
+
+    Attributes:
+        Delta: The matrix ``Δ``.
+    """
+
+    Delta: np.ndarray
+
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
+        return self._I_plus_Delta @ super().jacobian(q)
+
+
+def multiplicative(robot: RobotModel, delta: float, *, seed: int | None = None, direction=None) -> RobotModel:
+    """``Ĵ = (I + Δ) J`` with spectral norm ``‖Δ‖₂ = δ``.
+
+    Args:
+        robot: The true model.
+        delta: ``δ = ‖Δ‖₂``.
+        seed: Seed of a random Gaussian direction (when ``direction`` is not given).
+        direction: An ``m×m`` matrix; it is scaled to norm ``δ``.
+
+    Raises:
+        ValueError: For a negative ``δ``, a direction of the wrong shape, or a zero direction.
+    """
+    if delta < 0:
+        raise ValueError(f"delta must be non-negative; got {delta}")
+    m = robot.m
+    if direction is None:
+        D = np.random.default_rng(seed).normal(size=(m, m))
+    else:
+        D = np.asarray(direction, dtype=float)
+        if D.shape != (m, m):
+            raise ValueError(f"direction must be {m}x{m} (task axes {robot.axes_names}); got shape {D.shape}")
+    norm = np.linalg.norm(D, 2)
+    if not norm > 0:
+        raise ValueError("direction is zero; give a non-zero matrix")
+    est = robot.copy()
+    est.__class__ = MultiplicativeJacobianError
+    est.Delta = delta * D / norm
+    est._I_plus_Delta = np.eye(m) + est.Delta
+    est.name = f"{robot.name} (J-hat = (I + Delta) J, |Delta| = {delta:g})"
+    return est
+
+
+def second_urdf(robot: RobotModel, path) -> RobotModel:
+    """The estimate from another URDF of the same arm (same task frame and axes).
+
+    Raises:
+        ValueError: If the two models do not have the same joints.
+    """
+    est = RobotModel.from_urdf(path, robot.frame, robot.axes_names)
+    if est.nv != robot.nv or est.joint_names != robot.joint_names:
+        raise ValueError(
+            f"the estimate URDF {str(path)!r} has joints {est.joint_names}; the robot has {robot.joint_names}: "
+            "give a URDF of the same arm"
+        )
+    return est
+
+
+#: Uncertainty models by name, for sweeps and scenario files.
+MODELS = ("exact", "scale", "per_link", "multiplicative", "urdf")
+
+
+def make_estimate(robot: RobotModel, model: str = "scale", *, scale: float = 1.0, delta: float = 0.0,
+                  seed: int = 0, path=None) -> RobotModel:
+    """The controller's model for one of :data:`MODELS`.
+
+    * ``"exact"``: the true model; ``"scale"``: all links times ``scale``;
+    * ``"per_link"``: link ``k`` times ``s_k ~ U[1 − δ, 1 + δ]`` (seeded);
+    * ``"multiplicative"``: ``Ĵ = (I + Δ) J``, ``‖Δ‖₂ = δ``, random direction (seeded);
+    * ``"urdf"``: another URDF at ``path``.
+
+    Raises:
+        ValueError: For an unknown model name or bad parameters.
+    """
+    if model == "exact":
+        return exact(robot)
+    if model == "scale":
+        return scaled_link_lengths(robot, scale)
+    if model == "per_link":
+        return scaled_link_lengths(robot, per_link_scales(robot, delta, seed))
+    if model == "multiplicative":
+        return multiplicative(robot, delta, seed=seed)
+    if model == "urdf":
+        if path is None:
+            raise ValueError("uncertainty model 'urdf' needs the path of the estimate's URDF")
+        return second_urdf(robot, path)
+    raise ValueError(f"unknown uncertainty model {model!r}; choose one of {', '.join(MODELS)}")

@@ -1,0 +1,77 @@
+"""``sliding-force sweep``, ``sweep-report`` and ``sweep-replay``."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+__all__ = ["register"]
+
+
+def register(sub) -> None:
+    p = sub.add_parser("sweep", help="run a batch of runs from a TOML spec (local cores or a Dask cluster)",
+                       description="Run every pending run of SPEC into DIR/rows.csv; a restart skips finished runs.")
+    p.add_argument("spec", type=Path, help="sweep spec (TOML)")
+    p.add_argument("--out", type=Path, required=True, help="output folder")
+    p.add_argument("--workers", type=int, default=None, help="local worker processes (default: all cores)")
+    p.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://127.0.0.1:8786")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_sweep)
+
+    r = sub.add_parser("sweep-report", help="plots and worst cases of a finished sweep",
+                       description="Box plots of the errors against uncertainty, a stability map, worst cases.")
+    r.add_argument("dir", type=Path, help="a folder written by 'sliding-force sweep'")
+    r.add_argument("--x", default=None, help="parameter on the box plots' x axis (default: the uncertainty level)")
+    r.add_argument("--map", nargs=2, metavar=("X", "Y"), default=None,
+                   help="stability map axes (default: period and the first other varied parameter)")
+    r.add_argument("--worst", type=int, default=5, help="how many worst cases to list")
+    r.set_defaults(func=_report)
+
+    x = sub.add_parser("sweep-replay", help="re-run one row of a sweep with figures",
+                       description="Re-run the run RUN_ID of the sweep in DIR and write its figures and metrics.")
+    x.add_argument("dir", type=Path)
+    x.add_argument("run_id")
+    x.add_argument("--out", type=Path, required=True)
+    x.set_defaults(func=_replay)
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    from ..sweep import load_spec, outcome, run_sweep
+
+    spec = load_spec(args.spec)
+    rows = run_sweep(spec, args.out, workers=args.workers, scheduler=args.scheduler, progress=not args.quiet)
+    counts = {}
+    for row in rows:
+        counts[outcome(row)] = counts.get(outcome(row), 0) + 1
+    total = len(spec.runs())
+    print(f"{len(rows)}/{total} runs in {args.out}/rows.csv: "
+          + ", ".join(f"{n} {k}" for k, n in sorted(counts.items())))
+    return 0 if len(rows) == total else 1
+
+
+def _report(args: argparse.Namespace) -> int:
+    from ..sweep_report import write_report
+
+    text = write_report(args.dir, x=args.x, stability_axes=args.map, n_worst=args.worst)
+    print(text)
+    return 0
+
+
+def _replay(args: argparse.Namespace) -> int:
+    from ..io import save_run
+    from ..simulator import simulate
+    from ..sweep import build_run, read_rows
+
+    rows = {r["run_id"]: r for r in read_rows(args.dir)}
+    if args.run_id not in rows:
+        raise ValueError(f"no run {args.run_id!r} in {args.dir}/rows.csv; it has {len(rows)} runs")
+    row = rows[args.run_id]
+    from ..sweep import PARAMETERS
+
+    params = {k: row[k] for k in PARAMETERS}
+    scenario, controller, options = build_run(params)
+    result = simulate(scenario, controller, on_failure="return", progress=True, **options)
+    summary = save_run(result, args.out, title=f"sweep run {args.run_id}", extra={"sweep_params": params})
+    print(f"status {summary['status']}; tangential RMS {summary['tangential_rms_m']:.3g} m; "
+          f"force RMS {summary['force_rms_N']:.3g} N; wrote {args.out}/")
+    return 0 if result.ok else 1
