@@ -41,7 +41,7 @@ from .controllers.base import Controller, Measurement
 from .errors import InconsistentInitialState, SimulationDiverged
 from .robot import RobotModel
 from .scenarios import Reference
-from .surfaces import Surface, joint_constraint
+from .surfaces import Surface
 
 __all__ = ["Simulator", "SimulationResult", "constrained_forward_dynamics", "CONTROL_MODES", "simulate"]
 
@@ -229,13 +229,17 @@ class Simulator:
 
     # -- one evaluation of the constrained dynamics -------------------------------------
 
-    def _evaluate(self, t, q, v, z, tau_hold, force_prev):
-        """Everything at one state: ``(q̈, ż, τ, λ, kinematics, d, J_φ)``."""
-        robot = self.robot
-        kin = robot.dynamics_terms(q, v)
-        dist, Jphi, drift = joint_constraint(self.surface, kin.X, kin.Xdot, kin.J, kin.Jdot_qdot)
+    def _terms(self, q, v):
+        """Plant terms at one state: ``(kinematics, d, J_φ, γ)``; leaves ``H``, ``C q̇ + g`` in the robot's data."""
+        kin = self.robot.dynamics_terms(q, v)
+        dist, Jphi, drift = self.surface.constraint_terms(kin.X, kin.Xdot, kin.J, kin.Jdot_qdot)
         w = self.baumgarte
-        gamma = drift + (2.0 * w) * (Jphi @ v) + (w * w) * dist
+        return kin, dist, Jphi, drift + (2.0 * w) * (Jphi @ v) + (w * w) * dist
+
+    def _evaluate(self, t, q, v, z, tau_hold, force_prev, terms=None):
+        """Everything at one state: ``(q̈, ż, τ, λ, kinematics, d, J_φ)``."""
+        kin, dist, Jphi, gamma = self._terms(q, v) if terms is None else terms
+        robot = self.robot
         if tau_hold is None:
             y = Measurement(t, q, v, kin.X, kin.Xdot, force_prev)
             tau = self.controller.torque(t, z, y)
@@ -361,10 +365,17 @@ class Simulator:
                 if sampled and k % self.steps_per_sample == 0:
                     if zdot_hold is not None:
                         z = z + self.period * zdot_hold
-                    y = Measurement(t, q, v, *robot.kinematics(q, v)[::2], force_prev)
+                    terms = self._terms(q, v)
+                    kin = terms[0]
+                    if tau_hold is not None:
+                        # The force sensor reads the force under the torque still held.
+                        force_prev = robot.constrained_acceleration(tau_hold, terms[2], terms[3])[1]
+                    y = Measurement(t, q, v, kin.X, kin.Xdot, force_prev)
                     tau_hold = np.asarray(ctrl.torque(t, z, y), dtype=float)
                     zdot_hold = np.asarray(ctrl.state_derivative(t, z, y), dtype=float)
-                first = self._evaluate(t, q, v, z, tau_hold, force_prev)
+                    first = self._evaluate(t, q, v, z, tau_hold, force_prev, terms)
+                else:
+                    first = self._evaluate(t, q, v, z, tau_hold, force_prev)
                 force_prev = first[3]
                 if k % self.steps_per_output == 0:
                     log.record(t, q, v, z, first, self.reference.sample(t))
@@ -379,9 +390,6 @@ class Simulator:
                 else:
                     q, v, z, force_prev = self._scipy(t, q, v, z, tau_hold, force_prev)
                 k += 1
-                if sampled and k % self.steps_per_sample == 0:
-                    # The force sensor reads the force under the torque still held.
-                    force_prev = self._evaluate(t + dt, q, v, z, tau_hold, force_prev)[3]
                 if bar is not None and k % 1000 == 0:
                     bar.update(1000)
         except (np.linalg.LinAlgError, FloatingPointError, RuntimeError) as exc:

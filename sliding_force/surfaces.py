@@ -81,6 +81,12 @@ class Surface(ABC):
         N = self.normal_jacobian(X)
         return np.eye(self.dim) - N.T @ np.linalg.solve(N @ N.T, N)
 
+    def constraint_terms(self, X: np.ndarray, Xdot: np.ndarray, J: np.ndarray, Jdot_qdot: np.ndarray):
+        """Joint-space constraint terms; see :func:`joint_constraint`."""
+        N = self.normal_jacobian(X)
+        drift = N @ Jdot_qdot + self.normal_jacobian_dot(X, Xdot) @ Xdot
+        return self.distance(X), N @ J, drift
+
     def _check_dim(self, X: np.ndarray) -> None:
         if np.shape(X) != (self.dim,):
             raise ValueError(f"{type(self).__name__} lives in {self.dim}-D task space; got a point of shape {np.shape(X)}")
@@ -111,9 +117,10 @@ class Plane(Surface):
         self._N = self.normal[None, :]
         self._Q = np.eye(self.dim) - np.outer(self.normal, self.normal)
         self._zero = np.zeros((1, self.dim))
+        self._offset = np.array([self.normal @ self.point])
 
     def value(self, X):
-        return np.array([self.normal @ (np.asarray(X) - self.point)])
+        return self._N @ X - self._offset
 
     def gradient(self, X):
         return self._N.copy()
@@ -128,10 +135,14 @@ class Plane(Surface):
         return self._zero
 
     def distance(self, X):
-        return self.value(X)
+        return self._N @ X - self._offset
 
     def tangent_projector(self, X):
         return self._Q
+
+    def constraint_terms(self, X, Xdot, J, Jdot_qdot):
+        N = self._N
+        return N @ X - self._offset, N @ J, N @ Jdot_qdot
 
     def project(self, X: np.ndarray) -> np.ndarray:
         """Closest point of the plane to ``X``."""
@@ -150,7 +161,4 @@ def joint_constraint(surface: Surface, X: np.ndarray, Xdot: np.ndarray, J: np.nd
         ``J_φ = J_φX J`` shape ``(r, n)``, and the drift ``J̇_φ q̇ =
         J_φX J̇q̇ + J̇_φX Ẋ`` [m/s²] shape ``(r,)``.
     """
-    N = surface.normal_jacobian(X)
-    Jphi = N @ J
-    drift = N @ Jdot_qdot + surface.normal_jacobian_dot(X, Xdot) @ Xdot
-    return surface.distance(X), Jphi, drift
+    return surface.constraint_terms(X, Xdot, J, Jdot_qdot)
