@@ -91,8 +91,9 @@ def _stability_map(rows, xk, yk, path: Path):
         for (i, j), codes in cells.items():
             grid[i, j] = max(codes)  # the worst outcome of the cell
         ax.imshow(grid, origin="lower", cmap=cmap, vmin=-0.5, vmax=2.5, aspect="auto")
-        ax.set_xticks(range(len(xs)), [f"{x:g}" for x in xs])
-        ax.set_yticks(range(len(ys)), [f"{y:g}" for y in ys])
+        xstep, ystep = max(1, len(xs) // 12), max(1, len(ys) // 12)
+        ax.set_xticks(range(0, len(xs), xstep), [f"{x:g}" for x in xs[::xstep]])
+        ax.set_yticks(range(0, len(ys), ystep), [f"{y:g}" for y in ys[::ystep]])
         ax.set_xlabel(xk)
         ax.set_ylabel(yk)
         ax.set_title(f"{facet_key} = {facet}" if facet_key else "outcome")
