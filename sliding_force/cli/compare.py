@@ -1,0 +1,52 @@
+"""``sliding-force compare``: the paper's law against the baselines (issue 4).
+
+Writes ``comparison.csv``, ``comparison.md`` and ``overlay_<case>.png``; the
+experiment itself is :func:`sliding_force.compare.run_comparison`.
+"""
+
+from __future__ import annotations
+
+import shlex
+import sys
+from pathlib import Path
+
+from .paper import positive
+
+__all__ = ["register", "run"]
+
+
+def _names(text: str) -> list[str]:
+    return [t for t in (s.strip() for s in text.split(",")) if t]
+
+
+def register(sub) -> None:
+    """Add ``sliding-force compare`` to the sub-command parsers."""
+    from ..compare import CASES, CONTROLLERS
+
+    p = sub.add_parser(
+        "compare", help="every controller on the paper's task, in every case (table + overlays)",
+        description="Run the paper's law and the baselines on the paper's wall task with J-hat error 0 %, "
+                    "+-25 % and a 1 kg payload unknown to the controllers, continuous and sampled at 1 ms. "
+                    "Writes comparison.csv, comparison.md and one overlay figure per case.")
+    p.add_argument("--out", type=Path, required=True, help="output folder (created)")
+    p.add_argument("--duration", type=positive, default=5.0, help="simulated seconds per run (default 5)")
+    p.add_argument("--dt", type=positive, default=1e-4, help="integration step in seconds (default 1e-4)")
+    p.add_argument("--controllers", type=_names, default=None,
+                   help="comma-separated subset of: " + ", ".join(CONTROLLERS))
+    p.add_argument("--cases", type=_names, default=None,
+                   help="comma-separated subset of: " + ", ".join(c.name for c in CASES))
+    p.add_argument("--no-figures", action="store_true", help="skip the overlay figures")
+    p.add_argument("--quiet", action="store_true", help="no line per run")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from ..compare import run_comparison
+
+    command = "sliding-force " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:] else "sliding-force compare"
+    rows = run_comparison(args.out, duration=args.duration, controllers=args.controllers, cases=args.cases,
+                          dt=args.dt, figures=not args.no_figures, command=command,
+                          progress=None if args.quiet else print)
+    if not args.quiet:
+        print(f"wrote {args.out}/comparison.csv, comparison.md ({len(rows)} runs)")
+    return 0

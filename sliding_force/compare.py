@@ -1,0 +1,425 @@
+"""The comparison the paper claims: its law against the baselines, case by case.
+
+Every controller runs the paper's wall task (:func:`~sliding_force.scenarios.paper_wall`)
+in each :class:`Case`: a Jacobian error (link lengths of the controller's model
+scaled by ``jacobian_scale``), an optional payload at the tip that only the
+plant carries (unknown to every controller), and continuous or sampled control.
+Each controller gets its own estimate model: the scaled copy of the true robot,
+without the payload.  For the model-based baselines that estimate is also where
+``H``, ``C`` and ``g`` come from, so a Jacobian-error case is a wrong-kinematics
+case for them too.
+
+The data flow is the project's: scenario → simulator(robot, surface, controller)
+→ :class:`~sliding_force.simulator.SimulationResult` → :func:`~sliding_force.metrics.summary`.
+The cost of a controller is measured inside the run by :class:`TimedController`,
+a transparent wrapper that times ``torque`` + ``state_derivative``.
+
+Used by ``sliding-force compare`` and ``sims/compare_baselines.py``.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+import pinocchio as pin
+
+from . import metrics as _metrics
+from .controllers import (
+    CartesianSlidingPD,
+    ConstrainedComputedTorque,
+    Controller,
+    FirstOrderSlidingMode,
+    HybridPositionForce,
+    ImpedanceControl,
+    JointSlidingPID,
+    Measurement,
+)
+from .robot import RobotModel
+from .scenarios import Scenario, paper_wall
+from .simulator import SimulationResult, simulate
+from .uncertainty import scaled_link_lengths
+
+__all__ = [
+    "Case",
+    "CASES",
+    "ControllerSpec",
+    "CONTROLLERS",
+    "ComparisonRow",
+    "TimedController",
+    "with_payload",
+    "run_case",
+    "run_comparison",
+    "write_csv",
+    "write_markdown",
+    "CSV_COLUMNS",
+]
+
+
+# -- cases ------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Case:
+    """One condition of the comparison.
+
+    Attributes:
+        name: Short label (file names, table rows).
+        jacobian_scale: Link lengths of every controller's model times this (1 = exact).
+        payload_kg: Point mass at the task frame carried by the plant only [kg].
+        control: ``"continuous"`` or ``"sampled"``.
+        period: Control period in sampled mode [s].
+    """
+
+    name: str
+    jacobian_scale: float = 1.0
+    payload_kg: float = 0.0
+    control: str = "continuous"
+    period: float = 1e-3
+
+    @property
+    def description(self) -> str:
+        parts = ["exact Ĵ" if self.jacobian_scale == 1.0 else f"Ĵ links x{self.jacobian_scale:g}"]
+        if self.payload_kg:
+            parts.append(f"{self.payload_kg:g} kg unknown payload")
+        parts.append("continuous" if self.control == "continuous" else f"sampled {self.period * 1e3:g} ms")
+        return ", ".join(parts)
+
+
+def _cases() -> tuple[Case, ...]:
+    out = []
+    for control in ("continuous", "sampled"):
+        tag = "cont" if control == "continuous" else "1ms"
+        out += [
+            Case(f"exact_{tag}", 1.0, 0.0, control),
+            Case(f"jhat1.25_{tag}", 1.25, 0.0, control),
+            Case(f"jhat0.75_{tag}", 0.75, 0.0, control),
+            Case(f"payload1kg_{tag}", 1.0, 1.0, control),
+        ]
+    return tuple(out)
+
+
+#: The issue's cases: Ĵ error 0 %, +25 %, −25 %, a 1 kg unknown payload; continuous and 1 ms.
+CASES: tuple[Case, ...] = _cases()
+
+
+def with_payload(robot: RobotModel, mass: float) -> RobotModel:
+    """A copy of ``robot`` carrying a point mass at its task frame.
+
+    The mass is added to the inertia of the joint that carries the task frame,
+    at the frame's placement: ``I_j ← I_j + Inertia(m, p_frame, 0)``.
+
+    Args:
+        robot: The robot (not modified).
+        mass: Payload [kg].
+
+    Raises:
+        ValueError: If ``mass`` is negative.
+    """
+    if not mass >= 0:
+        raise ValueError(f"payload mass must be non-negative; got {mass} kg")
+    new = robot.copy()
+    model = new.model
+    frame = model.frames[new.frame_id]
+    joint = frame.parentJoint
+    model.inertias[joint] = model.inertias[joint] + pin.Inertia(float(mass), frame.placement.translation.copy(),
+                                                                np.zeros((3, 3)))
+    new.data = model.createData()
+    new.name = f"{robot.name} + {mass:g} kg at {robot.frame}"
+    return new
+
+
+# -- controllers ------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """How to build one controller of the comparison.
+
+    Attributes:
+        name: Row label.
+        build: ``(scenario, estimate) -> Controller``; ``estimate`` is the
+            controller's own model (uncertain kinematics, no payload).
+        description: One line for the report.
+    """
+
+    name: str
+    build: Callable[[Scenario, RobotModel], Controller]
+    description: str
+
+
+CONTROLLERS: dict[str, ControllerSpec] = {
+    spec.name: spec
+    for spec in (
+        ControllerSpec("sliding_pd", lambda s, e: CartesianSlidingPD(e, s.surface, s.reference),
+                       "the paper's law, task reading of eq. 15 (package default), sign switching"),
+        ControllerSpec("sliding_pd_joint",
+                       lambda s, e: CartesianSlidingPD(e, s.surface, s.reference, reading="joint"),
+                       "the paper's law, joint (literal) reading of eq. 15, sign switching"),
+        ControllerSpec("computed_torque", lambda s, e: ConstrainedComputedTorque(e, s.surface, s.reference),
+                       "constrained computed torque (McClamroch & Wang 1988), model = estimate"),
+        ControllerSpec("joint_sliding_pid", lambda s, e: JointSlidingPID(e, s.surface, s.reference),
+                       "joint-space orthogonalized sliding PID (Parra-Vega & Arimoto 1996), q_d from IK"),
+        ControllerSpec("hybrid", lambda s, e: HybridPositionForce(e, s.surface, s.reference),
+                       "hybrid position/force (Raibert & Craig 1981), S = I - Q_X, no model"),
+        ControllerSpec("first_order_smc", lambda s, e: FirstOrderSlidingMode(e, s.surface, s.reference),
+                       "first-order sliding mode, K_s = 10 N tangential sgn, with model gravity"),
+        ControllerSpec("first_order_smc_model_free",
+                       lambda s, e: FirstOrderSlidingMode(e, s.surface, s.reference, Ks=70.0,
+                                                          gravity_compensation=False),
+                       "first-order sliding mode, K_s = 70 N, no model (does not reach sliding)"),
+        ControllerSpec("impedance", lambda s, e: ImpedanceControl(e, s.surface, s.reference),
+                       "impedance (Hogan 1985), K = 5000 N/m, D = 300 N s/m, model gravity"),
+    )
+}
+
+
+class TimedController(Controller):
+    """A transparent wrapper that times ``torque`` and ``state_derivative`` of ``inner``.
+
+    Attributes:
+        calls: Number of ``torque`` calls since :meth:`reset`.
+        seconds: Wall time spent in ``torque`` + ``state_derivative`` [s].
+    """
+
+    def __init__(self, inner: Controller):
+        self.inner = inner
+        self.name = inner.name
+        self.needs_model = inner.needs_model
+        self.needs_ik = inner.needs_ik
+        self.n_states = inner.n_states
+        self.calls = 0
+        self.seconds = 0.0
+
+    def reset(self, t0: float, y0: Measurement) -> np.ndarray:
+        self.calls, self.seconds = 0, 0.0
+        return self.inner.reset(t0, y0)
+
+    def torque(self, t, z, y):
+        start = time.perf_counter()
+        tau = self.inner.torque(t, z, y)
+        self.seconds += time.perf_counter() - start
+        self.calls += 1
+        return tau
+
+    def state_derivative(self, t, z, y):
+        start = time.perf_counter()
+        zdot = self.inner.state_derivative(t, z, y)
+        self.seconds += time.perf_counter() - start
+        return zdot
+
+    def parameters(self) -> dict:
+        return self.inner.parameters()
+
+    @property
+    def us_per_call(self) -> float:
+        """Mean cost of one ``torque`` + ``state_derivative`` evaluation [µs]."""
+        return 1e6 * self.seconds / self.calls if self.calls else math.nan
+
+
+# -- one run ----------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class ComparisonRow:
+    """Metrics of one controller in one case (one row of ``comparison.csv``).
+
+    Errors and the torque total variation are over the window ``[t_from, end]``
+    (``t_from = min(1 s, duration / 2)``); ``time_to_1mm_s`` is the time after
+    which the tangential error stays below 1 mm (NaN: never); ``us_per_call``
+    the mean wall time of one ``torque`` + ``state_derivative`` evaluation.
+    """
+
+    controller: str
+    case: str
+    jacobian_scale: float
+    payload_kg: float
+    control: str
+    period_s: float
+    duration_s: float
+    t_from_s: float
+    status: str
+    simulated_s: float
+    tangential_rms_m: float
+    tangential_peak_m: float
+    force_rms_N: float
+    force_peak_N: float
+    time_to_1mm_s: float
+    torque_tv_per_s: float
+    torque_hf_fraction: float
+    peak_abs_tau_Nm: float
+    min_lambda_N: float
+    us_per_call: float
+    ik_iterations_per_solve: float
+    needs_model: bool
+    needs_ik: bool
+    wall_time_s: float
+
+
+CSV_COLUMNS = tuple(f.name for f in dataclasses.fields(ComparisonRow))
+
+
+def run_case(spec: ControllerSpec, case: Case, *, scenario: Scenario | None = None, duration: float = 5.0,
+             dt: float = 1e-4) -> tuple[SimulationResult, ComparisonRow]:
+    """Run one controller in one case.
+
+    Args:
+        spec: The controller (see :data:`CONTROLLERS`).
+        case: The condition.
+        scenario: The task (default :func:`~sliding_force.scenarios.paper_wall`).
+        duration: Simulated time [s].
+        dt: Integration step [s] (RK4); the control period must be a multiple of it.
+
+    Returns:
+        The run's result (``status`` says whether it reached the end) and its row.
+    """
+    scenario = paper_wall() if scenario is None else scenario
+    estimate = scaled_link_lengths(scenario.robot, case.jacobian_scale)
+    plant = scenario if not case.payload_kg else dataclasses.replace(
+        scenario, robot=with_payload(scenario.robot, case.payload_kg))
+    inner = spec.build(scenario, estimate)
+    ctrl = TimedController(inner)
+    result = simulate(plant, ctrl, duration=duration, control=case.control, period=case.period, dt=dt,
+                      on_failure="return")
+    t_from = min(1.0, 0.5 * duration)
+    m = _metrics.summary(result, t_from=t_from)
+    ik = (inner.ik_iterations / inner.ik_solves) if getattr(inner, "ik_solves", 0) else math.nan
+    row = ComparisonRow(
+        controller=spec.name, case=case.name, jacobian_scale=case.jacobian_scale, payload_kg=case.payload_kg,
+        control=case.control, period_s=case.period if case.control == "sampled" else math.nan,
+        duration_s=float(duration), t_from_s=t_from, status=result.status, simulated_s=result.duration,
+        tangential_rms_m=m["tangential_rms_m"], tangential_peak_m=m["tangential_peak_m"],
+        force_rms_N=m["force_rms_N"], force_peak_N=m["force_peak_N"], time_to_1mm_s=m["time_to_1mm_s"],
+        torque_tv_per_s=_metrics.torque_total_variation_per_s(result, t_from=t_from),
+        torque_hf_fraction=m["torque_hf_fraction"],
+        peak_abs_tau_Nm=m["peak_abs_tau_Nm"], min_lambda_N=m["min_lambda_N"], us_per_call=ctrl.us_per_call,
+        ik_iterations_per_solve=ik, needs_model=bool(inner.needs_model), needs_ik=bool(inner.needs_ik),
+        wall_time_s=float(result.wall_time_s),
+    )
+    return result, row
+
+
+def run_comparison(out_dir: str | Path, *, duration: float = 5.0, controllers: Sequence[str] | None = None,
+                   cases: Sequence[str] | None = None, dt: float = 1e-4, figures: bool = True,
+                   command: str = "", progress: Callable[[str], None] | None = None) -> list[ComparisonRow]:
+    """Every controller in every case; writes ``comparison.csv``, ``comparison.md``, ``overlay_<case>.png``.
+
+    Args:
+        out_dir: Output folder (created).
+        duration: Simulated time of each run [s].
+        controllers: Names from :data:`CONTROLLERS` (default: all).
+        cases: Names from :data:`CASES` (default: all).
+        dt: Integration step [s].
+        figures: Write one overlay figure per case.
+        command: The command line, recorded in ``comparison.md``.
+        progress: Called with one line per finished run.
+
+    Raises:
+        ValueError: For an unknown controller or case name.
+    """
+    specs = _select(controllers, CONTROLLERS, "controller")
+    chosen = _select(cases, {c.name: c for c in CASES}, "case")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    scenario = paper_wall()
+    rows: list[ComparisonRow] = []
+    for case in chosen:
+        results = []
+        for spec in specs:
+            result, row = run_case(spec, case, scenario=scenario, duration=duration, dt=dt)
+            rows.append(row)
+            results.append(result)
+            if progress is not None:
+                progress(f"{case.name:18s} {spec.name:28s} {row.status[:40]:40s} "
+                         f"tan RMS {row.tangential_rms_m:.3g} m, force RMS {row.force_rms_N:.3g} N, "
+                         f"TV {row.torque_tv_per_s:.4g} N·m/s ({row.wall_time_s:.1f} s)")
+        write_csv(rows, out / "comparison.csv")
+        write_markdown(rows, out / "comparison.md", command=command)
+        if figures:
+            _overlay(results, [s.name for s in specs], case, out / f"overlay_{case.name}.png")
+    return rows
+
+
+def _select(names, available: dict, what: str) -> list:
+    if names is None:
+        return list(available.values())
+    unknown = [n for n in names if n not in available]
+    if unknown:
+        raise ValueError(f"unknown {what} {unknown[0]!r}; choose from {', '.join(available)}")
+    return [available[n] for n in names]
+
+
+def _overlay(results, labels, case: Case, path: Path) -> None:
+    import matplotlib.pyplot as plt
+
+    from .plots import overlay
+
+    fig = overlay(results, labels, title=f"{case.name}: {case.description}")
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+# -- reports ----------------------------------------------------------------------------
+
+
+def write_csv(rows: Sequence[ComparisonRow], path: str | Path) -> Path:
+    """One line per row, columns :data:`CSV_COLUMNS` (NaN written as ``nan``)."""
+    path = Path(path)
+    with path.open("w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(CSV_COLUMNS)
+        for row in rows:
+            writer.writerow([getattr(row, c) for c in CSV_COLUMNS])
+    return path
+
+
+def _fmt(x: float, unit_scale: float = 1.0, digits: int = 3) -> str:
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return "—"
+    return f"{x * unit_scale:.{digits}g}"
+
+
+def write_markdown(rows: Sequence[ComparisonRow], path: str | Path, *, command: str = "") -> Path:
+    """``comparison.md``: the table (rows controller × case) and the chattering comparison."""
+    path = Path(path)
+    lines = ["# Baselines on the paper's wall task", ""]
+    if command:
+        lines += [f"Made by `{command}`.", ""]
+    if rows:
+        r0 = rows[0]
+        lines += [f"Each run: {r0.duration_s:g} s simulated, RK4; errors over [{r0.t_from_s:g} s, end]; "
+                  "time to 1 mm: after which the tangential error stays below 1 mm; "
+                  "torque TV: Σ‖τ_{k+1} − τ_k‖₁ over the 1 ms output samples of the same window, per second; "
+                  "µs/call: one torque + state-derivative evaluation, timed inside the run.", ""]
+    lines += ["| case | controller | status | tan RMS [mm] | tan peak [mm] | force RMS [N] | force peak [N] "
+              "| t to 1 mm [s] | torque TV [N·m/s] | µs/call | IK it/solve | model? | IK? |",
+              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        status = "ok" if r.status == "ok" else f"stopped at {r.simulated_s:.3g} s: {r.status}"
+        lines.append(
+            f"| {r.case} | {r.controller} | {status} | {_fmt(r.tangential_rms_m, 1e3)} | "
+            f"{_fmt(r.tangential_peak_m, 1e3)} | {_fmt(r.force_rms_N)} | {_fmt(r.force_peak_N)} | "
+            f"{_fmt(r.time_to_1mm_s)} | {_fmt(r.torque_tv_per_s, digits=4)} | {_fmt(r.us_per_call)} | "
+            f"{_fmt(r.ik_iterations_per_solve)} | {'yes' if r.needs_model else 'no'} | "
+            f"{'yes' if r.needs_ik else 'no'} |")
+    lines += ["", "## Chattering: torque TV per second, first-order sliding mode vs the paper's law", "",
+              "| case | first_order_smc | sliding_pd | sliding_pd_joint | ratio smc / sliding_pd |",
+              "|---|---|---|---|---|"]
+    by = {(r.case, r.controller): r for r in rows}
+    for case in dict.fromkeys(r.case for r in rows):
+        smc, pd, pdj = (by.get((case, n)) for n in ("first_order_smc", "sliding_pd", "sliding_pd_joint"))
+        if smc is None or (pd is None and pdj is None):
+            continue
+        tv = lambda r: r.torque_tv_per_s if r is not None and r.status == "ok" else math.nan  # noqa: E731
+        ratio = tv(smc) / tv(pd) if pd is not None else math.nan
+        lines.append(f"| {case} | {_fmt(tv(smc), digits=4)} | {_fmt(tv(pd), digits=4)} | "
+                     f"{_fmt(tv(pdj), digits=4)} | {_fmt(ratio)} |")
+    lines += ["", "A dash: the run stopped before the window (see its status) or the metric is undefined.", ""]
+    path.write_text("\n".join(lines))
+    return path

@@ -1,0 +1,151 @@
+"""First-order sliding mode force-position control: the discontinuous baseline.
+
+The classic first-order sliding mode design (Utkin, "Variable structure systems
+with sliding modes", IEEE TAC 22(2), 1977; Slotine & Li, "Applied Nonlinear
+Control", 1991, ch. 7) applied to the paper's sliding variable: the paper's law
+with its integrals of ``sgn`` removed and a discontinuous ``−K_s sgn(Ŝ)`` added.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..robot import RobotModel
+from ..scenarios import Reference
+from ..surfaces import Surface
+from ._common import check_non_negative, check_surface, gain_matrix, solve_or_pinv
+from .base import Controller, Measurement
+
+__all__ = ["FirstOrderSlidingMode", "SWITCHING_SPACES"]
+
+SWITCHING_SPACES = ("tangent", "joint")
+
+
+class FirstOrderSlidingMode(Controller):
+    r"""First-order (discontinuous) sliding mode on the paper's sliding variable.
+
+    Same errors, unit normal ``N = J_φX``, tangent projector ``Q_X`` and
+    Jacobian estimate ``Ĵ`` as :class:`~sliding_force.controllers.CartesianSlidingPD`,
+    but first order: no ``S_dp``, no ``∫ sgn``::
+
+        ΔX = X − X_d,   ΔẊ = Ẋ − Ẋ_d,   ΔF = ∫(λ − λ_d) dt
+        q̇_r = Ĵ⁻¹ Q_X(Ẋ_d − α ΔX) + β Ĵ_φᵀ ΔF                        [rad/s]
+        Ŝ   = q̇ − q̇_r
+        τ   = −K_d Ŝ + τ_sw + Ĵ_φᵀ(−λ_d + η ΔF) [+ ĝ(q)],   Ĵ_φ = N Ĵ  [N·m]
+
+    with the discontinuous term, in one of two spaces::
+
+        "tangent" (default): τ_sw = −Ĵᵀ Q_X K_s sgn(Q_X Ĵ Ŝ)    (K_s in [N])
+        "joint":             τ_sw = −K_s sgn(Ŝ)                 (K_s in [N·m])
+
+    The joint form is the textbook one, but on a constrained arm the normal
+    part of ``K_s sgn(Ŝ)`` goes straight into the contact force: on the paper
+    scenario with ``K_s = 10 N·m`` the arm leaves the wall at ``t = 0``
+    (``λ = −11 N``; ``sgn`` of round-off already switches it on).  The tangent
+    form switches on the tangential sliding velocity ``Q_X Ĵ Ŝ`` only, so the
+    force loop is untouched.  Either way ``τ`` jumps by ``2 K_s`` (through
+    ``Ĵᵀ``) whenever the switched variable changes sign, which on a sampled or
+    numerically integrated loop happens every few steps once sliding
+    (chattering).  That is what the paper's second-order law claims to avoid;
+    this class exists to measure it (torque total variation per second).
+    No ``H``, no ``C`` and no inverse kinematics are used; ``g`` only with
+    ``gravity_compensation``.
+
+    The force term enters ``q̇_r`` as ``β Ĵ_φᵀ ΔF`` (the paper's joint reading
+    of eq. 15), not as ``Ĵ⁻¹ β Nᵀ ΔF`` (its task reading): on the paper's arm
+    ``‖Ĵ⁻¹Nᵀ‖ / ‖Ĵ_φᵀ‖`` is about ``1/‖Ĵ_φ‖² ≈ 13``, so the task form has a
+    force-loop gain an order of magnitude higher, and sampled at 1 ms it lost
+    contact within the first milliseconds (measured; the joint form does not).
+
+    ``K_s`` must exceed what ``K_d Ŝ`` leaves of the disturbance for the
+    state to slide.  Without a model, gravity is that disturbance: ``J⁻ᵀ g``
+    has a tangential part of 74-94 N along the paper's path, and a ``K_s``
+    that large couples (through the inertia) into the normal direction and
+    lifts the arm off the wall (``K_s = 120 N``: ``λ = −1.4 N`` at ``t = 0``);
+    ``K_s = 70 N`` keeps contact but never slides (0.2 mm steady error, no
+    chatter).  Hence the default adds the model's gravity ``ĝ(q)``
+    (``needs_model`` is then True) and ``K_s = 10 N``, which slides (and chatters).
+
+    Internal state ``z = ΔF``, shape ``(r,)``.
+
+    Args:
+        jacobian_model: The controller's model: its Jacobian ``Ĵ`` (and its
+            gravity ``ĝ`` when ``gravity_compensation``).
+        surface: The known surface.
+        reference: Desired path and force.
+        alpha: ``α`` [1/s] (default 20, the paper's).
+        Kd: ``K_d`` [N·m·s/rad], scalar or ``(n, n)`` (default 150, the paper's).
+        Ks: ``K_s``: [N], scalar or ``(m,)``, for ``"tangent"`` (default 10);
+            [N·m], scalar or ``(n,)``, for ``"joint"``.
+        eta: ``η`` [1/s] (default 10, the paper's).
+        beta: ``β`` [(rad/s)/(N·s)] (default 2, the paper's).
+        switching_space: ``"tangent"`` or ``"joint"`` (see above).
+        gravity_compensation: Add the model's ``ĝ(q)`` (default True, see above).
+        damping: ``d`` of the damped pseudo-inverse for a non-square ``Ĵ`` [m].
+
+    Raises:
+        ValueError: For a negative gain, a gain of the wrong shape, an unknown
+            ``switching_space``, or a surface whose dimension differs from the task's.
+    """
+
+    name = "first_order_smc"
+    needs_model = True
+    needs_ik = False
+
+    def __init__(self, jacobian_model: RobotModel, surface: Surface, reference: Reference, *, alpha: float = 20.0,
+                 Kd=150.0, Ks=10.0, eta: float = 10.0, beta: float = 2.0, switching_space: str = "tangent",
+                 gravity_compensation: bool = True, damping: float = 1e-6):
+        check_surface(surface, jacobian_model)
+        if switching_space not in SWITCHING_SPACES:
+            raise ValueError(f"unknown switching_space {switching_space!r}; choose 'tangent' or 'joint'")
+        check_non_negative(alpha=alpha, Kd=Kd, Ks=Ks, eta=eta, beta=beta)
+        self.model = jacobian_model.copy()
+        self.surface = surface
+        self.reference = reference
+        n = jacobian_model.nv
+        self.n, self.m, self.r = n, jacobian_model.m, surface.r
+        self.n_states = self.r
+        self.alpha, self.eta, self.beta = float(alpha), float(eta), float(beta)
+        self.Kd = gain_matrix(Kd, n, "Kd")
+        size = n if switching_space == "joint" else self.m
+        self.Ks = np.full(size, float(Ks)) if np.ndim(Ks) == 0 else np.asarray(Ks, dtype=float)
+        if self.Ks.shape != (size,):
+            raise ValueError(f"Ks must be a scalar or have {size} entries for {switching_space!r} switching; "
+                             f"got shape {self.Ks.shape}")
+        self.switching_space = switching_space
+        self.gravity_compensation = bool(gravity_compensation)
+        self.needs_model = self.gravity_compensation
+        self.damping = float(damping)
+
+    def sliding_variable(self, t: float, z: np.ndarray, y: Measurement):
+        """``(Ŝ, Ĵ, Ĵ_φ, Q_X)``: ``Ŝ = q̇ − q̇_r`` and what the torque needs with it."""
+        d = self.reference.sample(t)
+        Q_X = self.surface.tangent_projector(y.X)
+        N = self.surface.normal_jacobian(y.X)
+        Jh = self.model.jacobian(y.q)
+        Jphi = N @ Jh
+        qdot_r = solve_or_pinv(Jh, Q_X @ (d.Xdot - self.alpha * (y.X - d.X)), self.damping) + self.beta * (Jphi.T @ z)
+        return y.v - qdot_r, Jh, Jphi, Q_X
+
+    def switching_torque(self, S_hat: np.ndarray, Jh: np.ndarray, Q_X: np.ndarray) -> np.ndarray:
+        """``τ_sw``: ``−Ĵᵀ Q_X K_s sgn(Q_X Ĵ Ŝ)`` (tangent) or ``−K_s sgn(Ŝ)`` (joint) [N·m]."""
+        if self.switching_space == "joint":
+            return -self.Ks * np.sign(S_hat)
+        return -Jh.T @ (Q_X @ (self.Ks * np.sign(Q_X @ (Jh @ S_hat))))
+
+    def torque(self, t: float, z: np.ndarray, y: Measurement) -> np.ndarray:
+        S_hat, Jh, Jphi, Q_X = self.sliding_variable(t, z, y)
+        lam_d = self.reference.sample(t).force
+        tau = -self.Kd @ S_hat + self.switching_torque(S_hat, Jh, Q_X) + Jphi.T @ (-lam_d + self.eta * z)
+        if self.gravity_compensation:
+            tau = tau + self.model.gravity(y.q)
+        return tau
+
+    def state_derivative(self, t: float, z: np.ndarray, y: Measurement) -> np.ndarray:
+        """``ΔḞ = λ − λ_d``."""
+        return y.force - self.reference.sample(t).force
+
+    def parameters(self) -> dict:
+        return {"alpha": self.alpha, "Kd": float(self.Kd[0, 0]), "Ks": self.Ks.tolist(), "eta": self.eta,
+                "beta": self.beta, "switching_space": self.switching_space,
+                "gravity_compensation": self.gravity_compensation}

@@ -1,0 +1,107 @@
+"""Hybrid position/force control with a selection matrix.
+
+Raibert & Craig, "Hybrid position/force control of manipulators", ASME J. Dynamic
+Systems, Measurement and Control 103(2), 1981.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..robot import RobotModel
+from ..scenarios import Reference
+from ..surfaces import Surface
+from ._common import check_non_negative, check_surface, gain_matrix
+from .base import Controller, Measurement
+
+__all__ = ["HybridPositionForce"]
+
+
+class HybridPositionForce(Controller):
+    r"""Raibert-Craig hybrid control: PID on position in the tangent plane, PI on force along the normal.
+
+    Selection matrix ``S = I − Q_X = Nᵀ N`` (force-controlled directions; ``N``
+    the unit normal, ``Q_X`` the tangent projector), Jacobian estimate ``Ĵ``::
+
+        e_X = Q_X (X_d − X),   ė_X = Q_X (Ẋ_d − Ẋ),   ΔF = ∫(λ − λ_d) dt
+        F_p = (I − S) ( K_p e_X + K_v ė_X + K_i ∫ e_X )                 [N]
+        F_f = S ( −Nᵀ (λ_d − K_F ΔF) )  = −Nᵀ(λ_d − K_F ΔF)             [N]
+        τ   = Ĵᵀ (F_p + F_f)  [+ ĝ(q) if a gravity model is given]       [N·m]
+
+    ``F_f`` pushes into the surface (``λ > 0`` pushes the arm out, along ``+N``)
+    with feed-forward ``λ_d`` and integral force feedback.  Raibert and Craig
+    also fed back ``λ_d − λ`` proportionally; with a rigid surface ``λ``
+    depends on the torque being computed (an algebraic loop), so that term is
+    left out.  The task-space PID replaces the paper's joint-space servo
+    through ``J⁻¹``; nothing here needs ``H``, ``C``, or (by default) ``g``:
+    the position integral takes up gravity.
+
+    Internal states ``z = (∫ e_X, ΔF)``, sizes ``(m, r)``.
+
+    Args:
+        jacobian_model: The controller's model; its Jacobian is ``Ĵ`` (and its
+            gravity ``ĝ`` when ``gravity_compensation``).
+        surface: The known surface.
+        reference: Desired path and force.
+        Kp: ``K_p`` [N/m], scalar or ``(m, m)`` (default 10000).
+        Kv: ``K_v`` [N·s/m] (default 400).
+        Ki: ``K_i`` [N/(m·s)] (default 50000).
+        KF: ``K_F`` [1/s] (default 10).
+        gravity_compensation: Add the model's ``ĝ(q)`` (default False: model-free).
+
+    Raises:
+        ValueError: For a negative gain, a gain of the wrong shape, or a
+            surface whose dimension differs from the task's.
+    """
+
+    name = "hybrid"
+    needs_model = False
+    needs_ik = False
+
+    def __init__(self, jacobian_model: RobotModel, surface: Surface, reference: Reference, *, Kp=10000.0,
+                 Kv=400.0, Ki=50000.0, KF: float = 10.0, gravity_compensation: bool = False):
+        check_surface(surface, jacobian_model)
+        check_non_negative(Kp=Kp, Kv=Kv, Ki=Ki, KF=KF)
+        m = jacobian_model.m
+        self.model = jacobian_model.copy()
+        self.surface = surface
+        self.reference = reference
+        self.m, self.r = m, surface.r
+        self.n_states = m + self.r
+        self.Kp = gain_matrix(Kp, m, "Kp")
+        self.Kv = gain_matrix(Kv, m, "Kv")
+        self.Ki = gain_matrix(Ki, m, "Ki")
+        self.KF = float(KF)
+        self.gravity_compensation = bool(gravity_compensation)
+        self.needs_model = self.gravity_compensation
+
+    def selection_matrix(self, X: np.ndarray) -> np.ndarray:
+        """``S = I − Q_X``: the force-controlled directions at ``X``, shape ``(m, m)``."""
+        return np.eye(self.m) - self.surface.tangent_projector(X)
+
+    def task_force(self, t: float, z: np.ndarray, y: Measurement) -> np.ndarray:
+        """``F_p + F_f`` [N], shape ``(m,)``."""
+        d = self.reference.sample(t)
+        S = self.selection_matrix(y.X)
+        P = np.eye(self.m) - S
+        N = self.surface.normal_jacobian(y.X)
+        I_e, dF = z[: self.m], z[self.m :]
+        F_p = P @ (self.Kp @ (P @ (d.X - y.X)) + self.Kv @ (P @ (d.Xdot - y.Xdot)) + self.Ki @ I_e)
+        F_f = S @ (-N.T @ (d.force - self.KF * dF))
+        return F_p + F_f
+
+    def torque(self, t: float, z: np.ndarray, y: Measurement) -> np.ndarray:
+        tau = self.model.jacobian(y.q).T @ self.task_force(t, z, y)
+        if self.gravity_compensation:
+            tau = tau + self.model.gravity(y.q)
+        return tau
+
+    def state_derivative(self, t: float, z: np.ndarray, y: Measurement) -> np.ndarray:
+        """``(Q_X (X_d − X), λ − λ_d)``."""
+        d = self.reference.sample(t)
+        e_X = self.surface.tangent_projector(y.X) @ (d.X - y.X)
+        return np.concatenate((e_X, y.force - d.force))
+
+    def parameters(self) -> dict:
+        return {"Kp": self.Kp.tolist(), "Kv": self.Kv.tolist(), "Ki": self.Ki.tolist(), "KF": self.KF,
+                "gravity_compensation": self.gravity_compensation}
