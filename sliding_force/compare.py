@@ -58,6 +58,7 @@ __all__ = [
     "run_comparison",
     "write_csv",
     "write_markdown",
+    "read_csv",
     "CSV_COLUMNS",
 ]
 
@@ -162,6 +163,9 @@ CONTROLLERS: dict[str, ControllerSpec] = {
         ControllerSpec("sliding_pd_joint",
                        lambda s, e: CartesianSlidingPD(e, s.surface, s.reference, reading="joint"),
                        "the paper's law, joint (literal) reading of eq. 15, sign switching"),
+        ControllerSpec("sliding_pd_joint_tanh",
+                       lambda s, e: CartesianSlidingPD(e, s.surface, s.reference, reading="joint", switching="tanh"),
+                       "the paper's law, joint reading, tanh boundary layer (NOTES item 3)"),
         ControllerSpec("computed_torque", lambda s, e: ConstrainedComputedTorque(e, s.surface, s.reference),
                        "constrained computed torque (McClamroch & Wang 1988), model = estimate"),
         ControllerSpec("joint_sliding_pid", lambda s, e: JointSlidingPID(e, s.surface, s.reference),
@@ -379,6 +383,20 @@ def write_csv(rows: Sequence[ComparisonRow], path: str | Path) -> Path:
     return path
 
 
+def read_csv(path: str | Path) -> list[ComparisonRow]:
+    """The rows of a ``comparison.csv`` written by :func:`write_csv`."""
+    types = {f.name: f.type for f in dataclasses.fields(ComparisonRow)}
+    rows = []
+    with Path(path).open(newline="") as fh:
+        for raw in csv.DictReader(fh):
+            values = {}
+            for key, text in raw.items():
+                kind = types[key]
+                values[key] = (text == "True") if kind == "bool" else text if kind == "str" else float(text)
+            rows.append(ComparisonRow(**values))
+    return rows
+
+
 def _fmt(x: float, unit_scale: float = 1.0, digits: int = 3) -> str:
     if x is None or (isinstance(x, float) and not math.isfinite(x)):
         return "—"
@@ -409,17 +427,24 @@ def write_markdown(rows: Sequence[ComparisonRow], path: str | Path, *, command: 
             f"{_fmt(r.ik_iterations_per_solve)} | {'yes' if r.needs_model else 'no'} | "
             f"{'yes' if r.needs_ik else 'no'} |")
     lines += ["", "## Chattering: torque TV per second, first-order sliding mode vs the paper's law", "",
-              "| case | first_order_smc | sliding_pd | sliding_pd_joint | ratio smc / sliding_pd |",
-              "|---|---|---|---|---|"]
+              "Same case, same window; `*`: the run stopped before the end (TV up to the stop).", "",
+              "| case | first_order_smc | sliding_pd | sliding_pd_joint | smc / sliding_pd | smc / sliding_pd_joint |",
+              "|---|---|---|---|---|---|"]
     by = {(r.case, r.controller): r for r in rows}
+
+    def tv(r):
+        return r.torque_tv_per_s if r is not None else math.nan
+
+    def cell(r):
+        text = _fmt(tv(r), digits=4)
+        return text + ("*" if r is not None and r.status != "ok" and text != "—" else "")
+
     for case in dict.fromkeys(r.case for r in rows):
         smc, pd, pdj = (by.get((case, n)) for n in ("first_order_smc", "sliding_pd", "sliding_pd_joint"))
         if smc is None or (pd is None and pdj is None):
             continue
-        tv = lambda r: r.torque_tv_per_s if r is not None and r.status == "ok" else math.nan  # noqa: E731
-        ratio = tv(smc) / tv(pd) if pd is not None else math.nan
-        lines.append(f"| {case} | {_fmt(tv(smc), digits=4)} | {_fmt(tv(pd), digits=4)} | "
-                     f"{_fmt(tv(pdj), digits=4)} | {_fmt(ratio)} |")
+        lines.append(f"| {case} | {cell(smc)} | {cell(pd)} | {cell(pdj)} | {_fmt(tv(smc) / tv(pd))} | "
+                     f"{_fmt(tv(smc) / tv(pdj))} |")
     lines += ["", "A dash: the run stopped before the window (see its status) or the metric is undefined.", ""]
     path.write_text("\n".join(lines))
     return path

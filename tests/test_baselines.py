@@ -14,7 +14,15 @@ import pytest
 from scipy.linalg import expm
 
 from sliding_force.cli import main
-from sliding_force.compare import CONTROLLERS, Case, TimedController, run_case, run_comparison, with_payload
+from sliding_force.compare import (
+    CONTROLLERS,
+    Case,
+    TimedController,
+    read_csv,
+    run_case,
+    run_comparison,
+    with_payload,
+)
 from sliding_force.controllers import (
     CartesianSlidingPD,
     ConstrainedComputedTorque,
@@ -233,6 +241,11 @@ def test_run_comparison_writes_table_and_figures(tmp_path):
     with (tmp_path / "comparison.csv").open() as fh:
         table = list(csv.DictReader(fh))
     assert [r["controller"] for r in table] == ["sliding_pd_joint", "first_order_smc"]
+    back = read_csv(tmp_path / "comparison.csv")
+    for a, b in zip(back, rows):
+        for field, value in dataclasses.asdict(b).items():
+            got = getattr(a, field)
+            assert got == value or (isinstance(value, float) and np.isnan(value) and np.isnan(got)), field
     text = (tmp_path / "comparison.md").read_text()
     assert "| exact_cont | first_order_smc |" in text and "Made by `test`" in text
     assert (tmp_path / "overlay_exact_cont.png").stat().st_size > 0
