@@ -7,7 +7,6 @@ experiment itself is :func:`sliding_force.compare.run_comparison`.
 from __future__ import annotations
 
 import shlex
-import sys
 from pathlib import Path
 
 from .paper import positive
@@ -40,10 +39,24 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
+def _command(args) -> str:
+    """The command line that reproduces ``args`` (recorded in ``comparison.md``)."""
+    parts = ["sliding-force", "compare", "--out", str(args.out), "--duration", f"{args.duration:g}"]
+    if args.dt != 1e-4:
+        parts += ["--dt", f"{args.dt:g}"]
+    if args.controllers:
+        parts += ["--controllers", ",".join(args.controllers)]
+    if args.cases:
+        parts += ["--cases", ",".join(args.cases)]
+    if args.no_figures:
+        parts.append("--no-figures")
+    return " ".join(shlex.quote(p) for p in parts)
+
+
 def run(args) -> int:
     from ..compare import run_comparison
 
-    command = "sliding-force " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:] else "sliding-force compare"
+    command = _command(args)
     rows = run_comparison(args.out, duration=args.duration, controllers=args.controllers, cases=args.cases,
                           dt=args.dt, figures=not args.no_figures, command=command,
                           progress=None if args.quiet else print)
