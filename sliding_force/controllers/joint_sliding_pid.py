@@ -100,7 +100,7 @@ class JointSlidingPID(Controller):
         self._sw_f = switching_function(switching, eps_f)
         self.ik_tol = float(ik_tol)
         self.damping = float(damping)
-        self._counting_position()
+        self._ik = _CountingKinematics(self.model)
         self.t0 = 0.0
         self.S_p0 = np.zeros(n)
         self.dF0 = np.zeros(r)
@@ -111,19 +111,6 @@ class JointSlidingPID(Controller):
         self.ik_iterations = 0
         self.ik_time_s = 0.0
 
-    def _counting_position(self) -> None:
-        # inverse_kinematics calls position() once per Newton iteration plus once
-        # at the end: wrap this controller's own model copy to count them.
-        model = self.model
-        plain = RobotModel.position.__get__(model)
-        self._position_calls = 0
-
-        def counted(q):
-            self._position_calls += 1
-            return plain(q)
-
-        model.position = counted
-
     # -- inverse kinematics -----------------------------------------------------------
 
     def desired_joint(self, t: float):
@@ -132,9 +119,9 @@ class JointSlidingPID(Controller):
             return self._cache
         d = self.reference.sample(t)
         start = time.perf_counter()
-        calls = self._position_calls
-        q_d = self.model.inverse_kinematics(d.X, self._q_guess, tol=self.ik_tol)
-        self.ik_iterations += self._position_calls - calls - 1
+        calls = self._ik.position_calls
+        q_d = RobotModel.inverse_kinematics(self._ik, d.X, self._q_guess, tol=self.ik_tol)
+        self.ik_iterations += self._ik.position_calls - calls - 1
         self.ik_solves += 1
         J = self.model.jacobian(q_d)
         qdot_d = solve_or_pinv(J, d.Xdot, self.damping)
@@ -206,3 +193,23 @@ class JointSlidingPID(Controller):
         return {"alpha": self.alpha, "Kd": float(self.Kd[0, 0]), "eta": self.eta, "gamma_p": self.gamma_p,
                 "gamma_F": self.gamma_F, "beta": self.beta, "kappa_p": self.kappa_p, "kappa_f": self.kappa_f,
                 "mu": self.mu, "switching": self.switching, "ik_tol": self.ik_tol}
+
+
+class _CountingKinematics:
+    """The controller's model, seen through a counter of ``position`` calls.
+
+    :meth:`RobotModel.inverse_kinematics` evaluates ``position`` once per Newton
+    iteration plus once at the end; running it on this view counts the
+    iterations without touching the model itself.
+    """
+
+    def __init__(self, model: RobotModel):
+        self._model = model
+        self.position_calls = 0
+
+    def position(self, q: np.ndarray) -> np.ndarray:
+        self.position_calls += 1
+        return self._model.position(q)
+
+    def __getattr__(self, name):
+        return getattr(self._model, name)
