@@ -17,6 +17,7 @@ __all__ = ["main", "build_parser"]
 COMMANDS = [
     "paper",
     "sweep",
+    "compare",
 ]
 
 
