@@ -158,11 +158,12 @@ class ControllerSpec:
 CONTROLLERS: dict[str, ControllerSpec] = {
     spec.name: spec
     for spec in (
-        ControllerSpec("sliding_pd", lambda s, e: CartesianSlidingPD(e, s.surface, s.reference),
-                       "the paper's law, task reading of eq. 15 (package default), sign switching"),
+        ControllerSpec("sliding_pd_task",
+                       lambda s, e: CartesianSlidingPD(e, s.surface, s.reference, reading="task"),
+                       "the paper's law, task reading (b) of eq. 15, sign switching"),
         ControllerSpec("sliding_pd_joint",
                        lambda s, e: CartesianSlidingPD(e, s.surface, s.reference, reading="joint"),
-                       "the paper's law, joint (literal) reading of eq. 15, sign switching"),
+                       "the paper's law, joint (literal) reading (a) of eq. 15 (package default), sign switching"),
         ControllerSpec("sliding_pd_joint_tanh",
                        lambda s, e: CartesianSlidingPD(e, s.surface, s.reference, reading="joint", switching="tanh"),
                        "the paper's law, joint reading, tanh boundary layer (NOTES item 3)"),
@@ -428,7 +429,7 @@ def write_markdown(rows: Sequence[ComparisonRow], path: str | Path, *, command: 
             f"{'yes' if r.needs_ik else 'no'} |")
     lines += ["", "## Chattering: torque TV per second, first-order sliding mode vs the paper's law", "",
               "Same case, same window; `*`: the run stopped before the end (TV up to the stop).", "",
-              "| case | first_order_smc | sliding_pd | sliding_pd_joint | smc / sliding_pd | smc / sliding_pd_joint |",
+              "| case | first_order_smc | sliding_pd_task | sliding_pd_joint | smc / sliding_pd_task | smc / sliding_pd_joint |",
               "|---|---|---|---|---|---|"]
     by = {(r.case, r.controller): r for r in rows}
 
@@ -440,7 +441,7 @@ def write_markdown(rows: Sequence[ComparisonRow], path: str | Path, *, command: 
         return text + ("*" if r is not None and r.status != "ok" and text != "—" else "")
 
     for case in dict.fromkeys(r.case for r in rows):
-        smc, pd, pdj = (by.get((case, n)) for n in ("first_order_smc", "sliding_pd", "sliding_pd_joint"))
+        smc, pd, pdj = (by.get((case, n)) for n in ("first_order_smc", "sliding_pd_task", "sliding_pd_joint"))
         if smc is None or (pd is None and pdj is None):
             continue
         lines.append(f"| {case} | {cell(smc)} | {cell(pd)} | {cell(pdj)} | {_fmt(tv(smc) / tv(pd))} | "
