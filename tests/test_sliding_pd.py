@@ -68,10 +68,11 @@ def test_joint_reading_moves_tangentially_under_the_estimate(paper):
     np.testing.assert_allclose(Jphi @ qdot_r, 0, atol=1e-12)
 
 
-def test_force_integral_enters_as_eq_19_says(paper):
-    """A change of ΔF changes τ by K_d Ĵ⁻¹ J_φXᵀ β ΔF + Ĵ_φᵀ(η ΔF + γ_F tanh(μ ΔF)), pushing out."""
+@pytest.mark.parametrize("reading", ["joint", "task"])
+def test_force_integral_enters_as_eq_19_says(paper, reading):
+    """A change of ΔF changes τ by K_d β (Ĵ_φᵀ or Ĵ⁻¹J_φXᵀ) ΔF + Ĵ_φᵀ(η ΔF + γ_F tanh(μ ΔF)), pushing out."""
     est = scaled_link_lengths(paper.robot, 1.25)
-    ctrl = sf.CartesianSlidingPD(est, paper.surface, paper.reference)
+    ctrl = sf.CartesianSlidingPD(est, paper.surface, paper.reference, reading=reading)
     y = measurement_on_reference(paper, 0.2)
     z0 = ctrl.reset(0.2, y)
     z1 = z0.copy()
@@ -80,8 +81,8 @@ def test_force_integral_enters_as_eq_19_says(paper):
     dtau = ctrl.torque(0.2, z1, y) - ctrl.torque(0.2, z0, y)
     Jh = est.jacobian(y.q)
     N = paper.surface.normal_jacobian(y.X)
-    expected = ctrl.Kd @ np.linalg.solve(Jh, N.T @ [ctrl.beta * dF]) + (N @ Jh).T @ [
-        ctrl.eta * dF + ctrl.gamma_F * np.tanh(ctrl.mu * dF)]
+    dqr = np.linalg.solve(Jh, N.T @ [ctrl.beta * dF]) if reading == "task" else (N @ Jh).T @ [ctrl.beta * dF]
+    expected = ctrl.Kd @ dqr + (N @ Jh).T @ [ctrl.eta * dF + ctrl.gamma_F * np.tanh(ctrl.mu * dF)]
     np.testing.assert_allclose(dtau, expected, atol=1e-12)
     # Too much force (ΔF > 0) makes the arm push out of the wall (along +normal).
     J = paper.robot.jacobian(y.q)
