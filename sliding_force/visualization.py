@@ -1,0 +1,709 @@
+"""Meshcat views of a run: the arm, the surface, the desired path, the contact force.
+
+Needs the optional extra ``viewer`` (``pip install 'sliding-force[viewer]'``).
+Nothing here opens a browser, and nothing sleeps except :meth:`Viewer.play`,
+whose job is to replay at real speed.
+
+What is drawn (the world is 3-D; the task coordinates ``X`` live on the world
+axes ``result.axes``, e.g. ``"xz"``, and a task point is lifted to 3-D by
+taking the world end-effector position and overwriting its task axes)::
+
+    arm        the URDF's visual geometry (meshes or primitives) through
+               Pinocchio's visual GeometryModel, or sticks between the joint
+               origins when the URDF has no visuals
+    surface    Plane: a thin patch around the path; Sphere / Cylinder (when the
+               surface has ``center`` and ``radius``): a sphere, or a cylinder
+               along the missing axis of a 2-D task
+    path       the desired path X_d(t) as a line
+    trace      the end effector's path so far
+    force      an arrow from the contact point along the outward normal, of
+               length k·λ [m] (``force_scale`` k in [m/N]): the force the
+               surface applies to the arm
+
+Three ways to use it:
+
+* :meth:`Viewer.animation_html` / :meth:`Viewer.export_html`: a self-contained
+  HTML file (Meshcat's static HTML with its three.js animation), openable with
+  no server.  The scene is recorded offline, no server process is started.
+* :meth:`Viewer.play`: replay a result in the live Meshcat server at real speed
+  (``speed=1``) or slower.
+* :func:`watch`: live view during a simulation, through a forwarding controller
+  that reports every measurement to a throttled :class:`LiveView`.  The
+  simulator never knows about it.
+"""
+
+from __future__ import annotations
+
+import base64
+import re
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import pinocchio as pin
+
+from .controllers.base import Controller, Measurement
+from .errors import SlidingForceError
+from .robot import RobotModel
+
+__all__ = [
+    "ViewerUnavailable", "Frames", "Viewer", "LiveView", "watch", "require_meshcat",
+    "ARM_COLOR_FALLBACK", "INSTALL_HINT",
+]
+
+INSTALL_HINT = "pip install 'sliding-force[viewer]'"
+#: Colour of the arm when the URDF gives none (RGB in [0, 1]).
+ARM_COLOR_FALLBACK = (0.95, 0.45, 0.10)
+_PATH_COLOR = 0x1a9850
+_TRACE_COLOR = 0x2166ac
+_FORCE_COLOR = 0xd7191c
+_SURFACE_COLOR = 0x8c96a0
+_AXIS = {"x": 0, "y": 1, "z": 2}
+# three.js cylinders are along y; URDF/coal cylinders are along z.
+_Y_TO_Z = np.array([[1.0, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 0], [0, 0, 0, 1]])
+
+
+class ViewerUnavailable(SlidingForceError, ImportError):
+    """The optional dependency ``meshcat`` is not installed."""
+
+
+def require_meshcat():
+    """Import and return ``meshcat``.
+
+    Raises:
+        ViewerUnavailable: If meshcat is missing; the message names the extra.
+    """
+    try:
+        import meshcat  # noqa: F401
+        import meshcat.animation  # noqa: F401
+        import meshcat.geometry  # noqa: F401
+    except ImportError as exc:
+        raise ViewerUnavailable(
+            f"the viewer needs meshcat, which is not installed ({exc}); install the extra: {INSTALL_HINT}"
+        ) from exc
+    return meshcat
+
+
+# -- what to show -------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Frames:
+    """The time series a viewer shows, ``N`` instants.
+
+    Attributes:
+        t: Time [s], ``(N,)``.
+        q: Joint positions, ``(N, nq)``.
+        X: Task position, ``(N, m)`` [m].
+        X_d: Desired task position, ``(N, m)`` [m].
+        lam: Contact force ``λ`` [N], ``(N, r)``.
+        normal: Unit outward normal, ``(N, r, m)``, or ``None`` (no arrow).
+        axes: Task axis names, e.g. ``"xz"``.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    X: np.ndarray
+    X_d: np.ndarray
+    lam: np.ndarray
+    normal: np.ndarray | None
+    axes: str
+
+    @classmethod
+    def from_result(cls, result) -> "Frames":
+        """From a :class:`~sliding_force.simulator.SimulationResult`."""
+        return cls(np.asarray(result.t), np.asarray(result.q), np.asarray(result.X), np.asarray(result.X_d),
+                   np.asarray(result.lam), np.asarray(result.normal), result.axes)
+
+    @classmethod
+    def from_trajectory(cls, columns: dict, axes: str, surface=None) -> "Frames":
+        """From the columns of a saved ``trajectory.csv`` (:func:`sliding_force.io.load_trajectory`).
+
+        Args:
+            columns: Column name -> array (``t``, ``q1..``, the axes, ``<axis>_d``, ``lambda``...).
+            axes: Task axes of the run (the CSV's position columns), e.g. ``"xz"``.
+            surface: The run's surface, for the force direction (no arrow without it).
+
+        Raises:
+            ValueError: If a needed column is missing.
+        """
+        need = ["t", *axes, *(f"{a}_d" for a in axes)]
+        missing = [c for c in need if c not in columns]
+        if missing:
+            raise ValueError(f"trajectory has no column(s) {', '.join(missing)}; give the folder of a saved run "
+                             f"with task axes {axes!r}")
+        nq = 0
+        while f"q{nq + 1}" in columns:
+            nq += 1
+        if nq == 0:
+            raise ValueError("trajectory has no joint columns q1, q2, ...; give a trajectory.csv written by save_run")
+        t = np.atleast_1d(columns["t"]).astype(float)
+        q = np.column_stack([np.atleast_1d(columns[f"q{i + 1}"]) for i in range(nq)])
+        X = np.column_stack([np.atleast_1d(columns[a]) for a in axes])
+        X_d = np.column_stack([np.atleast_1d(columns[f"{a}_d"]) for a in axes])
+        lam_cols = sorted(c for c in columns if re.fullmatch(r"lambda\d*", c))
+        lam = (np.column_stack([np.atleast_1d(columns[c]) for c in lam_cols]) if lam_cols
+               else np.zeros((t.size, 1)))
+        normal = None
+        if surface is not None and hasattr(surface, "normal_jacobian"):
+            normal = np.stack([surface.normal_jacobian(x) for x in X])
+        return cls(t, q, X, X_d, lam, normal, axes)
+
+    def subsample(self, fps: float) -> "Frames":
+        """At most one instant per ``1/fps`` seconds of simulated time (first and last kept)."""
+        if not fps > 0:
+            raise ValueError(f"frame rate must be positive; got {fps}")
+        if len(self.t) < 3:
+            return self
+        keep = [0]
+        for i in range(1, len(self.t) - 1):
+            if self.t[i] - self.t[keep[-1]] >= 1.0 / fps - 1e-12:
+                keep.append(i)
+        keep.append(len(self.t) - 1)
+        k = np.asarray(keep)
+        return Frames(self.t[k], self.q[k], self.X[k], self.X_d[k], self.lam[k],
+                      None if self.normal is None else self.normal[k], self.axes)
+
+
+# -- an offline Meshcat window: records the scene, makes the static HTML --------------------
+
+
+class _Node:
+    __slots__ = ("object", "transform", "properties", "animation", "children")
+
+    def __init__(self):
+        self.object = None
+        self.transform = None
+        self.properties = []
+        self.animation = None
+        self.children = {}
+
+
+class _OfflineWindow:
+    """Stands in for ``meshcat.visualizer.ViewerWindow`` with no server.
+
+    It keeps the scene tree the way Meshcat's server does (last object and
+    transform per path, properties in order, one animation) and writes the same
+    kind of static page: ``main.min.js`` inlined, then each command as packed
+    msgpack handed to ``viewer.handle_command_bytearray``.
+    """
+
+    web_url = None
+
+    def __init__(self):
+        self.root = _Node()
+
+    def _node(self, path: str) -> _Node:
+        node = self.root
+        for part in filter(None, path.split("/")):
+            node = node.children.setdefault(part, _Node())
+        return node
+
+    def send(self, command):
+        import umsgpack
+
+        data = command.lower()
+        kind, path = data["type"], data["path"]
+        packed = umsgpack.packb(data)
+        if kind == "delete":
+            parts = [p for p in path.split("/") if p]
+            if not parts:
+                self.root = _Node()
+            else:
+                self._node("/".join(parts[:-1])).children.pop(parts[-1], None)
+            return
+        node = self._node(path)
+        if kind == "set_object":
+            node.object, node.properties = packed, []
+        elif kind == "set_transform":
+            node.transform = packed
+        elif kind == "set_property":
+            node.properties.append(packed)
+        elif kind == "set_animation":
+            node.animation = packed
+
+    def _walk(self, node=None):
+        node = self.root if node is None else node
+        yield node
+        for child in node.children.values():
+            yield from self._walk(child)
+
+    def get_scene(self) -> str:
+        import meshcat
+
+        js = (Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js").read_text()
+        commands = []
+        for node in self._walk():
+            for blob in ([node.object] if node.object is not None else []) + node.properties + (
+                    [node.transform] if node.transform is not None else []) + (
+                    [node.animation] if node.animation is not None else []):
+                b64 = base64.b64encode(blob).decode("ascii")
+                commands.append(
+                    f'await fetch("data:application/octet-binary;base64,{b64}")'
+                    ".then(r => r.arrayBuffer()).then(b => viewer.handle_command_bytearray(new Uint8Array(b)));"
+                )
+        body = "\n".join(commands)
+        return (
+            "<!DOCTYPE html>\n<html><head><meta charset=utf-8><title>sliding-force</title>"
+            "<style>body{margin:0}#meshcat-pane{width:100vw;height:100vh;overflow:hidden}</style></head>\n"
+            "<body><div id=\"meshcat-pane\"></div>\n<script>\n" + js + "\n</script>\n<script>\n"
+            "var viewer = new MeshCat.Viewer(document.getElementById(\"meshcat-pane\"));\n"
+            "(async () => {\n" + body + "\ndocument.title = 'sliding-force (loaded)';\n})();\n"
+            "</script></body></html>\n"
+        )
+
+    def close(self):
+        pass
+
+
+# -- the viewer ---------------------------------------------------------------------------
+
+
+class Viewer:
+    """Meshcat view of one arm on one surface.
+
+    Args:
+        robot: The arm (its ``pin.Model``; its URDF's visuals when it was
+            loaded with :meth:`RobotModel.from_urdf`).
+        surface: The surface in task coordinates, or ``None``.
+        live: ``True`` starts (or, with ``zmq_url``, joins) a Meshcat server
+            on localhost; ``False`` records the scene offline (HTML export only).
+        zmq_url: Address of a running Meshcat server (``meshcat-server``).
+        force_scale: Arrow length per newton [m/N].
+        patch_size: Side of the drawn plane patch [m].
+
+    Raises:
+        ViewerUnavailable: If meshcat is not installed.
+    """
+
+    def __init__(self, robot: RobotModel, surface=None, *, live: bool = True, zmq_url: str | None = None,
+                 force_scale: float = 0.005, patch_size: float = 0.5):
+        mc = require_meshcat()
+        if not force_scale > 0:
+            raise ValueError(f"force_scale must be positive [m/N]; got {force_scale}")
+        self.robot = robot
+        self.surface = surface
+        self.force_scale = float(force_scale)
+        self.patch_size = float(patch_size)
+        self.model = robot.model
+        self.data = robot.model.createData()
+        self.geom_model = _visual_model(robot)
+        self.geom_data = self.geom_model.createData() if self.geom_model is not None else None
+        if live:
+            self.vis = mc.Visualizer(zmq_url=zmq_url)
+        else:
+            self.vis = mc.Visualizer(window=_OfflineWindow())
+        self.live = live
+        self.root = self.vis["sliding_force"]
+        self._trace: list[np.ndarray] = []
+        self._drawn = False
+
+    # -- geometry -------------------------------------------------------------------
+
+    @property
+    def url(self) -> str | None:
+        """The live viewer's web address, or ``None`` offline."""
+        return self.vis.url() if self.live else None
+
+    def arm_placements(self, q) -> dict[str, np.ndarray]:
+        """World placement (4×4) of each drawn arm part at ``q``."""
+        q = np.asarray(q, dtype=float)
+        pin.forwardKinematics(self.model, self.data, q)
+        if self.geom_model is not None:
+            pin.updateGeometryPlacements(self.model, self.data, self.geom_model, self.geom_data)
+            return {_safe(g.name): self.geom_data.oMg[i].homogeneous
+                    for i, g in enumerate(self.geom_model.geometryObjects)}
+        return {f"link{j}": self.data.oMi[j].homogeneous for j in range(1, self.model.njoints)}
+
+    def _stick_ends(self, j):
+        """Ends of the stick of joint ``j`` (its origin, its child joint or farthest frame), world [m]."""
+        pin.updateFramePlacements(self.model, self.data)
+        a = self.data.oMi[j].translation
+        children = [k for k in range(1, self.model.njoints) if self.model.parents[k] == j]
+        if children:
+            b = self.data.oMi[children[0]].translation
+        else:
+            frames = [f for f in self.model.frames if f.parentJoint == j]
+            tips = [self.data.oMf[self.model.getFrameId(f.name)].translation for f in frames]
+            b = max(tips, key=lambda p: np.linalg.norm(p - a)) if tips else a + np.array([0.05, 0, 0])
+        return a, b
+
+    def end_effector(self, q) -> np.ndarray:
+        """World position of the task frame at ``q`` [m], shape ``(3,)``."""
+        pin.forwardKinematics(self.model, self.data, q)
+        return pin.updateFramePlacement(self.model, self.data, self.robot.frame_id).translation.copy()
+
+    def lift(self, X, q, axes: str) -> np.ndarray:
+        """3-D point of task coordinates ``X`` (the other axes from the end effector at ``q``)."""
+        P = self.end_effector(q)
+        for k, a in enumerate(axes):
+            P[_AXIS[a]] = X[k]
+        return P
+
+    def draw(self, frames: Frames | None = None) -> None:
+        """Send the static scene: arm parts, surface, desired path, camera."""
+        mc = require_meshcat()
+        g, vis = mc.geometry, self.root
+        self.vis["/Grid"].set_property("visible", False)
+        self.vis["/Axes"].set_property("visible", False)
+        self.vis["/Background"].set_property("top_color", [1.0, 1.0, 1.0])
+        self.vis["/Background"].set_property("bottom_color", [0.92, 0.93, 0.95])
+        vis["base_axes"].set_object(g.triad(0.1))
+        q0 = frames.q[0] if frames is not None else self.robot.neutral()
+        for name, (geometry, material, local) in self._arm_shapes().items():
+            vis["arm"][name]["shape"].set_object(geometry, material)
+            vis["arm"][name]["shape"].set_transform(local)
+        self.show(q0)
+        if frames is not None:
+            self._draw_surface(frames)
+            path = np.array([self.lift(x, qq, frames.axes) for x, qq in zip(frames.X_d, frames.q)])
+            vis["path"].set_object(g.Line(g.PointsGeometry(path.T.astype(np.float32)),
+                                          g.LineBasicMaterial(color=_PATH_COLOR, linewidth=3)))
+            self._set_camera(np.vstack([path, [self.model.jointPlacements[1].translation]]))
+        vis["force"]["scaled"]["shaft"].set_object(g.Cylinder(1.0, 0.006), g.MeshLambertMaterial(color=_FORCE_COLOR))
+        vis["force"]["scaled"]["shaft"].set_transform(_translation([0, 0.5, 0]))
+        vis["force"]["head"].set_object(g.Cylinder(0.03, radiusTop=0.0, radiusBottom=0.014),
+                                        g.MeshLambertMaterial(color=_FORCE_COLOR))
+        vis["ee"].set_object(g.Sphere(0.012), g.MeshLambertMaterial(color=_TRACE_COLOR))
+        self._drawn = True
+
+    def _arm_shapes(self):
+        mc = require_meshcat()
+        g = mc.geometry
+        shapes = {}
+        if self.geom_model is None:
+            color = _hex(ARM_COLOR_FALLBACK)
+            pin.forwardKinematics(self.model, self.data, self.robot.neutral())
+            for j in range(1, self.model.njoints):
+                a, b = self._stick_ends(j)
+                b_local = self.data.oMi[j].actInv(b)  # constant in the joint's frame
+                shapes[f"link{j}"] = (g.Cylinder(1.0, 0.015), g.MeshLambertMaterial(color=color),
+                                      _stick_pose(np.zeros(3), b_local))
+            return shapes
+        for obj in self.geom_model.geometryObjects:
+            color = _hex(obj.meshColor[:3]) if np.any(obj.meshColor[:3] > 0) else _hex(ARM_COLOR_FALLBACK)
+            material = g.MeshLambertMaterial(color=color, opacity=float(obj.meshColor[3]) or 1.0)
+            geometry, local = _meshcat_geometry(obj, g)
+            if geometry is not None:
+                shapes[_safe(obj.name)] = (geometry, material, local)
+        return shapes
+
+    def _draw_surface(self, frames: Frames):
+        mc = require_meshcat()
+        g, s, vis = mc.geometry, self.surface, self.root
+        if s is None:
+            return
+        material = g.MeshLambertMaterial(color=_SURFACE_COLOR, opacity=0.35, transparent=True)
+        axes = frames.axes
+        center_task = np.mean(frames.X_d, axis=0)
+        if hasattr(s, "normal") and hasattr(s, "point") and np.ndim(getattr(s, "normal")) == 1:
+            n3 = np.zeros(3)
+            for k, a in enumerate(axes):
+                n3[_AXIS[a]] = s.normal[k]
+            n3 /= np.linalg.norm(n3)
+            c3 = self.lift(s.project(center_task) if hasattr(s, "project") else center_task, frames.q[0], axes)
+            # A 4 mm slab on the environment's side, its face on the plane (lines on it stay visible).
+            vis["surface"].set_object(g.Box([self.patch_size, 0.004, self.patch_size]), material)
+            vis["surface"].set_transform(_frame_y_along(c3 - 0.003 * n3, n3))
+        elif hasattr(s, "center") and hasattr(s, "radius"):
+            c3 = self.lift(np.asarray(s.center, float), frames.q[0], axes)
+            if len(axes) == 3 and not hasattr(s, "axis"):
+                vis["surface"].set_object(g.Sphere(float(s.radius)), material)
+                vis["surface"].set_transform(_translation(c3))
+            else:
+                if hasattr(s, "axis"):  # a cylinder in a 3-D task
+                    a3 = np.zeros(3)
+                    for k, a in enumerate(axes):
+                        a3[_AXIS[a]] = np.asarray(s.axis, float)[k]
+                else:  # a circle in a 2-D task: a cylinder along the missing axis
+                    a3 = np.zeros(3)
+                    a3[[i for i in range(3) if "xyz"[i] not in axes][0]] = 1.0
+                vis["surface"].set_object(g.Cylinder(self.patch_size, float(s.radius)), material)
+                vis["surface"].set_transform(_frame_y_along(c3, a3 / np.linalg.norm(a3)))
+
+    def _set_camera(self, points: np.ndarray):
+        lo, hi = points.min(axis=0), points.max(axis=0)
+        center = 0.5 * (lo + hi)
+        span = float(np.max(hi - lo)) + 0.3
+        # Meshcat's orbit controls look at the world origin: move the content so that its centre is there,
+        # and look at the x-z plane from -y (+z in the camera's y-up frame, rotated +90° about x).
+        self.root.set_transform(_translation(-center))
+        self.vis["/Cameras/default"].set_transform(np.eye(4))
+        self.vis["/Cameras/default/rotated/<object>"].set_property("position", [0.0, 0.0, 1.1 * span])
+
+    # -- one frame -------------------------------------------------------------------
+
+    def _frame_transforms(self, q, X=None, lam=None, normal=None, axes=None):
+        """Transforms of the moving nodes at one instant: name -> 4×4, and the force length."""
+        out = {f"arm/{name}": M for name, M in self.arm_placements(q).items()}
+        ee = self.end_effector(q)
+        out["ee"] = _translation(ee)
+        length = 0.0
+        if lam is not None and normal is not None and axes is not None:
+            n3 = np.zeros(3)
+            for k, a in enumerate(axes):
+                n3[_AXIS[a]] = normal[0][k]
+            length = max(self.force_scale * float(lam[0]), 1e-6)
+            frame = _frame_y_along(ee, n3 / max(np.linalg.norm(n3), 1e-12))
+            out["force"] = frame
+        return out, length
+
+    def show(self, q, *, X=None, lam=None, normal=None, axes=None) -> None:
+        """Draw the arm at ``q`` (and the force arrow, if ``lam`` and ``normal`` are given)."""
+        moving, length = self._frame_transforms(q, X, lam, normal, axes)
+        for path, M in moving.items():
+            self.root[path].set_transform(M)
+        if "force" in moving:
+            self.root["force/scaled"].set_property("scale", [1.0, length, 1.0])
+            self.root["force/head"].set_transform(_translation([0, length, 0]))
+
+    def add_trace_point(self, P) -> None:
+        """Append a world point to the end-effector trace and redraw it (live use)."""
+        mc = require_meshcat()
+        g = mc.geometry
+        self._trace.append(np.asarray(P, float))
+        if len(self._trace) >= 2:
+            pts = np.array(self._trace).T.astype(np.float32)
+            self.root["trace"].set_object(g.Line(g.PointsGeometry(pts), g.LineBasicMaterial(color=_TRACE_COLOR)))
+
+    # -- playback and export ---------------------------------------------------------------
+
+    def animation(self, frames: Frames, *, fps: float = 30.0, trace_segments: int = 60):
+        """A Meshcat animation of ``frames`` (time in the clip = simulated time).
+
+        The trace is drawn as ``trace_segments`` pieces, each made visible when
+        the end effector has drawn it.
+        """
+        mc = require_meshcat()
+        g = mc.geometry
+        fr = frames.subsample(fps)
+        anim = mc.animation.Animation(default_framerate=fps)
+        ee = np.array([self.end_effector(q) for q in frames.q])
+        edges = np.linspace(0, len(frames.t) - 1, trace_segments + 1).round().astype(int)
+        for s in range(trace_segments):
+            a, b = edges[s], edges[s + 1]
+            if b <= a:
+                continue
+            pts = ee[a: b + 1].T.astype(np.float32)
+            self.root["trace"][f"s{s:03d}"].set_object(
+                g.Line(g.PointsGeometry(pts), g.LineBasicMaterial(color=_TRACE_COLOR, linewidth=2)))
+        t0 = fr.t[0]
+        for i in range(len(fr.t)):
+            frame = int(round((fr.t[i] - t0) * fps))
+            moving, length = self._frame_transforms(
+                fr.q[i], fr.X[i], fr.lam[i], None if fr.normal is None else fr.normal[i], fr.axes)
+            with anim.at_frame(self.root, frame) as f:
+                for path, M in moving.items():
+                    f[path].set_transform(M)
+                if "force" in moving:
+                    f["force/scaled"].set_property("scale", "vector3", [1.0, length, 1.0])
+                    f["force/head"].set_transform(_translation([0, length, 0]))
+        # Reveal of the trace pieces (the first key hides, the second shows).
+        last = int(round((fr.t[-1] - t0) * fps))
+        for s in range(trace_segments):
+            a = edges[s]
+            if edges[s + 1] <= a:
+                continue
+            shown = int(round((frames.t[edges[s + 1]] - t0) * fps))
+            with anim.at_frame(self.root, 0) as f:
+                f[f"trace/s{s:03d}"].set_property("visible", "boolean", s == 0)
+            with anim.at_frame(self.root, max(shown, 1)) as f:
+                f[f"trace/s{s:03d}"].set_property("visible", "boolean", True)
+            with anim.at_frame(self.root, max(last, shown, 1)) as f:
+                f[f"trace/s{s:03d}"].set_property("visible", "boolean", True)
+        return anim
+
+    def animation_html(self, frames: Frames, *, fps: float = 30.0, play: bool = True, repetitions: int = 1) -> str:
+        """The scene and its animation as one self-contained HTML page."""
+        if not self._drawn:
+            self.draw(frames)
+        self.show(frames.q[0], lam=frames.lam[0], normal=None if frames.normal is None else frames.normal[0],
+                  axes=frames.axes)
+        self.vis.set_animation(self.animation(frames, fps=fps), play=play, repetitions=repetitions)
+        return self.vis.static_html()
+
+    def export_html(self, frames: Frames, path: str | Path, **options) -> Path:
+        """Write :meth:`animation_html` to ``path``; return the path."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(self.animation_html(frames, **options), encoding="utf-8")
+        return path
+
+    def play(self, frames: Frames, *, speed: float = 1.0, fps: float = 30.0) -> None:
+        """Replay ``frames`` in the live viewer, ``speed`` times real time (``≤ 1`` is slower).
+
+        This call sleeps between frames: that is its job.
+
+        Raises:
+            ValueError: If ``speed`` is not positive.
+        """
+        if not speed > 0:
+            raise ValueError(f"playback speed must be positive (1 = real time, 0.5 = half speed); got {speed}")
+        if not self._drawn:
+            self.draw(frames)
+        fr = frames.subsample(fps)
+        self._trace = []
+        wall0, t0 = time.perf_counter(), fr.t[0]
+        for i in range(len(fr.t)):
+            due = wall0 + (fr.t[i] - t0) / speed
+            delay = due - time.perf_counter()
+            if delay > 0:
+                time.sleep(delay)
+            self.show(fr.q[i], lam=fr.lam[i], normal=None if fr.normal is None else fr.normal[i], axes=fr.axes)
+            self.add_trace_point(self.end_effector(fr.q[i]))
+
+
+# -- live view during a simulation ----------------------------------------------------------------
+
+
+class LiveView:
+    """A throttled callback ``(t, q, force, X)`` that redraws a live :class:`Viewer`.
+
+    It redraws at most ``fps`` times per wall-clock second, so its cost stays
+    a small fraction of the simulation's (the calls in between return after
+    one clock read).
+
+    Args:
+        viewer: A live :class:`Viewer` (its scene drawn with :meth:`Viewer.draw`).
+        fps: Largest redraw rate [1/s].
+        axes: Task axes of the measurements (for the force arrow).
+    """
+
+    def __init__(self, viewer: Viewer, *, fps: float = 25.0, axes: str | None = None):
+        if not fps > 0:
+            raise ValueError(f"frame rate must be positive; got {fps}")
+        self.viewer = viewer
+        self.period = 1.0 / fps
+        self.axes = axes or viewer.robot.axes_names
+        self._next = -np.inf
+        self.frames_drawn = 0
+        self.time_drawing_s = 0.0
+
+    def __call__(self, t: float, q, force=None, X=None) -> None:
+        now = time.perf_counter()
+        if now < self._next:
+            return
+        self._next = now + self.period
+        v = self.viewer
+        normal = None
+        if force is not None and X is not None and v.surface is not None:
+            normal = v.surface.normal_jacobian(np.asarray(X))
+        v.show(q, lam=force, normal=normal, axes=self.axes)
+        v.add_trace_point(v.end_effector(q))
+        self.frames_drawn += 1
+        self.time_drawing_s += time.perf_counter() - now
+
+
+class _Watched(Controller):
+    """Forwards every call to ``inner`` and reports each torque request to ``callback``."""
+
+    def __init__(self, inner: Controller, callback: Callable):
+        self.inner = inner
+        self.callback = callback
+        self.name = inner.name
+        self.needs_model = inner.needs_model
+        self.needs_ik = inner.needs_ik
+        self.n_states = inner.n_states
+
+    def reset(self, t0, y0):
+        return self.inner.reset(t0, y0)
+
+    def torque(self, t, z, y: Measurement):
+        self.callback(t, y.q, y.force, y.X)
+        return self.inner.torque(t, z, y)
+
+    def state_derivative(self, t, z, y):
+        return self.inner.state_derivative(t, z, y)
+
+    def parameters(self):
+        return self.inner.parameters()
+
+    def __getattr__(self, name):  # the inner controller's public methods (projector, ...)
+        if name == "inner":
+            raise AttributeError(name)
+        return getattr(self.inner, name)
+
+
+def watch(controller: Controller, callback: Callable) -> Controller:
+    """A controller that behaves exactly like ``controller`` and calls ``callback(t, q, force, X)``.
+
+    Pass it to the simulator to see a run live: ``watch(ctrl, LiveView(viewer))``.
+    The callback sees every torque request (every integrator stage in
+    continuous mode), so it must be cheap; :class:`LiveView` throttles itself.
+    """
+    return _Watched(controller, callback)
+
+
+# -- helpers ------------------------------------------------------------------------------------
+
+
+def _visual_model(robot: RobotModel):
+    """Pinocchio's visual GeometryModel of the robot's URDF, or ``None`` (no URDF or no visuals)."""
+    path = getattr(robot, "urdf_path", None)
+    if path is None:
+        return None
+    try:
+        gm = pin.buildGeomFromUrdf(robot.model, str(path), pin.GeometryType.VISUAL,
+                                   package_dirs=[str(Path(path).parent)])
+    except (RuntimeError, ValueError):
+        return None
+    return gm if gm.ngeoms > 0 else None
+
+
+def _meshcat_geometry(obj, g):
+    """(meshcat geometry, local 4×4 transform) of a Pinocchio GeometryObject, or ``(None, None)``."""
+    shape = obj.geometry
+    kind = type(shape).__name__
+    scale = np.diag([*np.asarray(obj.meshScale, float), 1.0])
+    mesh_path = str(getattr(obj, "meshPath", ""))
+    suffix = Path(mesh_path).suffix.lower()
+    if suffix in (".stl", ".dae", ".obj") and Path(mesh_path).is_file():
+        reader = {".stl": g.StlMeshGeometry, ".dae": g.DaeMeshGeometry, ".obj": g.ObjMeshGeometry}[suffix]
+        return reader.from_file(mesh_path), scale
+    if kind == "Cylinder":
+        return g.Cylinder(2 * shape.halfLength, float(shape.radius)), _Y_TO_Z
+    if kind == "Capsule":
+        return g.Cylinder(2 * shape.halfLength + 2 * shape.radius, float(shape.radius)), _Y_TO_Z
+    if kind == "Box":
+        return g.Box(list(2 * np.asarray(shape.halfSide, float))), np.eye(4)
+    if kind == "Sphere":
+        return g.Sphere(float(shape.radius)), np.eye(4)
+    return None, None
+
+
+def _stick_pose(a, b):
+    """Placement and scale of a unit cylinder (along y) drawn from ``a`` to ``b``."""
+    d = b - a
+    L = float(np.linalg.norm(d))
+    M = _frame_y_along(0.5 * (a + b), d / L if L > 0 else np.array([0, 1.0, 0]))
+    return M @ np.diag([1.0, max(L, 1e-6), 1.0, 1.0])
+
+
+def _frame_y_along(origin, direction):
+    """4×4 rigid transform at ``origin`` whose y axis is the unit ``direction``."""
+    y = np.asarray(direction, float)
+    helper = np.array([0, 0, 1.0]) if abs(y[2]) < 0.9 else np.array([1.0, 0, 0])
+    x = np.cross(y, helper)
+    x /= np.linalg.norm(x)
+    z = np.cross(x, y)
+    M = np.eye(4)
+    M[:3, 0], M[:3, 1], M[:3, 2], M[:3, 3] = x, y, z, origin
+    return M
+
+
+def _translation(p):
+    M = np.eye(4)
+    M[:3, 3] = p
+    return M
+
+
+def _hex(rgb) -> int:
+    r, g, b = (int(round(255 * float(np.clip(c, 0, 1)))) for c in rgb[:3])
+    return (r << 16) | (g << 8) | b
+
+
+def _safe(name: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_.-]", "_", name)
+
