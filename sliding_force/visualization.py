@@ -35,6 +35,7 @@ Three ways to use it:
 from __future__ import annotations
 
 import base64
+import json
 import re
 import time
 from dataclasses import dataclass
@@ -49,7 +50,7 @@ from .errors import SlidingForceError
 from .robot import RobotModel
 
 __all__ = [
-    "ViewerUnavailable", "Frames", "Viewer", "LiveView", "watch", "require_meshcat",
+    "ViewerUnavailable", "Frames", "Viewer", "LiveView", "watch", "require_meshcat", "load_saved_run",
     "ARM_COLOR_FALLBACK", "INSTALL_HINT",
 ]
 
@@ -407,20 +408,28 @@ class Viewer:
             # A 4 mm slab on the environment's side, its face on the plane (lines on it stay visible).
             vis["surface"].set_object(g.Box([self.patch_size, 0.004, self.patch_size]), material)
             vis["surface"].set_transform(_frame_y_along(c3 - 0.003 * n3, n3))
-        elif hasattr(s, "center") and hasattr(s, "radius"):
-            c3 = self.lift(np.asarray(s.center, float), frames.q[0], axes)
-            if len(axes) == 3 and not hasattr(s, "axis"):
-                vis["surface"].set_object(g.Sphere(float(s.radius)), material)
+        elif hasattr(s, "radius") and (hasattr(s, "center") or hasattr(s, "axis")):
+            # Sphere(center, radius); Cylinder(point, axis, radius) (3-D tasks only).
+            radius = float(s.radius)
+            if hasattr(s, "axis"):
+                a_task = np.asarray(s.axis, float)
+                p_task = np.asarray(s.point, float)
+                c_task = p_task + a_task * (a_task @ (center_task - p_task))
+            else:
+                a_task, c_task = None, np.asarray(s.center, float)
+            c3 = self.lift(c_task, frames.q[0], axes)
+            missing = [i for i in range(3) if "xyz"[i] not in axes]
+            if a_task is None and not missing:
+                vis["surface"].set_object(g.Sphere(radius), material)
                 vis["surface"].set_transform(_translation(c3))
             else:
-                if hasattr(s, "axis"):  # a cylinder in a 3-D task
-                    a3 = np.zeros(3)
+                a3 = np.zeros(3)
+                if a_task is not None:
                     for k, a in enumerate(axes):
-                        a3[_AXIS[a]] = np.asarray(s.axis, float)[k]
-                else:  # a circle in a 2-D task: a cylinder along the missing axis
-                    a3 = np.zeros(3)
-                    a3[[i for i in range(3) if "xyz"[i] not in axes][0]] = 1.0
-                vis["surface"].set_object(g.Cylinder(self.patch_size, float(s.radius)), material)
+                        a3[_AXIS[a]] = a_task[k]
+                else:  # a circle in a 2-D task is a cylinder along the missing axis
+                    a3[missing[0]] = 1.0
+                vis["surface"].set_object(g.Cylinder(self.patch_size, radius), material)
                 vis["surface"].set_transform(_frame_y_along(c3, a3 / np.linalg.norm(a3)))
 
     def _set_camera(self, points: np.ndarray):
@@ -432,6 +441,26 @@ class Viewer:
         self.root.set_transform(_translation(-center))
         self.vis["/Cameras/default"].set_transform(np.eye(4))
         self.vis["/Cameras/default/rotated/<object>"].set_property("position", [0.0, 0.0, 1.1 * span])
+        self.camera_center, self.camera_distance = center, 1.1 * span
+
+    def project(self, P, width: int, height: int) -> np.ndarray:
+        """Pixel ``(u, v)`` of the world point ``P`` [m] in a ``width``×``height`` page, before any orbiting.
+
+        Meshcat's default camera is a perspective camera of vertical field of
+        view 75°; :meth:`draw` puts it at distance ``d`` on −y of the scene's
+        centre ``c``, looking along +y, z up::
+
+            u = W/2 (1 + (P_x − c_x) / (δ tan(37.5°) W/H)),   v = H/2 (1 − (P_z − c_z) / (δ tan(37.5°)))
+
+        with depth ``δ = d + P_y − c_y``.
+        """
+        if not hasattr(self, "camera_center"):
+            raise ValueError("the camera is placed by draw(frames); call it first")
+        P = np.asarray(P, float) - self.camera_center
+        depth = self.camera_distance + P[1]
+        t = np.tan(np.radians(75.0) / 2)
+        return np.array([0.5 * width * (1 + P[0] / (depth * t * width / height)),
+                         0.5 * height * (1 - P[2] / (depth * t))])
 
     # -- one frame -------------------------------------------------------------------
 
@@ -478,6 +507,7 @@ class Viewer:
         """
         mc = require_meshcat()
         g = mc.geometry
+        self.root["trace"].delete()
         fr = frames.subsample(fps)
         anim = mc.animation.Animation(default_framerate=fps)
         ee = np.array([self.end_effector(q) for q in frames.q])
@@ -553,6 +583,62 @@ class Viewer:
                 time.sleep(delay)
             self.show(fr.q[i], lam=fr.lam[i], normal=None if fr.normal is None else fr.normal[i], axes=fr.axes)
             self.add_trace_point(self.end_effector(fr.q[i]))
+
+
+# -- a saved run -----------------------------------------------------------------------------------
+
+
+def load_saved_run(directory: str | Path, *, urdf: str | Path | None = None, frame: str | None = None,
+                   axes: str | None = None):
+    """The robot, surface and :class:`Frames` of a folder written by :func:`sliding_force.io.save_run`.
+
+    The robot and surface come from ``metrics.json``'s settings: the paper's
+    scenario by name, a shipped URDF by the robot's name, a plane from its
+    ``repr``.  ``urdf``, ``frame`` and ``axes`` override the robot.
+
+    Returns:
+        ``(robot, surface or None, frames)``.
+
+    Raises:
+        FileNotFoundError: If the folder has no ``trajectory.csv``.
+        ValueError: If the robot cannot be told from the settings and ``urdf`` is not given.
+    """
+    from .io import load_trajectory
+    from .scenarios import PAPER, paper_wall, urdf_path
+    from .surfaces import Plane
+
+    directory = Path(directory)
+    columns = load_trajectory(directory)
+    meta = directory / "metrics.json" if directory.is_dir() else directory.parent / "metrics.json"
+    settings = json.loads(meta.read_text()).get("settings", {}) if meta.is_file() else {}
+    robot = surface = None
+    if urdf is None and settings.get("scenario") == "paper_wall":
+        scenario = paper_wall()
+        robot, surface = scenario.robot, scenario.surface
+    if urdf is None and robot is None and settings.get("robot"):
+        try:
+            urdf = urdf_path(str(settings["robot"]).split(" ")[0])
+        except FileNotFoundError:
+            urdf = None
+    if robot is None or frame is not None or axes is not None:
+        if urdf is None and robot is None:
+            raise ValueError(f"cannot tell the robot of the run in {str(directory)!r} from its metrics.json; "
+                             "give its URDF (--urdf, with --frame and --axes)")
+        path = urdf if urdf is not None else robot.urdf_path
+        robot = RobotModel.from_urdf(path, frame or (robot.frame if robot else PAPER.frame),
+                                     axes or (robot.axes_names if robot else PAPER.axes))
+    if "".join(a for a in "xyz" if a in columns) != robot.axes_names:
+        raise ValueError(f"the run's task axes are {''.join(a for a in 'xyz' if a in columns)!r} but the robot's "
+                         f"are {robot.axes_names!r}; give --axes to match the run")
+    if surface is None:
+        m = re.fullmatch(r"Plane\(point=\[([^\]]*)\], normal=\[([^\]]*)\]\)", str(settings.get("surface", "")))
+        if m:
+            surface = Plane([float(x) for x in m.group(1).split(",")], [float(x) for x in m.group(2).split(",")])
+    frames = Frames.from_trajectory(columns, robot.axes_names, surface)
+    if frames.q.shape[1] != robot.nq:
+        raise ValueError(f"the run has {frames.q.shape[1]} joint columns but the robot {robot.name!r} has nq = "
+                         f"{robot.nq}; give the run's URDF")
+    return robot, surface, frames
 
 
 # -- live view during a simulation ----------------------------------------------------------------

@@ -18,6 +18,7 @@ COMMANDS = [
     "paper",
     "sweep",
     "compare",
+    "view",
 ]
 
 
