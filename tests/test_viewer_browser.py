@@ -1,0 +1,117 @@
+"""The viewer in a real browser: headless Chromium screenshots of the exported HTML and the live page.
+
+The arm is orange (its URDF colour); the test projects the links' midpoints
+through the viewer's camera and asks for orange pixels there, and for none in
+the page's corners.  Skipped when no Chromium is installed.
+"""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+pytest.importorskip("meshcat")
+Image = pytest.importorskip("PIL.Image")
+
+from sliding_force.controllers import CartesianSlidingPD  # noqa: E402
+from sliding_force.scenarios import paper_wall  # noqa: E402
+from sliding_force.simulator import simulate  # noqa: E402
+from sliding_force.uncertainty import scaled_link_lengths  # noqa: E402
+from sliding_force.visualization import Frames, Viewer  # noqa: E402
+
+W, H = 800, 600
+CHROMIUM = next((shutil.which(n) for n in ("chromium", "chromium-browser", "google-chrome") if shutil.which(n)), None)
+pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="no chromium on PATH (apt-get install chromium)")
+
+
+def screenshot(url: str, out, user_dir) -> np.ndarray:
+    """RGB pixels of ``url`` rendered by headless Chromium, ``(H, W, 3)``."""
+    cmd = [
+        CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+        "--disable-quic", "--no-first-run", "--disable-component-update", "--disable-sync",
+        f"--user-data-dir={user_dir}", f"--window-size={W},{H}", "--hide-scrollbars",
+        "--virtual-time-budget=4000", "--run-all-compositor-stages-before-draw", f"--screenshot={out}", url,
+    ]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=90)
+    assert proc.returncode == 0 and out.is_file(), proc.stderr[-2000:]
+    return np.asarray(Image.open(out).convert("RGB")).astype(int)
+
+
+def orange(img: np.ndarray) -> np.ndarray:
+    """Mask of the arm's orange (URDF rgba 0.95 0.45 0.1, lit: R high, G middle, B low)."""
+    r, g, b = img[..., 0], img[..., 1], img[..., 2]
+    return (r > 150) & (g > 0.25 * r) & (g < 0.75 * r) & (b < 0.45 * g)
+
+
+def arm_windows(mask, viewer: Viewer, q):
+    """13×13-pixel windows of ``mask`` around points 30, 50, 70 % along each link, projected by the camera."""
+    pin.forwardKinematics(viewer.model, viewer.data, q)
+    joints = [viewer.data.oMi[j].translation for j in (1, 2)] + [viewer.end_effector(q)]
+    for a, b, link in ((joints[0], joints[1], "link 1"), (joints[1], joints[2], "link 2")):
+        for s in (0.3, 0.5, 0.7):
+            u, v = viewer.project((1 - s) * a + s * b, W, H).round().astype(int)
+            yield f"{link} ({s:.0%} along) near pixel ({u}, {v})", mask[max(v - 6, 0): v + 7, max(u - 6, 0): u + 7]
+
+
+def assert_arm_drawn(img, viewer: Viewer, q, name: str):
+    mask = orange(img)
+    for where, window in arm_windows(mask, viewer, q):
+        assert window.sum() >= 10, f"{name}: no arm colour at {where}"
+    corners = np.concatenate([mask[:60, :60].ravel(), mask[-60:, :60].ravel(), mask[-60:, -60:].ravel()])
+    assert corners.sum() == 0, f"{name}: arm colour in the page's corners"
+    assert 500 < mask.sum() < 0.2 * W * H, f"{name}: {mask.sum()} arm pixels"
+
+
+@pytest.fixture(scope="module")
+def run():
+    scenario = paper_wall()
+    ctrl = CartesianSlidingPD(scaled_link_lengths(scenario.robot, 1.25), scenario.surface, scenario.reference)
+    return scenario, simulate(scenario, ctrl, duration=0.2)
+
+
+def test_exported_html_draws_the_arm(run, tmp_path):
+    scenario, result = run
+    viewer = Viewer(scenario.robot, scenario.surface, live=False)
+    frames = Frames.from_result(result)
+    page = viewer.export_html(frames, tmp_path / "run.html")
+    img = screenshot(page.resolve().as_uri(), tmp_path / "shot.png", tmp_path / "chrome")
+    assert_arm_drawn(img, viewer, frames.q[-1], "exported HTML")  # the animation ends clamped on its last frame
+
+
+def test_blank_page_has_no_arm(run, tmp_path):
+    """The detector is not fooled: the same scene without the arm has no arm colour where the arm would be."""
+    scenario, result = run
+    viewer = Viewer(scenario.robot, scenario.surface, live=False)
+    frames = Frames.from_result(result)
+    viewer.draw(frames)
+    viewer.root["arm"].delete()
+    page = tmp_path / "no_arm.html"
+    page.write_text(viewer.vis.static_html())
+    img = screenshot(page.resolve().as_uri(), tmp_path / "shot.png", tmp_path / "chrome")
+    mask = orange(img)
+    for where, window in arm_windows(mask, viewer, frames.q[-1]):
+        assert window.sum() == 0, f"arm colour at {where} with no arm"
+    assert mask.sum() < 100  # at most the base triad's x axis
+    assert (img.std(axis=(0, 1)) > 1).any(), "the page drew something (the wall)"
+
+
+def test_live_viewer_page_draws_the_arm(run, tmp_path):
+    scenario, result = run
+    viewer = Viewer(scenario.robot, scenario.surface, live=True)
+    try:
+        assert viewer.url.startswith("http://127.0.0.1:")
+        frames = Frames.from_result(result)
+        viewer.draw(frames)
+        q = frames.q[-1]
+        viewer.show(q, lam=frames.lam[-1], normal=frames.normal[-1], axes=frames.axes)
+        img = screenshot(viewer.url, tmp_path / "live.png", tmp_path / "chrome")
+        assert_arm_drawn(img, viewer, q, "live viewer")
+    finally:
+        proc = getattr(viewer.vis.window, "server_proc", None)
+        if proc is not None:
+            proc.kill()
+            proc.wait()
