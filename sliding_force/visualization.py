@@ -489,13 +489,21 @@ class Viewer:
             self.root["force/head"].set_transform(_translation([0, length, 0]))
 
     def add_trace_point(self, P) -> None:
-        """Append a world point to the end-effector trace and redraw it (live use)."""
+        """Append a world point to the end-effector trace (live use).
+
+        Each call sends one short segment (from the previous point), so its
+        cost does not grow with the length of the trace.
+        """
         mc = require_meshcat()
         g = mc.geometry
-        self._trace.append(np.asarray(P, float))
-        if len(self._trace) >= 2:
-            pts = np.array(self._trace).T.astype(np.float32)
-            self.root["trace"].set_object(g.Line(g.PointsGeometry(pts), g.LineBasicMaterial(color=_TRACE_COLOR)))
+        P = np.asarray(P, float)
+        if self._trace:
+            pts = np.column_stack([self._trace[-1], P]).astype(np.float32)
+            self.root["trace"][f"p{len(self._trace):05d}"].set_object(
+                g.Line(g.PointsGeometry(pts), g.LineBasicMaterial(color=_TRACE_COLOR)))
+        else:
+            self.root["trace"].delete()
+        self._trace.append(P)
 
     # -- playback and export ---------------------------------------------------------------
 
@@ -657,7 +665,7 @@ class LiveView:
         axes: Task axes of the measurements (for the force arrow).
     """
 
-    def __init__(self, viewer: Viewer, *, fps: float = 25.0, axes: str | None = None):
+    def __init__(self, viewer: Viewer, *, fps: float = 15.0, axes: str | None = None):
         if not fps > 0:
             raise ValueError(f"frame rate must be positive; got {fps}")
         self.viewer = viewer
