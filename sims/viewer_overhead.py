@@ -35,7 +35,8 @@ for _ in range(args.repeats):
     drawn.append(live.frames_drawn)
     drawing.append(live.time_drawing_s)
 a, b = statistics.median(plain), statistics.median(watched)
-print(f"plain   {a:.3f} s wall for {args.duration} s simulated (median of {args.repeats}: {[round(x, 3) for x in plain]})")
+print(f"plain   {a:.3f} s wall for {args.duration} s simulated "
+      f"(median of {args.repeats}: {[round(x, 3) for x in plain]})")
 print(f"watched {b:.3f} s wall ({[round(x, 3) for x in watched]}), frames drawn {drawn}, "
       f"time drawing {[round(x, 3) for x in drawing]} s")
 print(f"overhead {100 * (b / a - 1):+.1f} % (median), drawing alone {100 * statistics.median(drawing) / a:.1f} %")

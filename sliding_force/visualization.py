@@ -38,9 +38,9 @@ import base64
 import json
 import re
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 import pinocchio as pin
@@ -50,7 +50,7 @@ from .errors import SlidingForceError
 from .robot import RobotModel
 
 __all__ = [
-    "ViewerUnavailable", "Frames", "Viewer", "LiveView", "watch", "require_meshcat", "load_saved_run",
+    "ViewerUnavailable", "Frames", "Viewer", "LiveView", "watch", "require_meshcat", "load_saved_run", "notebook_html",
     "ARM_COLOR_FALLBACK", "INSTALL_HINT",
 ]
 
@@ -113,13 +113,13 @@ class Frames:
     axes: str
 
     @classmethod
-    def from_result(cls, result) -> "Frames":
+    def from_result(cls, result) -> Frames:
         """From a :class:`~sliding_force.simulator.SimulationResult`."""
         return cls(np.asarray(result.t), np.asarray(result.q), np.asarray(result.X), np.asarray(result.X_d),
                    np.asarray(result.lam), np.asarray(result.normal), result.axes)
 
     @classmethod
-    def from_trajectory(cls, columns: dict, axes: str, surface=None) -> "Frames":
+    def from_trajectory(cls, columns: dict, axes: str, surface=None) -> Frames:
         """From the columns of a saved ``trajectory.csv`` (:func:`sliding_force.io.load_trajectory`).
 
         Args:
@@ -152,7 +152,7 @@ class Frames:
             normal = np.stack([surface.normal_jacobian(x) for x in X])
         return cls(t, q, X, X_d, lam, normal, axes)
 
-    def subsample(self, fps: float) -> "Frames":
+    def subsample(self, fps: float) -> Frames:
         """At most one instant per ``1/fps`` seconds of simulated time (first and last kept)."""
         if not fps > 0:
             raise ValueError(f"frame rate must be positive; got {fps}")
@@ -359,9 +359,12 @@ class Viewer:
         self.show(q0)
         if frames is not None:
             self._draw_surface(frames)
-            path = np.array([self.lift(x, qq, frames.axes) for x, qq in zip(frames.X_d, frames.q)])
-            vis["path"].set_object(g.Line(g.PointsGeometry(path.T.astype(np.float32)),
-                                          g.LineBasicMaterial(color=_PATH_COLOR, linewidth=3)))
+            path = np.array([self.lift(x, qq, frames.axes) for x, qq in zip(frames.X_d, frames.q, strict=True)])
+            # Dots (sized in metres; WebGL draws lines one pixel wide), about 2 mm apart at most.
+            step = max(1, int(len(path) // max(1, np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1)) / 0.002)))
+            dots = path[::step].T.astype(np.float32)
+            colors = np.tile(_rgb(_PATH_COLOR), (dots.shape[1], 1)).T
+            vis["path"].set_object(g.Points(g.PointsGeometry(dots, color=colors), g.PointsMaterial(size=0.008)))
             self._set_camera(np.vstack([path, [self.model.jointPlacements[1].translation]]))
         vis["force"]["scaled"]["shaft"].set_object(g.Cylinder(1.0, 0.006), g.MeshLambertMaterial(color=_FORCE_COLOR))
         vis["force"]["scaled"]["shaft"].set_transform(_translation([0, 0.5, 0]))
@@ -399,7 +402,7 @@ class Viewer:
         material = g.MeshLambertMaterial(color=_SURFACE_COLOR, opacity=0.35, transparent=True)
         axes = frames.axes
         center_task = np.mean(frames.X_d, axis=0)
-        if hasattr(s, "normal") and hasattr(s, "point") and np.ndim(getattr(s, "normal")) == 1:
+        if hasattr(s, "normal") and hasattr(s, "point") and np.ndim(s.normal) == 1:
             n3 = np.zeros(3)
             for k, a in enumerate(axes):
                 n3[_AXIS[a]] = s.normal[k]
@@ -436,12 +439,16 @@ class Viewer:
         lo, hi = points.min(axis=0), points.max(axis=0)
         center = 0.5 * (lo + hi)
         span = float(np.max(hi - lo)) + 0.3
-        # Meshcat's orbit controls look at the world origin: move the content so that its centre is there,
-        # and look at the x-z plane from -y (+z in the camera's y-up frame, rotated +90° about x).
+        # Meshcat's orbit controls look at the world origin: move the content so that its centre is there.
         self.root.set_transform(_translation(-center))
         self.vis["/Cameras/default"].set_transform(np.eye(4))
-        self.vis["/Cameras/default/rotated/<object>"].set_property("position", [0.0, 0.0, 1.1 * span])
+        if "y" in self.robot.axes_names:  # a spatial task: an oblique view
+            position = [0.8 * span, 0.7 * span, 1.0 * span]  # y-up camera frame: from +x, -y, above
+        else:  # a task in the x-z plane: look at it from -y (+z in the camera's y-up frame, rotated +90° about x)
+            position = [0.0, 0.0, 1.1 * span]
+        self.vis["/Cameras/default/rotated/<object>"].set_property("position", position)
         self.camera_center, self.camera_distance = center, 1.1 * span
+        self.camera_front = "y" not in self.robot.axes_names
 
     def project(self, P, width: int, height: int) -> np.ndarray:
         """Pixel ``(u, v)`` of the world point ``P`` [m] in a ``width``×``height`` page, before any orbiting.
@@ -454,8 +461,8 @@ class Viewer:
 
         with depth ``δ = d + P_y − c_y``.
         """
-        if not hasattr(self, "camera_center"):
-            raise ValueError("the camera is placed by draw(frames); call it first")
+        if not getattr(self, "camera_front", False):
+            raise ValueError("the camera is placed by draw(frames) (front view of an x-z task); call it first")
         P = np.asarray(P, float) - self.camera_center
         depth = self.camera_distance + P[1]
         t = np.tan(np.radians(75.0) / 2)
@@ -562,6 +569,19 @@ class Viewer:
         self.vis.set_animation(self.animation(frames, fps=fps), play=play, repetitions=repetitions)
         return self.vis.static_html()
 
+    def snapshot_html(self, frames: Frames, t: float, *, fps: float = 30.0) -> str:
+        """One still page: the scene at the instant nearest ``t`` [s], the trace up to it, no animation."""
+        if not self._drawn:
+            self.draw(frames)
+        k = int(np.argmin(np.abs(frames.t - t)))
+        self._trace = []
+        for q in frames.subsample(fps).q[: 1 + int(np.searchsorted(frames.subsample(fps).t, frames.t[k]))]:
+            self.add_trace_point(self.end_effector(q))
+        self.add_trace_point(self.end_effector(frames.q[k]))
+        self.show(frames.q[k], lam=frames.lam[k], normal=None if frames.normal is None else frames.normal[k],
+                  axes=frames.axes)
+        return self.vis.static_html()
+
     def export_html(self, frames: Frames, path: str | Path, **options) -> Path:
         """Write :meth:`animation_html` to ``path``; return the path."""
         path = Path(path)
@@ -591,6 +611,15 @@ class Viewer:
                 time.sleep(delay)
             self.show(fr.q[i], lam=fr.lam[i], normal=None if fr.normal is None else fr.normal[i], axes=fr.axes)
             self.add_trace_point(self.end_effector(fr.q[i]))
+
+
+def notebook_html(html: str, *, height: int = 420):
+    """``IPython.display.HTML`` showing a page from :meth:`Viewer.animation_html` in an iframe (``srcdoc``)."""
+    from IPython.display import HTML
+
+    doc = html.replace("&", "&amp;").replace('"', "&quot;")
+    style = f"width: 100%; height: {int(height)}px; border: none"
+    return HTML(f'<div><iframe srcdoc="{doc}" style="{style}"></iframe></div>')
 
 
 # -- a saved run -----------------------------------------------------------------------------------
@@ -796,6 +825,10 @@ def _translation(p):
 def _hex(rgb) -> int:
     r, g, b = (int(round(255 * float(np.clip(c, 0, 1)))) for c in rgb[:3])
     return (r << 16) | (g << 8) | b
+
+
+def _rgb(color: int) -> np.ndarray:
+    return np.array([(color >> 16) & 255, (color >> 8) & 255, color & 255], dtype=np.float32) / 255.0
 
 
 def _safe(name: str) -> str:

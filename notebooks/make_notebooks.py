@@ -1,0 +1,196 @@
+"""Write the example notebooks from the cells below (so that they stay reviewable as code).
+
+    python notebooks/make_notebooks.py
+
+The ``.ipynb`` files are committed unexecuted; ``tests/test_notebooks.py``
+executes them.  Each uses only the public API and runs in well under a minute.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import nbformat
+from nbformat.v4 import new_code_cell, new_markdown_cell, new_notebook
+
+HERE = Path(__file__).resolve().parent
+
+
+def md(text: str):
+    return new_markdown_cell(text.strip())
+
+
+def code(text: str):
+    return new_code_cell(text.strip())
+
+
+PAPER = [
+    md("""
+# The paper's wall task
+
+Parra-Vega et al. (IFAC 2005): a 2-DOF arm slides up and down the wall `x = 0.45 m`
+while pressing `λ_d = 20 + 7.5 sin(4.83 t)` N, with the Cartesian sliding PD law and a
+Jacobian estimate whose link lengths are 25 % too long. This notebook runs 1.5 s of the
+paper's 5 s (to keep it quick), draws the paper's Figs. 1–3 and embeds the 3-D replay.
+"""),
+    code("""
+%matplotlib inline
+import numpy as np
+import matplotlib.pyplot as plt
+
+from sliding_force import CartesianSlidingPD, paper_wall, simulate
+from sliding_force.metrics import summary
+from sliding_force.plots import cartesian_errors, contact_force, joint_torques
+from sliding_force.uncertainty import scaled_link_lengths
+"""),
+    code("""
+scenario = paper_wall()
+estimate = scaled_link_lengths(scenario.robot, 1.25)   # J-hat: links 25 % too long
+controller = CartesianSlidingPD(estimate, scenario.surface, scenario.reference)
+result = simulate(scenario, controller, duration=1.5)
+print(result.status, f"{result.wall_time_s:.1f} s wall for {result.duration:g} s simulated")
+"""),
+    code("""
+m = summary(result, t_from=1.0)
+for key in ("tangential_rms_m", "time_to_1mm_s", "force_rms_N", "max_abs_phi_m", "min_lambda_N"):
+    print(f"{key:20s} {m[key]:.4g}")
+"""),
+    md("## Fig. 1: Cartesian errors"),
+    code("cartesian_errors(result);"),
+    md("## Fig. 2: joint torques"),
+    code("joint_torques(result);"),
+    md("## Fig. 3: contact force"),
+    code("contact_force(result);"),
+    md("""
+## The run in 3-D
+
+Meshcat's static page with its animation (no server): the orange arm, the wall, the
+desired path (green), the end effector's trace (blue) and the contact force on the arm
+(red arrow, 5 mm per newton). Drag to orbit; *Open Controls → Animations* replays it.
+The same page is written by `sliding-force view RUN_DIR --html run.html`.
+"""),
+    code("""
+from sliding_force.visualization import Frames, Viewer, notebook_html
+
+viewer = Viewer(scenario.robot, scenario.surface, live=False)
+page = viewer.animation_html(Frames.from_result(result), fps=30)
+notebook_html(page, height=420)
+"""),
+]
+
+UNCERTAINTY = [
+    md("""
+# Jacobian uncertainty: a small study
+
+The controller only knows `Ĵ`, here the paper arm's Jacobian with every link length
+scaled by `s`. A few runs of 1 s on the paper's wall task, one per scale, with the
+public API only (a plain loop; larger sweeps belong in `sims/`).
+"""),
+    code("""
+%matplotlib inline
+import matplotlib.pyplot as plt
+import numpy as np
+
+from sliding_force import CartesianSlidingPD, paper_wall, simulate
+from sliding_force.metrics import summary
+from sliding_force.plots import overlay
+from sliding_force.uncertainty import scaled_link_lengths
+"""),
+    code("""
+scenario = paper_wall()
+scales = [0.75, 1.0, 1.25]
+results = []
+for s in scales:
+    controller = CartesianSlidingPD(scaled_link_lengths(scenario.robot, s), scenario.surface, scenario.reference)
+    results.append(simulate(scenario, controller, duration=1.0, on_failure="return"))
+print(f"{'scale':>6} {'status':>8} {'tangential RMS [m]':>19} {'to 1 mm [s]':>12} {'force RMS [N]':>14}")
+for s, r in zip(scales, results):
+    m = summary(r, t_from=0.5)
+    print(f"{s:6.2f} {m['status']:>8} {m['tangential_rms_m']:19.3g} {m['time_to_1mm_s']:12.3g} "
+          f"{m['force_rms_N']:14.3g}")
+"""),
+    md("Tangential error, force error and the first joint torque of each run:"),
+    code("overlay(results, [f'links x {s:g}' for s in scales], title='Paper wall task, 1 s');"),
+    code("""
+fig, ax = plt.subplots(figsize=(6, 3.5))
+rms = [summary(r, t_from=0.5)["tangential_rms_m"] for r in results]
+ax.semilogy(scales, np.maximum(rms, 1e-12), "o-")
+ax.set_xlabel("link scale s in Ĵ")
+ax.set_ylabel("tangential RMS over [0.5, 1] s [m]")
+ax.grid(True, which="both", alpha=0.3)
+fig.tight_layout()
+"""),
+]
+
+ANY_URDF = [
+    md("""
+# Any URDF arm: the paper's arm on a floor, task axes `zx`
+
+`RobotModel.from_urdf(path, frame, axes)` takes any fixed-base URDF, the name of the
+task frame and the world axes of the task coordinates. Here the paper's URDF is loaded
+again with the axes in the order `(z, x)`, and the task is a different one: slide along
+the floor `z = −0.2 m`, pressing `15 + 5 sin(3 t)` N. Surfaces, paths and forces are
+given in those task coordinates.
+"""),
+    code("""
+%matplotlib inline
+import numpy as np
+
+from sliding_force import (CartesianSlidingPD, FrameNotFound, Plane, Reference, RobotModel, Scenario,
+                           SinusoidalForce, SinusoidalPath, simulate)
+from sliding_force.metrics import summary
+from sliding_force.plots import cartesian_errors, contact_force
+from sliding_force.scenarios import urdf_path
+from sliding_force.uncertainty import scaled_link_lengths
+"""),
+    code("""
+path = urdf_path("paper_2dof")        # any .urdf file works here
+robot = RobotModel.from_urdf(path, frame="tip", axes="zx")
+print(robot.name, "n =", robot.nv, "task axes", robot.axes_names)
+try:
+    RobotModel.from_urdf(path, frame="gripper", axes="zx")
+except FrameNotFound as exc:          # a wrong frame name lists the frames the URDF has
+    print(exc)
+"""),
+    code("""
+floor = Plane(point=[-0.2, 0.45], normal=[1.0, 0.0])     # (z, x): free space is z > -0.2
+reference = Reference(
+    SinusoidalPath(center=np.array([-0.2, 0.45]), direction=np.array([0.0, 1.0]), amplitude=0.08, omega=2.0),
+    SinusoidalForce(15.0, 5.0, 3.0),
+)
+q0 = robot.inverse_kinematics(np.array([-0.2, 0.46]), np.array([0.5, -1.9]))   # 10 mm off the path, on the floor
+scenario = Scenario("paper_arm_floor", robot, floor, reference, q0, np.zeros(robot.nv), duration=1.0)
+controller = CartesianSlidingPD(scaled_link_lengths(robot, 1.25), floor, reference)
+result = simulate(scenario, controller)
+m = summary(result, t_from=0.5)
+print(result.status, {k: float(f"{m[k]:.3g}") for k in ("tangential_rms_m", "force_rms_N", "min_lambda_N")})
+"""),
+    code("cartesian_errors(result, title='Paper arm on the floor: errors (z, x)');"),
+    code("contact_force(result, title='Paper arm on the floor: force');"),
+    code("""
+from sliding_force.visualization import Frames, Viewer, notebook_html
+
+notebook_html(Viewer(robot, floor, live=False).animation_html(Frames.from_result(result)), height=380)
+"""),
+]
+
+NOTEBOOKS = {
+    "paper_reproduction.ipynb": PAPER,
+    "uncertainty_study.ipynb": UNCERTAINTY,
+    "any_urdf.ipynb": ANY_URDF,
+}
+
+
+def main() -> None:
+    for name, cells in NOTEBOOKS.items():
+        nb = new_notebook(cells=cells, metadata={
+            "kernelspec": {"display_name": "Python 3", "language": "python", "name": "python3"},
+            "language_info": {"name": "python"},
+        })
+        nbformat.validate(nb)
+        nbformat.write(nb, HERE / name)
+        print(f"wrote {HERE / name}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,40 @@
+"""The example notebooks run top to bottom and show their figures (executed with nbclient)."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import pytest
+
+nbformat = pytest.importorskip("nbformat")
+nbclient = pytest.importorskip("nbclient")
+pytest.importorskip("ipykernel")
+
+NOTEBOOKS = Path(__file__).resolve().parents[1] / "notebooks"
+NAMES = sorted(p.name for p in NOTEBOOKS.glob("*.ipynb"))
+#: Figures each notebook must show (inline PNG outputs), at least.
+MIN_FIGURES = {"paper_reproduction.ipynb": 3, "uncertainty_study.ipynb": 2, "any_urdf.ipynb": 2}
+
+
+def test_every_notebook_is_listed():
+    assert set(NAMES) == set(MIN_FIGURES), "add new notebooks to MIN_FIGURES"
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_notebook_runs_and_shows_figures(name):
+    nb = nbformat.read(NOTEBOOKS / name, as_version=4)
+    t0 = time.perf_counter()
+    client = nbclient.NotebookClient(nb, timeout=300, kernel_name="python3",
+                                     resources={"metadata": {"path": str(NOTEBOOKS)}})
+    client.execute()  # raises CellExecutionError, with the traceback, on any cell error
+    wall = time.perf_counter() - t0
+    outputs = [o for cell in nb.cells if cell.cell_type == "code" for o in cell.get("outputs", [])]
+    assert not [o for o in outputs if o.output_type == "error"]
+    shown = [o for o in outputs if o.output_type in ("display_data", "execute_result")]
+    pngs = [o for o in shown if "image/png" in o.get("data", {})]
+    assert len(pngs) >= MIN_FIGURES[name], f"{name}: {len(pngs)} figures shown"
+    if name != "uncertainty_study.ipynb":  # the viewer is embedded as Meshcat's static page
+        htmls = [o["data"]["text/html"] for o in outputs if "text/html" in o.get("data", {})]
+        assert any("MeshCat.Viewer" in h for h in htmls), f"{name}: no embedded viewer"
+    print(f"{name}: executed in {wall:.1f} s")
