@@ -50,8 +50,8 @@ from .errors import SlidingForceError
 from .robot import RobotModel
 
 __all__ = [
-    "ViewerUnavailable", "Frames", "Viewer", "LiveView", "watch", "require_meshcat", "load_saved_run", "notebook_html",
-    "ARM_COLOR_FALLBACK", "INSTALL_HINT",
+    "ViewerUnavailable", "Frames", "Viewer", "LiveView", "watch", "live_controller", "require_meshcat",
+    "load_saved_run", "notebook_html", "ARM_COLOR_FALLBACK", "INSTALL_HINT",
 ]
 
 INSTALL_HINT = "pip install 'sliding-force[viewer]'"
@@ -151,6 +151,18 @@ class Frames:
         if surface is not None and hasattr(surface, "normal_jacobian"):
             normal = np.stack([surface.normal_jacobian(x) for x in X])
         return cls(t, q, X, X_d, lam, normal, axes)
+
+    @classmethod
+    def from_scenario(cls, scenario, duration: float | None = None, *, step: float = 0.01) -> Frames:
+        """The desired motion of a scenario before it is run (arm held at ``q₀``): for a live view's scene."""
+        T = scenario.duration if duration is None else float(duration)
+        t = np.arange(0.0, T + 0.5 * step, step)
+        desired = [scenario.reference.sample(tk) for tk in t]
+        X_d = np.array([d.X for d in desired])
+        lam = np.array([d.force for d in desired])
+        q = np.tile(np.asarray(scenario.q0, float), (t.size, 1))
+        normal = np.stack([scenario.surface.normal_jacobian(x) for x in X_d])
+        return cls(t, q, X_d, X_d, lam, normal, scenario.robot.axes_names)
 
     def subsample(self, fps: float) -> Frames:
         """At most one instant per ``1/fps`` seconds of simulated time (first and last kept)."""
@@ -307,6 +319,19 @@ class Viewer:
     def url(self) -> str | None:
         """The live viewer's web address, or ``None`` offline."""
         return self.vis.url() if self.live else None
+
+    def wait_for_browser(self) -> None:
+        """Block until a browser has opened the live viewer's page.
+
+        Meshcat 0.3.2's ``wait`` leaves its request socket unable to send the
+        next command (seen here: the next ``set_transform`` never returns), so
+        the socket is reconnected afterwards, as meshcat does itself after its
+        ``url`` request.
+        """
+        if not self.live:
+            raise ValueError("an offline viewer has no page to wait for; use Viewer(..., live=True)")
+        self.vis.wait()
+        self.vis.window.connect_zmq()
 
     def arm_placements(self, q) -> dict[str, np.ndarray]:
         """World placement (4×4) of each drawn arm part at ``q``."""
@@ -701,6 +726,7 @@ class LiveView:
         self.period = 1.0 / fps
         self.axes = axes or viewer.robot.axes_names
         self._next = -np.inf
+        self.last_q = None
         self.frames_drawn = 0
         self.time_drawing_s = 0.0
 
@@ -715,6 +741,7 @@ class LiveView:
             normal = v.surface.normal_jacobian(np.asarray(X))
         v.show(q, lam=force, normal=normal, axes=self.axes)
         v.add_trace_point(v.end_effector(q))
+        self.last_q = np.array(q, dtype=float)
         self.frames_drawn += 1
         self.time_drawing_s += time.perf_counter() - now
 
@@ -747,6 +774,24 @@ class _Watched(Controller):
         if name == "inner":
             raise AttributeError(name)
         return getattr(self.inner, name)
+
+
+def live_controller(scenario, controller: Controller, *, duration: float | None = None, fps: float = 15.0,
+                    zmq_url: str | None = None, wait: bool = False) -> Controller:
+    """Start a live viewer of ``scenario`` (its URL printed) and return ``controller`` watched by it.
+
+    For ``--view`` on the command line: ``simulate(scenario, live_controller(scenario, ctrl))``.
+
+    Args:
+        wait: Block until a browser has opened the viewer's page (so that it sees the whole run).
+    """
+    viewer = Viewer(scenario.robot, scenario.surface, live=True, zmq_url=zmq_url)
+    print(f"viewer: {viewer.url}", flush=True)
+    viewer.draw(Frames.from_scenario(scenario, duration))
+    if wait:
+        print("waiting for a browser to open the viewer (Ctrl-C to stop)...", flush=True)
+        viewer.wait_for_browser()
+    return watch(controller, LiveView(viewer, fps=fps))
 
 
 def watch(controller: Controller, callback: Callable) -> Controller:

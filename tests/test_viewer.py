@@ -262,3 +262,20 @@ def test_missing_meshcat_names_the_extra(monkeypatch, run_dir, capsys):
     assert main(["view", str(run_dir)]) == 2
     assert "sliding-force[viewer]" in capsys.readouterr().err
 
+
+
+def test_cli_view_replays_in_the_live_viewer(run_dir, capsys):
+    """``view DIR`` starts meshcat's server, prints its URL and replays (here 10x real time, no browser)."""
+    assert main(["view", str(run_dir), "--no-wait", "--speed", "10"]) == 0
+    out = capsys.readouterr().out
+    assert re.search(r"viewer: http://127\.0\.0\.1:\d+/static/", out)
+    assert "played 0.1 s at speed 10" in out
+
+
+def test_frames_from_scenario_hold_the_arm_and_sample_the_reference(scenario):
+    fr = Frames.from_scenario(scenario, 0.5, step=0.1)
+    np.testing.assert_allclose(fr.t, np.arange(6) * 0.1)
+    np.testing.assert_allclose(fr.X_d[3], scenario.reference.sample(0.3).X)
+    np.testing.assert_array_equal(fr.q, np.tile(scenario.q0, (6, 1)))
+    with pytest.raises(ValueError, match="offline viewer has no page"):
+        Viewer(scenario.robot, live=False).wait_for_browser()

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import shutil
 import subprocess
+import sys
 
 import numpy as np
 import pinocchio as pin
@@ -21,7 +22,7 @@ from sliding_force.controllers import CartesianSlidingPD  # noqa: E402
 from sliding_force.scenarios import paper_wall  # noqa: E402
 from sliding_force.simulator import simulate  # noqa: E402
 from sliding_force.uncertainty import scaled_link_lengths  # noqa: E402
-from sliding_force.visualization import Frames, Viewer  # noqa: E402
+from sliding_force.visualization import Frames, LiveView, Viewer, watch  # noqa: E402
 
 W, H = 800, 600
 CHROMIUM = next((shutil.which(n) for n in ("chromium", "chromium-browser", "google-chrome") if shutil.which(n)), None)
@@ -99,19 +100,52 @@ def test_blank_page_has_no_arm(run, tmp_path):
     assert (img.std(axis=(0, 1)) > 1).any(), "the page drew something (the wall)"
 
 
-def test_live_viewer_page_draws_the_arm(run, tmp_path):
-    scenario, result = run
+def test_live_viewer_page_draws_the_arm_during_a_run(run, tmp_path):
+    """A simulation watched by a LiveView draws into the live page (meshcat's server on localhost)."""
+    scenario, _ = run
     viewer = Viewer(scenario.robot, scenario.surface, live=True)
     try:
         assert viewer.url.startswith("http://127.0.0.1:")
-        frames = Frames.from_result(result)
-        viewer.draw(frames)
-        q = frames.q[-1]
-        viewer.show(q, lam=frames.lam[-1], normal=frames.normal[-1], axes=frames.axes)
+        viewer.draw(Frames.from_scenario(scenario, 0.05))
+        live = LiveView(viewer, fps=50.0)
+        ctrl = CartesianSlidingPD(scaled_link_lengths(scenario.robot, 1.25), scenario.surface, scenario.reference)
+        simulate(scenario, watch(ctrl, live), duration=0.05)
+        assert live.frames_drawn >= 2
         img = screenshot(viewer.url, tmp_path / "live.png", tmp_path / "chrome")
-        assert_arm_drawn(img, viewer, q, "live viewer")
+        assert_arm_drawn(img, viewer, live.last_q, "live viewer")
     finally:
         proc = getattr(viewer.vis.window, "server_proc", None)
         if proc is not None:
             proc.kill()
             proc.wait()
+
+
+def test_cli_paper_view_shows_the_run_live(tmp_path):
+    """``sliding-force paper --view`` prints the URL, waits for a browser, then draws the run in it."""
+    entry = "import sys; from sliding_force.cli import main; sys.exit(main())"
+    cmd = [sys.executable, "-c", entry, "paper", "--out", str(tmp_path / "run"), "--duration", "0.2",
+           "--view", "--quiet", "--no-figures"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        url = None
+        for line in proc.stdout:
+            if line.startswith("viewer: "):
+                url = line.split()[1]
+                break
+        assert url and url.startswith("http://127.0.0.1:"), "no viewer URL printed"
+        img = screenshot(url, tmp_path / "cli.png", tmp_path / "chrome")
+        out, err = proc.communicate(timeout=120)
+        assert proc.returncode == 0, err[-2000:]
+        assert "waiting for a browser" in out
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    # The base of the arm does not move: its link shows around the projected base whatever the instant.
+    scenario = paper_wall()
+    offline = Viewer(scenario.robot, scenario.surface, live=False)
+    offline.draw(Frames.from_scenario(scenario, 0.2))
+    mask = orange(img)
+    u, v = offline.project(np.zeros(3), W, H).round().astype(int)
+    assert mask[v - 12: v + 13, u - 12: u + 13].sum() >= 10, f"no arm at its base near pixel ({u}, {v})"
+    assert mask.sum() > 500

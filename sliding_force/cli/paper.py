@@ -47,6 +47,8 @@ def add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--integrator", default="rk4", help="rk4, or a scipy method: Radau, BDF, LSODA, ...")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
+    p.add_argument("--view", action="store_true",
+                   help="show the run live in Meshcat (URL printed; needs pip install 'sliding-force[viewer]')")
 
 
 def register(sub) -> None:
@@ -65,6 +67,10 @@ def run(args) -> int:
     scenario = paper_wall()
     controller = paper_controller(scenario, uncertainty=args.uncertainty, switching=SWITCHING_CHOICES[args.switching],
                                   reading=args.reading, tangent_projection=not args.no_tangent_projection)
+    if getattr(args, "view", False):
+        from ..visualization import live_controller
+
+        controller = live_controller(scenario, controller, duration=args.duration, wait=True)
     dt = args.dt if args.dt is not None else (min(1e-4, args.period) if args.control == "sampled" else 1e-4)
     result = simulate(scenario, controller, duration=args.duration, control=args.control, period=args.period, dt=dt,
                       integrator=args.integrator, on_failure="return", progress=not args.quiet)

@@ -43,7 +43,7 @@ def run(args) -> int:
     viewer.draw(frames)
     if not args.no_wait:
         print("waiting for a browser to open the viewer (Ctrl-C to stop)...", flush=True)
-        viewer.vis.wait()
+        viewer.wait_for_browser()
     viewer.play(frames, speed=args.speed, fps=args.fps)
     # Leave the whole animation in the page: it stays playable (Open Controls > Animations) after we exit.
     viewer.vis.set_animation(viewer.animation(frames, fps=args.fps), play=False)
