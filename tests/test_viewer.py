@@ -210,10 +210,15 @@ def test_live_view_throttles_to_its_frame_rate(scenario):
         def end_effector(self, q):
             return np.zeros(3)
 
-    live = LiveView(Recorder(), fps=1.0)
+    live = LiveView(Recorder(), fps=1.0, background=False)
     for k in range(10000):
         live(k * 1e-4, scenario.q0, np.array([20.0]), np.array([0.45, 0.0]))
     assert Recorder.shown == 1 and live.frames_drawn == 1
+    with LiveView(Recorder(), fps=1.0) as threaded:  # drawn by its thread, at the latest on close
+        for k in range(10000):
+            threaded(k * 1e-4, scenario.q0 + k, np.array([20.0]), np.array([0.45, 0.0]))
+    assert threaded.frames_drawn == 1 and Recorder.shown == 2
+    np.testing.assert_array_equal(threaded.last_q, scenario.q0)  # the first call was accepted, not the later ones
 
 
 def test_cli_view_exports_html(run_dir, tmp_path, capsys):

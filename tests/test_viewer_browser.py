@@ -107,9 +107,9 @@ def test_live_viewer_page_draws_the_arm_during_a_run(run, tmp_path):
     try:
         assert viewer.url.startswith("http://127.0.0.1:")
         viewer.draw(Frames.from_scenario(scenario, 0.05))
-        live = LiveView(viewer, fps=50.0)
         ctrl = CartesianSlidingPD(scaled_link_lengths(scenario.robot, 1.25), scenario.surface, scenario.reference)
-        simulate(scenario, watch(ctrl, live), duration=0.05)
+        with LiveView(viewer, fps=50.0) as live:
+            simulate(scenario, watch(ctrl, live), duration=0.05)
         assert live.frames_drawn >= 2
         img = screenshot(viewer.url, tmp_path / "live.png", tmp_path / "chrome")
         assert_arm_drawn(img, viewer, live.last_q, "live viewer")
