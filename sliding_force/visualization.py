@@ -38,6 +38,7 @@ import base64
 import json
 import re
 import time
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -286,13 +287,15 @@ class Viewer:
         zmq_url: Address of a running Meshcat server (``meshcat-server``).
         force_scale: Arrow length per newton [m/N].
         patch_size: Side of the drawn plane patch [m].
+        package_dirs: Folders where ``package://`` mesh paths of the URDF are found
+            (the URDF's folder and its parents are searched too).
 
     Raises:
         ViewerUnavailable: If meshcat is not installed.
     """
 
     def __init__(self, robot: RobotModel, surface=None, *, live: bool = True, zmq_url: str | None = None,
-                 force_scale: float = 0.005, patch_size: float = 0.5):
+                 force_scale: float = 0.005, patch_size: float = 0.5, package_dirs=()):
         mc = require_meshcat()
         if not force_scale > 0:
             raise ValueError(f"force_scale must be positive [m/N]; got {force_scale}")
@@ -302,7 +305,7 @@ class Viewer:
         self.patch_size = float(patch_size)
         self.model = robot.model
         self.data = robot.model.createData()
-        self.geom_model = _visual_model(robot)
+        self.geom_model = _visual_model(robot, package_dirs)
         self.geom_data = self.geom_model.createData() if self.geom_model is not None else None
         if live:
             self.vis = mc.Visualizer(zmq_url=zmq_url)
@@ -866,15 +869,24 @@ def watch(controller: Controller, callback: Callable) -> Controller:
 # -- helpers ------------------------------------------------------------------------------------
 
 
-def _visual_model(robot: RobotModel):
-    """Pinocchio's visual GeometryModel of the robot's URDF, or ``None`` (no URDF or no visuals)."""
+def _visual_model(robot: RobotModel, package_dirs=()):
+    """Pinocchio's visual GeometryModel of the robot's URDF, or ``None`` (no URDF or no visuals).
+
+    ``package://NAME/...`` mesh paths are looked up in ``package_dirs``, then in
+    the URDF's folder and its five parents (``share/PKG/robots/NAME/urdf/x.urdf``
+    finds ``package://PKG/robots/NAME/meshes/...``).  When the meshes cannot be
+    found, a warning says so and the arm is drawn as sticks.
+    """
     path = getattr(robot, "urdf_path", None)
     if path is None:
         return None
+    folder = Path(path).resolve().parent
+    dirs = [str(d) for d in package_dirs] + [str(d) for d in [folder, *folder.parents][:6]]
     try:
-        gm = pin.buildGeomFromUrdf(robot.model, str(path), pin.GeometryType.VISUAL,
-                                   package_dirs=[str(Path(path).parent)])
-    except (RuntimeError, ValueError):
+        gm = pin.buildGeomFromUrdf(robot.model, str(path), pin.GeometryType.VISUAL, package_dirs=dirs)
+    except (RuntimeError, ValueError) as exc:
+        warnings.warn(f"could not load the visuals of {str(path)!r} ({exc}); drawing the arm as sticks. "
+                      "Pass package_dirs=[folder holding the mesh package] to Viewer", stacklevel=3)
         return None
     return gm if gm.ngeoms > 0 else None
 

@@ -6,6 +6,7 @@ import base64
 import json
 import re
 import sys
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -284,3 +285,47 @@ def test_frames_from_scenario_hold_the_arm_and_sample_the_reference(scenario):
     np.testing.assert_array_equal(fr.q, np.tile(scenario.q0, (6, 1)))
     with pytest.raises(ValueError, match="offline viewer has no page"):
         Viewer(scenario.robot, live=False).wait_for_browser()
+
+
+def _erd_urdf(relative: str):
+    """A URDF of the installed example-robot-data distribution, or skip."""
+    from importlib import metadata
+
+    try:
+        dist = metadata.distribution("example-robot-data")
+    except metadata.PackageNotFoundError:
+        pytest.skip("example-robot-data is not installed")
+    for f in dist.files or []:
+        if str(f).endswith(relative):
+            return Path(dist.locate_file(f))
+    pytest.skip(f"example-robot-data has no {relative}")
+
+
+def test_urdf_meshes_are_used_when_the_urdf_has_them():
+    """UR5: package:// meshes are found from the URDF's own folders and drawn as meshes, placed by FK."""
+    path = _erd_urdf("ur_description/urdf/ur5_robot.urdf")
+    robot = RobotModel.from_urdf(path, "tool0", "xyz")
+    v = Viewer(robot, None, live=False)
+    assert v.geom_model is not None and v.geom_model.ngeoms >= 6
+    shapes = v._arm_shapes()
+    import meshcat.geometry as mg
+
+    assert sum(isinstance(g, mg.MeshGeometry) for g, _, _ in shapes.values()) >= 6
+    q = np.array([0.1, -1.2, 1.5, -1.9, -1.57, 0.3])
+    placements = v.arm_placements(q)
+    data = robot.model.createData()
+    pin.forwardKinematics(robot.model, data, q)
+    for obj in v.geom_model.geometryObjects:  # each mesh rides on its joint: oMg = oMi · placement
+        expected = (data.oMi[obj.parentJoint] * obj.placement).homogeneous
+        np.testing.assert_allclose(placements[obj.name], expected, atol=1e-12)
+
+
+def test_missing_meshes_warn_and_fall_back_to_sticks(tmp_path):
+    urdf = tmp_path / "arm.urdf"
+    urdf.write_text(Path(paper_wall().robot.urdf_path).read_text().replace(
+        '<geometry><cylinder radius="0.02" length="0.45"/></geometry>',
+        '<geometry><mesh filename="package://nowhere/link1.stl"/></geometry>'))
+    robot = RobotModel.from_urdf(urdf, "tip", "xz")
+    with pytest.warns(UserWarning, match="drawing the arm as sticks.*package_dirs"):
+        v = Viewer(robot, None, live=False)
+    assert v.geom_model is None and set(v._arm_shapes()) == {"link1", "link2"}
