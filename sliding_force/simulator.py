@@ -172,6 +172,10 @@ class Simulator:
         max_constraint_error: A distance to the surface above this is a
             constraint failure [m].
         contact_tolerance: ``λ < −contact_tolerance`` is a loss of contact [N].
+        observer: Optional callable ``observer(t, q, λ, X)`` called at every
+            output instant (a live viewer, e.g.
+            :class:`sliding_force.visualization.LiveView`); it must not keep
+            the simulation waiting.
 
     Raises:
         ValueError: For an unknown mode or integrator, non-positive steps, or a
@@ -196,6 +200,7 @@ class Simulator:
         max_velocity: float = 1e3,
         max_constraint_error: float = 1e-3,
         contact_tolerance: float = 0.0,
+        observer=None,
     ):
         if control not in CONTROL_MODES:
             raise ValueError(f"unknown control mode {control!r}; choose 'continuous' or 'sampled'")
@@ -226,6 +231,7 @@ class Simulator:
         self.max_velocity = float(max_velocity)
         self.max_constraint_error = float(max_constraint_error)
         self.contact_tolerance = float(contact_tolerance)
+        self.observer = observer
 
     # -- one evaluation of the constrained dynamics -------------------------------------
 
@@ -379,6 +385,8 @@ class Simulator:
                 force_prev = first[3]
                 if k % self.steps_per_output == 0:
                     log.record(t, q, v, z, first, self.reference.sample(t))
+                    if self.observer is not None:
+                        self.observer(t, q, first[3], first[4].X)
                 cause = self._check(q, v, z, first)
                 if cause is not None:
                     status = cause

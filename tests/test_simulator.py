@@ -186,3 +186,12 @@ def test_nan_stops_the_run(paper):
                        contact_tolerance=np.inf).run(paper.q0, None, 0.1, on_failure="return")
     assert res.status.startswith("nan")
     assert res.t[-1] == pytest.approx(0.005, abs=2e-4)
+
+
+def test_observer_sees_every_output_instant_and_changes_nothing(paper):
+    seen = []
+    a = sf.simulate(paper, paper_controller(paper), duration=0.02)
+    b = sf.simulate(paper, paper_controller(paper), duration=0.02, observer=lambda t, q, lam, X: seen.append((t, lam[0])))
+    np.testing.assert_array_equal(a.q, b.q)
+    np.testing.assert_allclose([t for t, _ in seen], b.t)
+    np.testing.assert_array_equal([lam for _, lam in seen], b.lam[:, 0])
