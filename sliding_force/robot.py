@@ -22,7 +22,7 @@ import pinocchio as pin
 
 from .errors import FrameNotFound, ModelError, UnreachableTarget
 
-__all__ = ["RobotModel", "Kinematics", "parse_axes"]
+__all__ = ["RobotModel", "Kinematics", "parse_axes", "reduced_model"]
 
 _AXIS_INDEX = {"x": 0, "y": 1, "z": 2}
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -97,12 +97,14 @@ class RobotModel:
         if not model.existFrame(frame):
             raise FrameNotFound(frame, [f.name for f in model.frames])
         self.frame = frame
-        self.frame_id = model.getFrameId(frame)
+        self.frame_id = _frame_id(model, frame)
         _check_joints(model)
         self._zero_v = np.zeros(model.nv)
         # Row selection of the task axes: a slice when the axes are evenly spaced
         # (x, z -> 0:3:2), which numpy takes without copying; else an index array.
         self._rows = _row_selector(self.axes)
+        self.locked_joints: tuple = ()
+        self.package_dirs: tuple = ()
 
     # -- construction -------------------------------------------------------------
 
@@ -114,29 +116,68 @@ class RobotModel:
         axes: str | Sequence[str] = "xyz",
         *,
         name: str | None = None,
+        lock: Sequence[str] = (),
+        q_lock: dict | None = None,
+        package_dirs: Sequence[str | Path] = (),
     ) -> "RobotModel":
         """Load a URDF file.
+
+        The URDF is checked before Pinocchio reads it: a ``floating`` or
+        ``planar`` joint, or a ``<mimic>`` joint that is not locked, is refused
+        (Pinocchio would otherwise read a mimic joint as an independent one).
 
         Args:
             path: Path of the ``.urdf`` file.
             frame: Task frame (a link or fixed-joint name of the URDF).
             axes: Task axes, e.g. ``"xz"``.
             name: Label for reports (defaults to the URDF's robot name).
+            lock: Names of joints to lock (removed from the model with
+                ``pin.buildReducedModel``), e.g. a gripper's fingers.
+            q_lock: Positions of locked joints (name -> value [rad or m]);
+                the others are locked at their neutral position.
+            package_dirs: Folders in which ``package://`` mesh paths are looked
+                up (kept as :attr:`package_dirs` for viewers; kinematics and
+                dynamics do not need meshes).
 
         Raises:
-            ModelError: If the file does not exist or Pinocchio cannot parse it.
+            ModelError: If the file does not exist, Pinocchio cannot parse it,
+                it has a floating, planar or unlocked mimic joint, or ``lock``
+                names a joint it does not have.
             FrameNotFound: If ``frame`` is not in the URDF.
         """
         path = Path(path)
         if not path.is_file():
             raise ModelError(f"URDF file {str(path)!r} does not exist; give the path of a .urdf file")
+        _check_urdf_joints(path, lock)
         try:
             model = pin.buildModelFromUrdf(str(path))
         except (RuntimeError, ValueError) as exc:  # Pinocchio raises RuntimeError on parse errors
             raise ModelError(f"Pinocchio could not read URDF {str(path)!r}: {exc}") from exc
+        if lock:
+            model = reduced_model(model, lock, q_lock)
         robot = cls(model, frame, axes, name=name)
         robot.urdf_path = path
+        robot.locked_joints = tuple(lock)
+        robot.package_dirs = tuple(str(d) for d in package_dirs)
         return robot
+
+    def locked(self, joints: Sequence[str], q_lock: dict | None = None) -> "RobotModel":
+        """A new model with ``joints`` locked (``pin.buildReducedModel``).
+
+        Args:
+            joints: Names of the joints to lock.
+            q_lock: Positions of the locked joints (name -> value); the others
+                are locked at their neutral position.
+
+        Raises:
+            ModelError: If a name is not a joint of the model, or every joint is locked.
+        """
+        new = _copy.copy(self)
+        new.model = reduced_model(self.model, joints, q_lock)
+        new.data = new.model.createData()
+        new._zero_v = np.zeros(new.model.nv)
+        new.locked_joints = tuple(getattr(self, "locked_joints", ())) + tuple(joints)
+        return new
 
     def copy(self) -> "RobotModel":
         """An independent copy: its own ``pin.Model`` and its own ``pin.Data``."""
@@ -286,6 +327,76 @@ class RobotModel:
 
     def __repr__(self) -> str:
         return f"RobotModel({self.name!r}, frame={self.frame!r}, axes={self.axes_names!r}, n={self.nv})"
+
+
+def reduced_model(model: pin.Model, joints: Sequence[str], q_lock: dict | None = None) -> pin.Model:
+    """``model`` with ``joints`` locked, by ``pin.buildReducedModel``.
+
+    Args:
+        model: The full model.
+        joints: Names of joints to lock.
+        q_lock: Positions of locked one-DOF joints (name -> value [rad or m]);
+            the others stay at their neutral position.
+
+    Raises:
+        ModelError: If a name is not a joint of ``model`` (the message lists
+            its joints) or if no joint would be left.
+    """
+    names = list(model.names)
+    q_ref = pin.neutral(model)
+    ids = []
+    for joint in joints:
+        if joint not in names:
+            raise ModelError(f"cannot lock joint {joint!r}: the model has the joints {', '.join(names[1:])}")
+        ids.append(model.getJointId(joint))
+    for joint, value in (q_lock or {}).items():
+        if joint not in joints:
+            raise ModelError(f"q_lock gives a position for {joint!r}, which is not locked; add it to lock or drop it")
+        jid = model.getJointId(joint)
+        if model.joints[jid].nq != 1:
+            raise ModelError(f"q_lock for joint {joint!r} with nq = {model.joints[jid].nq}: only one-DOF joints can be set")
+        q_ref[model.joints[jid].idx_q] = float(value)
+    if len(set(ids)) >= model.njoints - 1:
+        raise ModelError("every joint would be locked; leave at least one joint free")
+    return pin.buildReducedModel(model, sorted(set(ids)), q_ref)
+
+
+def _check_urdf_joints(path: Path, lock: Sequence[str]) -> None:
+    """Refuse floating/planar joints and mimic joints that are not locked, from the URDF text."""
+    import xml.etree.ElementTree as ET
+
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as exc:
+        raise ModelError(f"URDF {str(path)!r} is not valid XML: {exc}") from exc
+    joints = {j.get("name"): j for j in root.iter("joint")}
+    for name in lock:
+        if name not in joints:
+            raise ModelError(f"cannot lock joint {name!r}: URDF {path.name!r} has the joints {', '.join(joints)}")
+    for name, joint in joints.items():
+        kind = joint.get("type")
+        if kind in ("floating", "planar"):
+            raise ModelError(
+                f"joint {name!r} of URDF {path.name!r} is a {kind} joint: floating bases are not supported; "
+                "sliding-force controls fixed-base arms (revolute, continuous or prismatic joints). "
+                "Fix the base to the world with a fixed joint."
+            )
+        mimic = joint.find("mimic")
+        if mimic is not None and name not in lock:
+            raise ModelError(
+                f"joint {name!r} of URDF {path.name!r} mimics joint {mimic.get('joint')!r}; sliding-force drives "
+                f"independent joints only. Lock it (lock=[{name!r}, {mimic.get('joint')!r}], CLI --lock) "
+                "or remove the <mimic> tag."
+            )
+
+
+def _frame_id(model: pin.Model, frame: str) -> int:
+    """Id of ``frame``; when a joint and a link share the name, the link (BODY) frame."""
+    ids = [i for i, f in enumerate(model.frames) if f.name == frame]
+    if len(ids) > 1:
+        bodies = [i for i in ids if model.frames[i].type == pin.FrameType.BODY]
+        return bodies[0] if bodies else ids[0]
+    return ids[0]
 
 
 def _row_selector(axes: tuple[int, ...]):
