@@ -37,7 +37,7 @@ def contact_configuration(
 
     Iterates the damped Newton step (Levenberg-Marquardt on ``e = X* − f(q)``)::
 
-        q ← q ⊕ [ J⁺ e + k (I − J⁺ J)(q_guess ⊖ q) ],   J⁺ = Jᵀ(J Jᵀ + d² I)⁻¹
+        q ← q ⊕ [ J⁺ e + k (I − J†J)(q_guess ⊖ q) ],   J⁺ = Jᵀ(J Jᵀ + d² I)⁻¹, J† = pinv(J)
 
     where ``X*`` is ``X_target`` (on the surface, e.g. the path start) or the
     projection of ``f(q_guess)`` on the surface.  Since ``φ(X*) = 0``, reaching
@@ -84,7 +84,7 @@ def contact_configuration(
         dq = Jp @ e
         if n > m and posture_gain > 0:
             back = _difference(robot, q, q0)
-            dq = dq + posture_gain * (back - Jp @ (J @ back))
+            dq = dq + posture_gain * (back - np.linalg.pinv(J) @ (J @ back))
         step = float(np.linalg.norm(dq))
         if step > 0.3:
             dq *= 0.3 / step
