@@ -16,6 +16,7 @@ __all__ = ["main", "build_parser"]
 #: Sub-command modules, in the order ``--help`` lists them.
 COMMANDS = [
     "paper",
+    "run",
 ]
 
 

@@ -1,0 +1,134 @@
+"""``sliding-force run``: any URDF arm on any surface, same outputs as ``paper``.
+
+Either a scenario file (``--scenario FILE.toml``, or a shipped name such as
+``paper``) or the scenario on the command line::
+
+    sliding-force run --robot ur5 --axes xyz \\
+        --surface "plane:point=0,0,0.1;normal=0,0,1" \\
+        --path "circle:center=0.45,0.1,0.1;radius=0.08;e1=1,0,0;e2=0,1,0;omega=1" \\
+        --force 20,5,2 --q-guess 0,-1.2,1.5,-1.9,-1.57,0 --initial-error 0,0.01,0 --out runs/ur5
+
+Command-line options override the file's.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from .paper import SWITCHING_CHOICES, add_run_options, print_summary
+
+__all__ = ["register", "run", "spec_from_args"]
+
+
+def _floats(text: str) -> list[float]:
+    try:
+        return [float(v) for v in text.split(",")]
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, e.g. 0.5,-1,0.2; got {text!r}") from exc
+
+
+def _names(text: str) -> list[str]:
+    return [v.strip() for v in text.split(",") if v.strip()]
+
+
+def register(sub) -> None:
+    """Add ``sliding-force run`` to the sub-command parsers."""
+    p = sub.add_parser(
+        "run", help="any URDF arm on a plane, sphere or cylinder (CLI specs or a TOML scenario)",
+        description="Simulate the sliding PD controller for any fixed-base arm on a surface; "
+                    "writes figures, trajectory.csv and metrics.json.",
+    )
+    p.add_argument("--scenario", help="TOML scenario file, or a shipped scenario name (paper, planar_incline, ...)")
+    arm = p.add_mutually_exclusive_group()
+    arm.add_argument("--urdf", help="URDF file of the arm (or the name of a shipped one, e.g. planar_3dof)")
+    arm.add_argument("--robot", help="example-robot-data arm by name: ur3, ur5, ur10, panda, kinova, z1, xarm7")
+    p.add_argument("--frame", help="task frame (default for --robot: its flange/TCP)")
+    p.add_argument("--axes", help="task axes, e.g. xz or xyz (default xyz)")
+    p.add_argument("--lock", type=_names, help="comma-separated joints to lock (e.g. gripper fingers)")
+    p.add_argument("--surface", help="e.g. 'plane:point=0,0,0.1;normal=0,0,1', 'sphere:center=..;radius=..;side=outside', "
+                                     "'cylinder:point=..;axis=..;radius=..'")
+    p.add_argument("--path", help="e.g. 'line:center=..;direction=..;amplitude=0.1;omega=2' or "
+                                  "'circle:center=..;radius=..;e1=..;e2=..;omega=1[;sweep=0.5][;project=true]'")
+    p.add_argument("--force", type=_floats, help="desired force mean[,amplitude[,omega]] in N, N, rad/s")
+    p.add_argument("--q-guess", type=_floats, help="comma-separated guess of the start configuration")
+    p.add_argument("--initial-error", type=_floats, help="offset of the start from X_d(0) in m (projected on the surface)")
+    p.add_argument("--estimate-urdf", help="second URDF as the model behind J-hat (instead of --uncertainty)")
+    p.add_argument("--Kd", type=float, help="K_d gain (scalar) in N·m·s/rad")
+    add_run_options(p)
+    p.set_defaults(func=run, uncertainty=None, switching=None)
+
+
+def spec_from_args(args):
+    """The :class:`~sliding_force.scenario_file.ScenarioSpec` described by ``args`` (file, then overrides)."""
+    from ..scenario_file import parse_spec, scenario_from_dict, tomllib
+
+    if args.scenario:
+        from ..scenario_file import shipped_scenario
+
+        path = Path(args.scenario)
+        if not path.is_file() and path.suffix == "":
+            path = shipped_scenario(args.scenario)
+        if not path.is_file():
+            raise FileNotFoundError(f"scenario file {args.scenario!r} does not exist")
+        data = tomllib.loads(path.read_text())
+        base = path.parent
+    else:
+        data, base, path = {}, Path.cwd(), None
+    robot = dict(data.get("robot", {}))
+    if args.urdf or args.robot:
+        robot = {k: v for k, v in robot.items() if k not in ("urdf", "robot", "frame", "lock", "q_guess")}
+        robot["urdf" if args.urdf else "robot"] = args.urdf or args.robot
+    for key, value in (("frame", args.frame), ("axes", args.axes), ("lock", args.lock), ("q_guess", args.q_guess)):
+        if value is not None:
+            robot[key] = value
+    if robot:
+        data["robot"] = robot
+    if args.surface:
+        data["surface"] = parse_spec(args.surface, "--surface")
+    if args.path:
+        data["path"] = parse_spec(args.path, "--path")
+    if args.force:
+        if not 1 <= len(args.force) <= 3:
+            raise ValueError("--force takes mean[,amplitude[,omega]]")
+        data["force"] = dict(zip(("mean", "amplitude", "omega"), args.force))
+    if args.initial_error is not None:
+        data["start"] = {"initial_error": args.initial_error}
+    if args.estimate_urdf:
+        data["estimate"] = {"urdf": str(Path(args.estimate_urdf).resolve())}
+    elif args.uncertainty is not None:
+        data["estimate"] = {"link_scale": 1.0 + args.uncertainty}
+    controller = dict(data.get("controller", {}))
+    if args.switching is not None:
+        controller["switching"] = SWITCHING_CHOICES[args.switching]
+    if args.reading != "task":
+        controller["reading"] = args.reading
+    if args.no_tangent_projection:
+        controller["tangent_projection"] = False
+    if args.Kd is not None:
+        controller["Kd"] = args.Kd
+    data["controller"] = controller
+    if not path and "robot" not in data:
+        raise ValueError("give --scenario FILE, or --urdf PATH / --robot NAME with --surface, --path and --force")
+    return scenario_from_dict(data, base_dir=base, source=path)
+
+
+def run(args) -> int:
+    from ..io import save_run
+    from ..simulator import Simulator
+
+    spec = spec_from_args(args)
+    sc = spec.scenario
+    controller = spec.make_controller()
+    dt = args.dt if args.dt is not None else (min(1e-4, args.period) if args.control == "sampled" else 1e-4)
+    sim = Simulator(sc.robot, sc.surface, controller, sc.reference, control=args.control, period=args.period, dt=dt,
+                    integrator=args.integrator)
+    duration = args.duration if args.duration is not None else sc.duration
+    result = sim.run(sc.q0, sc.v0, duration, on_failure="return", progress=not args.quiet)
+    extra = {"scenario": sc.name, "robot": sc.robot.name, "frame": sc.robot.frame, "surface": repr(sc.surface),
+             "estimate": spec.estimate.name, "scenario_file": str(spec.source) if spec.source else None}
+    title = f"{sc.name}: {sc.robot.name}, Ĵ = {spec.estimate.name}, {controller.switching}"
+    summary = save_run(result, args.out, title=title, figures=not args.no_figures, extra=extra)
+    if not args.quiet:
+        print_summary(summary, args.out)
+    return 0 if result.ok else 1

@@ -1,0 +1,340 @@
+"""Scenarios as small TOML files (and the CLI's ``--surface``/``--path`` specs).
+
+A scenario file names the arm, the surface, the desired path and force, the
+start, the model behind ``Ĵ`` and the controller's options::
+
+    name = "planar_incline"
+    duration = 5.0
+
+    [robot]                    # urdf = shipped name or path | robot = example-robot-data name
+    urdf = "planar_3dof"
+    frame = "tip"
+    axes = "xz"
+    lock = []                  # joints to lock (pin.buildReducedModel)
+    q_guess = [0.5, -1.0, -0.8]
+
+    [surface]                  # plane | sphere | cylinder
+    type = "plane"
+    point = [0.6, 0.0]
+    normal = [-0.866, 0.5]
+
+    [path]                     # line (sinusoidal) | circle ; project = true projects it on the surface
+    type = "line"
+    center = [0.6, 0.0]
+    direction = [0.5, 0.866]
+    amplitude = 0.1
+    omega = 2.0
+
+    [force]                    # lambda_d = mean + amplitude sin(omega t) [N]
+    mean = 20.0
+    amplitude = 7.5
+    omega = 4.83
+
+    [start]
+    initial_error = [0.005, 0.00866]    # offset from X_d(0), projected on the surface [m]
+
+    [estimate]                 # J-hat: link_scale = 1.25, or urdf = "other.urdf"
+    link_scale = 1.25
+
+    [controller]               # any keyword of CartesianSlidingPD
+    switching = "tanh"
+
+Relative paths are relative to the file; a bare name without ``.urdf`` is a
+URDF shipped with the package.  The same tables, written inline as
+``"sphere:center=0.45,0.1,0;radius=0.15"``, are the CLI's ``--surface`` and
+``--path`` specs (:func:`parse_spec`).  User surfaces given by ``φ`` and
+``∇φ`` are Python callables, so they exist in the Python API only
+(:class:`~sliding_force.surfaces.ImplicitSurface`).
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .errors import ModelError
+from .robot import RobotModel
+from .scenarios import Scenario, SinusoidalForce, SinusoidalPath, urdf_path
+from .surfaces import Cylinder, Plane, Sphere, Surface
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - Python 3.10
+    import tomli as tomllib
+
+__all__ = [
+    "ScenarioSpec",
+    "ScenarioFileError",
+    "load_scenario_file",
+    "scenario_from_dict",
+    "parse_spec",
+    "build_surface",
+    "build_path",
+    "build_robot",
+    "shipped_scenario",
+    "SURFACE_TYPES",
+    "PATH_TYPES",
+]
+
+SURFACE_TYPES = {"plane": ("point", "normal"), "sphere": ("center", "radius"), "cylinder": ("point", "axis", "radius")}
+PATH_TYPES = {"line": ("center", "direction", "amplitude", "omega"), "circle": ("center", "radius", "e1", "e2", "omega")}
+_SURFACE_OPTIONAL = {"plane": (), "sphere": ("side",), "cylinder": ("side",)}
+_PATH_OPTIONAL = {"line": ("phase",), "circle": ("phase", "sweep")}
+_TOP_KEYS = {"name", "description", "duration", "robot", "surface", "path", "force", "start", "estimate", "controller"}
+
+
+class ScenarioFileError(ModelError):
+    """A scenario file or spec string is malformed (the message names the key and the fix)."""
+
+
+@dataclass(frozen=True)
+class ScenarioSpec:
+    """A scenario read from a file, with the model behind ``Ĵ`` and controller options.
+
+    Attributes:
+        scenario: The :class:`~sliding_force.scenarios.Scenario`.
+        estimate: The controller's model (its Jacobian is ``Ĵ``).
+        controller: Keyword arguments for ``CartesianSlidingPD``.
+        source: The file it was read from (``None`` for a dict).
+        raw: The parsed tables.
+    """
+
+    scenario: Scenario
+    estimate: RobotModel
+    controller: dict = field(default_factory=dict)
+    source: Path | None = None
+    raw: dict = field(default_factory=dict)
+
+    def make_controller(self, **overrides):
+        """``CartesianSlidingPD(estimate, surface, reference, **controller, **overrides)``."""
+        from .controllers import CartesianSlidingPD
+
+        sc = self.scenario
+        return CartesianSlidingPD(self.estimate, sc.surface, sc.reference, **{**self.controller, **overrides})
+
+
+def shipped_scenario(name: str) -> Path:
+    """Path of a scenario file shipped with the package (``"paper"`` → ``.../urdf/paper.toml``).
+
+    Raises:
+        FileNotFoundError: If none is shipped under that name (the message lists those that are).
+    """
+    from importlib import resources
+
+    folder = resources.files("sliding_force.urdf")
+    path = folder / f"{name}.toml"
+    if not path.is_file():
+        shipped = sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+        raise FileNotFoundError(f"no scenario named {name!r} is shipped; shipped scenarios: {', '.join(shipped)}")
+    return Path(str(path))
+
+
+def load_scenario_file(path: str | Path) -> ScenarioSpec:
+    """Read a TOML scenario file (or a shipped scenario's name, e.g. ``"paper"``).
+
+    Raises:
+        FileNotFoundError: If the file does not exist.
+        ScenarioFileError: For invalid TOML, or unknown or missing keys.
+        UnreachableTarget, SingularConfiguration: If the start cannot be put on the surface.
+    """
+    p = Path(path)
+    if not p.is_file() and p.suffix == "" and "/" not in str(path):
+        p = shipped_scenario(str(path))
+    if not p.is_file():
+        raise FileNotFoundError(f"scenario file {str(p)!r} does not exist; give a .toml file or a shipped name")
+    try:
+        data = tomllib.loads(p.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioFileError(f"scenario file {str(p)!r} is not valid TOML: {exc}") from exc
+    return scenario_from_dict(data, base_dir=p.parent, source=p)
+
+
+def _vec(table: dict, key: str, where: str) -> np.ndarray:
+    try:
+        return np.asarray(table[key], dtype=float).reshape(-1)
+    except (TypeError, ValueError) as exc:
+        raise ScenarioFileError(f"{where}.{key} must be a list of numbers; got {table[key]!r}") from exc
+
+
+def _check_keys(table: dict, required, optional, where: str) -> None:
+    missing = [k for k in required if k not in table]
+    if missing:
+        raise ScenarioFileError(f"{where} is missing {', '.join(missing)}; it needs {', '.join(required)}")
+    unknown = [k for k in table if k not in (*required, *optional, "type", "project")]
+    if unknown:
+        raise ScenarioFileError(f"{where} has unknown key(s) {', '.join(unknown)}; allowed: "
+                                f"{', '.join((*required, *optional))}")
+
+
+def build_surface(table: dict, where: str = "[surface]") -> Surface:
+    """A surface from a ``[surface]`` table (``type`` = plane, sphere or cylinder).
+
+    Raises:
+        ScenarioFileError: For an unknown type, or missing or unknown keys.
+    """
+    kind = table.get("type")
+    if kind not in SURFACE_TYPES:
+        raise ScenarioFileError(f"{where}.type is {kind!r}; choose one of {', '.join(SURFACE_TYPES)}")
+    _check_keys(table, SURFACE_TYPES[kind], _SURFACE_OPTIONAL[kind], where)
+    side = table.get("side", "outside")
+    if kind == "plane":
+        return Plane(_vec(table, "point", where), _vec(table, "normal", where))
+    if kind == "sphere":
+        return Sphere(_vec(table, "center", where), float(table["radius"]), side)
+    return Cylinder(_vec(table, "point", where), _vec(table, "axis", where), float(table["radius"]), side)
+
+
+def build_path(table: dict, surface: Surface | None = None, where: str = "[path]"):
+    """A desired path from a ``[path]`` table (``type`` = line or circle; ``project = true`` projects it).
+
+    Raises:
+        ScenarioFileError: For an unknown type, or missing or unknown keys.
+    """
+    from .paths import CirclePath, ProjectedPath
+
+    kind = table.get("type")
+    if kind not in PATH_TYPES:
+        raise ScenarioFileError(f"{where}.type is {kind!r}; choose one of {', '.join(PATH_TYPES)}")
+    _check_keys(table, PATH_TYPES[kind], _PATH_OPTIONAL[kind], where)
+    if kind == "line":
+        path = SinusoidalPath(_vec(table, "center", where), _vec(table, "direction", where),
+                              float(table["amplitude"]), float(table["omega"]), float(table.get("phase", 0.0)))
+    else:
+        sweep = table.get("sweep")
+        path = CirclePath(_vec(table, "center", where), float(table["radius"]), _vec(table, "e1", where),
+                          _vec(table, "e2", where), float(table["omega"]), float(table.get("phase", 0.0)),
+                          None if sweep is None else float(sweep))
+    if table.get("project", False):
+        if surface is None:
+            raise ScenarioFileError(f"{where}.project = true needs a surface")
+        path = ProjectedPath(path, surface)
+    return path
+
+
+def _urdf_file(text: str, base_dir: Path | None) -> Path:
+    if not text.endswith(".urdf") and "/" not in text:
+        return urdf_path(text)
+    p = Path(text)
+    if not p.is_absolute() and base_dir is not None:
+        p = base_dir / p
+    return p
+
+
+def build_robot(table: dict, base_dir: Path | None = None, where: str = "[robot]") -> RobotModel:
+    """The arm of a ``[robot]`` table: ``urdf`` (path or shipped name) or ``robot`` (example-robot-data name).
+
+    Raises:
+        ScenarioFileError: If neither or both of ``urdf`` and ``robot`` are given, or a key is unknown.
+        ModelError, FrameNotFound: From loading the model.
+    """
+    allowed = {"urdf", "robot", "frame", "axes", "lock", "q_lock", "q_guess"}
+    unknown = [k for k in table if k not in allowed]
+    if unknown:
+        raise ScenarioFileError(f"{where} has unknown key(s) {', '.join(unknown)}; allowed: {', '.join(sorted(allowed))}")
+    if ("urdf" in table) == ("robot" in table):
+        raise ScenarioFileError(f"{where} needs exactly one of urdf = PATH or robot = NAME (example-robot-data)")
+    axes = table.get("axes", "xyz")
+    lock = tuple(table.get("lock", ()))
+    q_lock = table.get("q_lock")
+    if "robot" in table:
+        from .arms import load_arm
+
+        return load_arm(table["robot"], table.get("frame"), axes, lock=lock if "lock" in table else None, q_lock=q_lock)
+    if "frame" not in table:
+        raise ScenarioFileError(f"{where} with a urdf needs frame = NAME (the task frame)")
+    return RobotModel.from_urdf(_urdf_file(table["urdf"], base_dir), table["frame"], axes, lock=lock, q_lock=q_lock)
+
+
+def _build_estimate(robot: RobotModel, table: dict, base_dir: Path | None) -> RobotModel:
+    from .uncertainty import exact, scaled_link_lengths
+
+    unknown = [k for k in table if k not in ("link_scale", "urdf")]
+    if unknown:
+        raise ScenarioFileError(f"[estimate] has unknown key(s) {', '.join(unknown)}; allowed: link_scale, urdf")
+    if "urdf" in table:
+        if "link_scale" in table:
+            raise ScenarioFileError("[estimate] takes link_scale or urdf, not both")
+        from .arms import estimate_from_urdf
+
+        return estimate_from_urdf(robot, _urdf_file(table["urdf"], base_dir))
+    scale = table.get("link_scale", 1.0)
+    return exact(robot) if np.all(np.asarray(scale) == 1.0) else scaled_link_lengths(robot, scale)
+
+
+def scenario_from_dict(data: dict, *, base_dir: str | Path | None = None, source: Path | None = None,
+                       check_path: bool = True) -> ScenarioSpec:
+    """Build a :class:`ScenarioSpec` from parsed TOML tables (see the module docstring).
+
+    Raises:
+        ScenarioFileError: For unknown or missing keys.
+        ValueError: If the path is not on the surface.
+        UnreachableTarget, SingularConfiguration: If the start cannot be put on the surface.
+    """
+    from .contact import surface_scenario
+
+    base_dir = None if base_dir is None else Path(base_dir)
+    unknown = [k for k in data if k not in _TOP_KEYS]
+    if unknown:
+        raise ScenarioFileError(f"unknown top-level key(s) {', '.join(unknown)}; allowed: {', '.join(sorted(_TOP_KEYS))}")
+    for key in ("robot", "surface", "path", "force"):
+        if key not in data:
+            raise ScenarioFileError(f"the scenario has no [{key}] table; it needs [robot], [surface], [path], [force]")
+    robot = build_robot(data["robot"], base_dir)
+    surface = build_surface(data["surface"])
+    path = build_path(data["path"], surface)
+    f = data["force"]
+    bad = [k for k in f if k not in ("mean", "amplitude", "omega")]
+    if bad or "mean" not in f:
+        raise ScenarioFileError("[force] takes mean (required), amplitude, omega [N, N, rad/s]")
+    force = SinusoidalForce(float(f["mean"]), float(f.get("amplitude", 0.0)), float(f.get("omega", 0.0)))
+    start = data.get("start", {})
+    bad = [k for k in start if k != "initial_error"]
+    if bad:
+        raise ScenarioFileError(f"[start] has unknown key(s) {', '.join(bad)}; allowed: initial_error")
+    q_guess = data["robot"].get("q_guess")
+    scenario = surface_scenario(
+        robot, surface, path, force,
+        q_guess=None if q_guess is None else np.asarray(q_guess, dtype=float),
+        duration=float(data.get("duration", 5.0)),
+        initial_error=start.get("initial_error"),
+        name=str(data.get("name", source.stem if source else "scenario")),
+        description=str(data.get("description", "")),
+        check_path=check_path,
+    )
+    estimate = _build_estimate(robot, data.get("estimate", {}), base_dir)
+    return ScenarioSpec(scenario, estimate, dict(data.get("controller", {})), source, data)
+
+
+def parse_spec(text: str, what: str = "spec") -> dict:
+    """``"sphere:center=0.45,0.1,0;radius=0.15"`` → ``{"type": "sphere", "center": [...], "radius": 0.15}``.
+
+    Values with commas are lists of numbers; ``true``/``false`` are booleans;
+    other numbers are floats; anything else is a string.
+
+    Raises:
+        ScenarioFileError: If the text has no ``type:`` prefix or a field is not ``key=value``.
+    """
+    kind, sep, rest = text.partition(":")
+    if not sep or not kind.strip():
+        raise ScenarioFileError(f"{what} {text!r} must read TYPE:key=value;key=value, e.g. 'plane:point=0.45,0;normal=-1,0'")
+    out: dict = {"type": kind.strip()}
+    for item in filter(None, (s.strip() for s in rest.split(";"))):
+        key, eq, value = item.partition("=")
+        if not eq:
+            raise ScenarioFileError(f"{what} field {item!r} is not key=value")
+        out[key.strip()] = _spec_value(value.strip())
+    return out
+
+
+def _spec_value(value: str):
+    if value in ("true", "false"):
+        return value == "true"
+    try:
+        if "," in value:
+            return [float(v) for v in value.split(",")]
+        return float(value)
+    except ValueError:
+        return value
