@@ -1,0 +1,87 @@
+"""Issue 3's shipped examples, each with 0 % and 25 % Jacobian error.
+
+Scenarios (TOML files shipped with the package, ``sliding_force/urdf/*.toml``):
+
+* ``planar_incline``: 3-DOF planar arm (n = 3 > m = 2) on a wall inclined 30 deg;
+* ``ur5_table``: UR5 pressing on a table z = 0.1 m while tracing a circle;
+* ``ur5_sphere``: UR5 along a latitude circle of a sphere;
+* ``ur5_cylinder``: UR5 along an arc over a horizontal cylinder.
+
+The same controller (``CartesianSlidingPD`` with the paper's gains and
+``switching="tanh"``) runs all of them; only the scenario file changes.
+"25 %" is the link lengths in ``Ĵ`` scaled by 1.25 (NOTES.md).
+
+Usage::
+
+    python sims/any_arm_examples.py --duration 5 --out runs/any_arm
+    python sims/any_arm_examples.py --only ur5_table --duration 2 --out /tmp/x
+
+Writes ``<out>/<scenario>_<err>/`` (figures, trajectory.csv, metrics.json) and
+``<out>/summary.md``: tangential RMS after 1 s, force RMS, max |phi|.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+from sliding_force import CartesianSlidingPD, Simulator
+from sliding_force.io import save_run, to_jsonable
+from sliding_force.scenario_file import load_scenario_file
+from sliding_force.uncertainty import exact, scaled_link_lengths
+
+SCENARIOS = ("planar_incline", "ur5_table", "ur5_sphere", "ur5_cylinder")
+ERRORS = (0.0, 0.25)
+
+
+def run_case(name: str, error: float, duration: float, out: Path, *, Kd_rate: float | None = None) -> dict:
+    spec = load_scenario_file(name)
+    sc = spec.scenario
+    estimate = exact(sc.robot) if error == 0 else scaled_link_lengths(sc.robot, 1.0 + error)
+    gains = dict(spec.controller)
+    label = f"{name}_{int(round(error * 100))}pct"
+    if Kd_rate is not None:
+        # K_d = rate * diag(H(q0)): every joint gets the same time constant 1/rate.
+        gains["Kd"] = Kd_rate * np.diag(np.diag(sc.robot.mass_matrix(sc.q0)))
+        label += f"_Kd{Kd_rate:g}H"
+    controller = CartesianSlidingPD(estimate, sc.surface, sc.reference, **gains)
+    sim = Simulator(sc.robot, sc.surface, controller, sc.reference)
+    result = sim.run(sc.q0, sc.v0, duration, on_failure="return")
+    summary = save_run(result, out / label, title=f"{name}, J-hat links x{1 + error:g}", extra={"scenario": name})
+    row = {"case": label, "n": sc.robot.nv, "m": sc.robot.m, **summary}
+    print(f"{label:32s} {summary['status']:>4s}  tangential RMS {summary['tangential_rms_m']:.3g} m  "
+          f"force RMS {summary['force_rms_N']:.3g} N  max|phi| {summary['max_abs_phi_m']:.3g} m  "
+          f"wall {summary['wall_time_s']:.0f} s", flush=True)
+    return row
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--duration", type=float, default=5.0)
+    parser.add_argument("--out", type=Path, default=Path("runs/any_arm"))
+    parser.add_argument("--only", nargs="*", default=list(SCENARIOS))
+    parser.add_argument("--Kd-rate", type=float, default=None,
+                        help="also run K_d = rate * diag(H(q0)) [1/s] (inertia-scaled damping)")
+    args = parser.parse_args(argv)
+    rows = []
+    for name in args.only:
+        for error in ERRORS:
+            rows.append(run_case(name, error, args.duration, args.out))
+            if args.Kd_rate is not None:
+                rows.append(run_case(name, error, args.duration, args.out, Kd_rate=args.Kd_rate))
+    lines = ["| case | n | m | tangential RMS after 1 s [m] | force RMS [N] | max abs phi [m] | min lambda [N] | status |",
+             "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['case']} | {r['n']} | {r['m']} | {r['tangential_rms_m']:.3g} | {r['force_rms_N']:.3g} | "
+                     f"{r['max_abs_phi_m']:.3g} | {r['min_lambda_N']:.4g} | {r['status']} |")
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "summary.md").write_text("\n".join(lines) + "\n")
+    (args.out / "summary.json").write_text(json.dumps(to_jsonable(rows), indent=2) + "\n")
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
