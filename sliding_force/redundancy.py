@@ -63,26 +63,26 @@ def period_drift(result, period: float) -> tuple[np.ndarray, np.ndarray]:
     Once the task has converged onto a ``T``-periodic path, ``X(t) = X(t − T)``,
     so any change of ``q`` over one period is self-motion.  A drifting arm keeps
     it away from zero; a bounded one settles to a periodic motion and it decays.
+    ``q`` is interpolated linearly between output samples.
 
     Args:
         result: A :class:`~sliding_force.simulator.SimulationResult`.
-        period: ``T`` [s]; a whole multiple of the output period.
+        period: ``T`` [s].
 
     Returns:
-        ``(t, d)``: the end time of each whole period ``k T`` [s] and
-        ``d_k = ‖q(k T) − q((k − 1) T)‖`` [rad], shapes ``(K,)``.
+        ``(t, d)``: the end time ``t₀ + k T`` of each whole period [s] and
+        ``d_k = ‖q(t₀ + k T) − q(t₀ + (k − 1) T)‖`` [rad], shapes ``(K,)``.
 
     Raises:
-        ValueError: If the run is shorter than one period or ``T`` is not a whole
-            number of output samples.
+        ValueError: If ``period`` is not positive or the run is shorter than one period.
     """
+    if not period > 0:
+        raise ValueError(f"period must be positive; got {period}")
     t = np.asarray(result.t)
-    dt = float(t[1] - t[0])
-    k = int(round(period / dt))
-    if k < 1 or abs(k * dt - period) > 1e-9 * max(1.0, period):
-        raise ValueError(f"period {period:g} s is not a whole number of output samples ({dt:g} s)")
-    idx = np.arange(k, len(t), k)
-    if idx.size == 0:
-        raise ValueError(f"the run ({t[-1] - t[0]:g} s) is shorter than one period ({period:g} s)")
     q = np.asarray(result.q)
-    return t[idx], np.linalg.norm(q[idx] - q[idx - k], axis=1)
+    K = int(np.floor((t[-1] - t[0]) / period + 1e-9))
+    if K < 1:
+        raise ValueError(f"the run ({t[-1] - t[0]:g} s) is shorter than one period ({period:g} s)")
+    tk = t[0] + period * np.arange(K + 1)
+    qk = np.column_stack([np.interp(tk, t, q[:, j]) for j in range(q.shape[1])])
+    return tk[1:], np.linalg.norm(np.diff(qk, axis=0), axis=1)

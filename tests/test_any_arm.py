@@ -124,8 +124,7 @@ def test_contact_refusals():
 
 
 def _incline(duration):
-    spec = load_scenario_file("planar_incline")
-    return spec.scenario
+    return load_scenario_file("planar_incline").scenario
 
 
 def test_redundant_arm_null_space_motion_stays_bounded():
@@ -147,15 +146,16 @@ def test_redundant_arm_null_space_motion_stays_bounded():
     assert np.ptp(psi) < 0.5
 
 
-def test_period_drift_of_a_constant_configuration_is_zero_and_bad_period_refused():
-    class R:  # a minimal result
-        t = np.arange(0, 1.0001, 0.01)
-        q = np.ones((101, 3))
+def test_period_drift_measures_change_over_one_period():
+    class R:  # a minimal result: q = (sin 2πt, t), period 1 s, drifting 1 rad/s in q2
+        t = np.linspace(0.0, 3.0, 3001)
+        q = np.column_stack((np.sin(2 * np.pi * t), t))
 
-    t, d = period_drift(R, 0.25)
-    assert len(t) == 4 and np.all(d == 0)
-    with pytest.raises(ValueError, match="whole number of output samples"):
-        period_drift(R, 0.255)
+    t, d = period_drift(R, 1.0)
+    np.testing.assert_allclose(t, [1.0, 2.0, 3.0])
+    np.testing.assert_allclose(d, 1.0, atol=1e-9)
+    with pytest.raises(ValueError, match="shorter than one period"):
+        period_drift(R, 4.0)
 
 
 # -- scenario files and the CLI ---------------------------------------------------------
