@@ -30,6 +30,7 @@ __all__ = [
     "resolve_package_uri",
     "load_arm",
     "estimate_from_urdf",
+    "estimate_from_edited_urdf",
 ]
 
 _DIST = "example-robot-data"
@@ -162,3 +163,37 @@ def estimate_from_urdf(robot: RobotModel, path: str | Path, *, name: str | None 
             "the model behind J-hat must have the same joints in the same order"
         )
     return est
+
+
+def estimate_from_edited_urdf(robot: RobotModel, edit, *, name: str | None = None) -> RobotModel:
+    """The model behind ``Ĵ`` from ``robot``'s URDF edited with ``yourdfpy``.
+
+    ``edit(urdf)`` receives the ``yourdfpy.URDF`` of ``robot.urdf_path``
+    (loaded without meshes) and changes it in place, e.g. a joint origin::
+
+        def longer_forearm(urdf):
+            j = urdf.joint_map["wrist_1_joint"]
+            j.origin[:3, 3] *= 1.1
+
+    The edited URDF is written to a temporary file and loaded by
+    :func:`estimate_from_urdf`.
+
+    Raises:
+        ModelError: If ``robot`` was not loaded from a URDF, ``yourdfpy`` is not
+            installed, or the edited model's joints differ.
+    """
+    import tempfile
+
+    path = getattr(robot, "urdf_path", None)
+    if path is None:
+        raise ModelError("the robot was not loaded from a URDF file; load it with RobotModel.from_urdf or load_arm")
+    try:
+        import yourdfpy
+    except ImportError as exc:  # pragma: no cover - optional dependency
+        raise ModelError("yourdfpy is not installed; pip install 'sliding-force[robots]'") from exc
+    urdf = yourdfpy.URDF.load(str(path), build_scene_graph=False, load_meshes=False)
+    edit(urdf)
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / Path(path).name
+        urdf.write_xml_file(str(out))
+        return estimate_from_urdf(robot, out, name=name or f"{robot.name} (edited)")

@@ -215,3 +215,18 @@ def test_cli_run_writes_the_same_outputs_as_paper(tmp_path):
                "--no-figures"])
     assert rc == 0 and {"x", "z"} <= set(load_trajectory(tmp_path / "p"))
     assert main(["run", "--scenario", "no_such_scenario", "--out", str(tmp_path / "n")]) == 2
+
+
+def test_yourdfpy_edited_estimate_changes_the_jacobian_as_the_edit_says():
+    """Edit L1 from 0.45 to 0.5625 m (x 1.25): Ĵ equals scaled_link_lengths with scale (1.25, 1)."""
+    from sliding_force.arms import estimate_from_edited_urdf
+
+    robot = RobotModel.from_urdf(urdf_path("paper_2dof"), "tip", "xz")
+
+    def longer_first_link(urdf):
+        urdf.joint_map["joint2"].origin[0, 3] *= 1.25
+
+    est = estimate_from_edited_urdf(robot, longer_first_link)
+    q = np.array([0.4, -1.2])
+    np.testing.assert_allclose(est.jacobian(q), scaled_link_lengths(robot, [1.25, 1.0]).jacobian(q), atol=1e-12)
+    assert not np.allclose(est.jacobian(q), robot.jacobian(q))
