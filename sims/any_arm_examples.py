@@ -52,9 +52,12 @@ def run_case(name: str, error: float, duration: float, out: Path, *, Kd_rate: fl
     result = sim.run(sc.q0, sc.v0, duration, on_failure="return")
     summary = save_run(result, out / label, title=f"{name}, J-hat links x{1 + error:g}", extra={"scenario": name})
     row = {"case": label, "n": sc.robot.nv, "m": sc.robot.m, **summary}
-    print(f"{label:32s} {summary['status']:>4s}  tangential RMS {summary['tangential_rms_m']:.3g} m  "
-          f"force RMS {summary['force_rms_N']:.3g} N  max|phi| {summary['max_abs_phi_m']:.3g} m  "
-          f"wall {summary['wall_time_s']:.0f} s", flush=True)
+    print(
+        f"{label:32s} {summary['status']:>4s}  tangential RMS {summary['tangential_rms_m']:.3g} m  "
+        f"force RMS {summary['force_rms_N']:.3g} N  max|phi| {summary['max_abs_phi_m']:.3g} m  "
+        f"wall {summary['wall_time_s']:.0f} s",
+        flush=True,
+    )
     return row
 
 
@@ -63,8 +66,9 @@ def main(argv=None) -> None:
     parser.add_argument("--duration", type=float, default=5.0)
     parser.add_argument("--out", type=Path, default=Path("runs/any_arm"))
     parser.add_argument("--only", nargs="*", default=list(SCENARIOS))
-    parser.add_argument("--Kd-rate", type=float, default=None,
-                        help="also run K_d = rate * diag(H(q0)) [1/s] (inertia-scaled damping)")
+    parser.add_argument(
+        "--Kd-rate", type=float, default=None, help="also run K_d = rate * diag(H(q0)) [1/s] (inertia-scaled damping)"
+    )
     args = parser.parse_args(argv)
     rows = []
     for name in args.only:
@@ -72,11 +76,15 @@ def main(argv=None) -> None:
             rows.append(run_case(name, error, args.duration, args.out))
             if args.Kd_rate is not None:
                 rows.append(run_case(name, error, args.duration, args.out, Kd_rate=args.Kd_rate))
-    lines = ["| case | n | m | tangential RMS after 1 s [m] | force RMS [N] | max abs phi [m] | min lambda [N] | status |",
-             "|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| case | n | m | tangential RMS after 1 s [m] | force RMS [N] | max abs phi [m] | min lambda [N] | status |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for r in rows:
-        lines.append(f"| {r['case']} | {r['n']} | {r['m']} | {r['tangential_rms_m']:.3g} | {r['force_rms_N']:.3g} | "
-                     f"{r['max_abs_phi_m']:.3g} | {r['min_lambda_N']:.4g} | {r['status']} |")
+        lines.append(
+            f"| {r['case']} | {r['n']} | {r['m']} | {r['tangential_rms_m']:.3g} | {r['force_rms_N']:.3g} | "
+            f"{r['max_abs_phi_m']:.3g} | {r['min_lambda_N']:.4g} | {r['status']} |"
+        )
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "summary.md").write_text("\n".join(lines) + "\n")
     (args.out / "summary.json").write_text(json.dumps(to_jsonable(rows), indent=2) + "\n")

@@ -6,6 +6,7 @@ null-space velocity.  No posture is held.  This study runs 20 s of
 
 * ``planar_incline`` (3-DOF arm, 2-D task, 1-D null space), with ``K_null`` = 10 and 0;
 * ``ur5_table`` (6-DOF arm, 3-D task, 3-D null space), ``K_null`` = 10;
+* both again with the null-space posture of ``RedundantSlidingPD`` (``k_n`` = 5/s);
 
 with 25 % Jacobian error and ``switching="tanh"``, and reports the null-space
 speed ``‖N q̇‖``, the accumulated null-space displacement ``∫ N q̇ dt``, and the
@@ -26,27 +27,39 @@ from pathlib import Path
 import numpy as np
 
 from sliding_force import CartesianSlidingPD, Simulator
+from sliding_force.controllers.redundant import RedundantSlidingPD
 from sliding_force.io import to_jsonable
 from sliding_force.redundancy import null_space_motion, period_drift
 from sliding_force.scenario_file import load_scenario_file
 from sliding_force.uncertainty import scaled_link_lengths
 
-CASES = (("planar_incline", 10.0), ("planar_incline", 0.0), ("ur5_table", 10.0))
+CASES = (
+    ("planar_incline", 10.0, 0.0),
+    ("planar_incline", 0.0, 0.0),
+    ("planar_incline", 10.0, 5.0),
+    ("ur5_table", 10.0, 0.0),
+    ("ur5_table", 10.0, 5.0),
+)
 
 
-def study(name: str, null_damping: float, duration: float) -> dict:
+def study(name: str, null_damping: float, posture_gain: float, duration: float) -> dict:
     spec = load_scenario_file(name)
     sc = spec.scenario
-    ctrl = CartesianSlidingPD(scaled_link_lengths(sc.robot, 1.25), sc.surface, sc.reference,
-                              **{**spec.controller, "null_damping": null_damping})
-    res = Simulator(sc.robot, sc.surface, ctrl, sc.reference, output_period=1e-3).run(sc.q0, sc.v0, duration,
-                                                                                      on_failure="return")
+    gains = {**spec.controller, "null_damping": null_damping}
+    estimate = scaled_link_lengths(sc.robot, 1.25)
+    if posture_gain > 0:
+        ctrl = RedundantSlidingPD(estimate, sc.surface, sc.reference, posture_gain=posture_gain, **gains)
+    else:
+        ctrl = CartesianSlidingPD(estimate, sc.surface, sc.reference, **gains)
+    res = Simulator(sc.robot, sc.surface, ctrl, sc.reference, output_period=1e-3).run(
+        sc.q0, sc.v0, duration, on_failure="return"
+    )
     ns = null_space_motion(sc.robot, res)
     period = 2 * np.pi / float(spec.raw["path"]["omega"])
     tk, drift = period_drift(res, period)
     late = res.t >= res.t[-1] - period
     row = {
-        "case": f"{name} K_null={null_damping:g}",
+        "case": f"{name} K_null={null_damping:g} k_posture={posture_gain:g}",
         "status": res.status,
         "simulated_s": res.duration,
         "path_period_s": period,
@@ -72,8 +85,10 @@ def main(argv=None) -> None:
     parser.add_argument("--duration", type=float, default=20.0)
     parser.add_argument("--out", type=Path, default=Path("runs/null_space"))
     parser.add_argument("--only", nargs="*", default=None, help="scenario names to run (default: all cases)")
+    parser.add_argument("--posture", type=float, default=None, help="only the cases with this posture gain")
     args = parser.parse_args(argv)
-    rows = [study(n, k, args.duration) for n, k in CASES if args.only is None or n in args.only]
+    rows = [study(n, k, kp, args.duration) for n, k, kp in CASES if (args.only is None or n in args.only)
+            and (args.posture is None or kp == args.posture)]
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "null_space.json").write_text(json.dumps(to_jsonable(rows), indent=2) + "\n")
 

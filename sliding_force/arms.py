@@ -15,9 +15,9 @@ package folder that resolves them is ``.../cmeel.prefix/share`` (returned by
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Sequence
 
 from .errors import ModelError
 from .robot import RobotModel
@@ -58,11 +58,21 @@ ARMS: dict[str, ArmSpec] = {
     "ur3": ArmSpec("ur_description/urdf/ur3_robot.urdf", "tool0", (), "Universal Robots UR3, 6 DOF"),
     "ur5": ArmSpec("ur_description/urdf/ur5_robot.urdf", "tool0", (), "Universal Robots UR5, 6 DOF"),
     "ur10": ArmSpec("ur_description/urdf/ur10_robot.urdf", "tool0", (), "Universal Robots UR10, 6 DOF"),
-    "panda": ArmSpec("panda_description/urdf/panda.urdf", "panda_hand_tcp",
-                     ("panda_finger_joint1", "panda_finger_joint2"), "Franka Emika Panda, 7 DOF (fingers locked)"),
-    "kinova": ArmSpec("kinova_description/robots/kinova.urdf", "j2s6s200_end_effector", (),
-                      "Kinova Jaco j2s6s200, 6 DOF (three continuous joints)"),
-    "z1": ArmSpec("z1_description/urdf/z1.urdf", "gripperStator", ("jointGripper",), "Unitree Z1, 6 DOF (gripper locked)"),
+    "panda": ArmSpec(
+        "panda_description/urdf/panda.urdf",
+        "panda_hand_tcp",
+        ("panda_finger_joint1", "panda_finger_joint2"),
+        "Franka Emika Panda, 7 DOF (fingers locked)",
+    ),
+    "kinova": ArmSpec(
+        "kinova_description/robots/kinova.urdf",
+        "j2s6s200_end_effector",
+        (),
+        "Kinova Jaco j2s6s200, 6 DOF (three continuous joints)",
+    ),
+    "z1": ArmSpec(
+        "z1_description/urdf/z1.urdf", "gripperStator", ("jointGripper",), "Unitree Z1, 6 DOF (gripper locked)"
+    ),
     "xarm7": ArmSpec("xarm_description/urdf/xarm7.urdf", "link_eef", (), "UFactory xArm7, 7 DOF"),
 }
 
@@ -104,7 +114,7 @@ def resolve_package_uri(uri: str, package_dirs: Sequence[str | Path]) -> Path:
     """
     if not uri.startswith("package://"):
         return Path(uri)
-    rel = uri[len("package://"):]
+    rel = uri[len("package://") :]
     tried = [Path(d) / rel for d in package_dirs]
     for p in tried:
         if p.exists():
@@ -140,8 +150,12 @@ def load_arm(
     spec = ARMS[key]
     path = example_robot_data_dir() / spec.urdf
     return RobotModel.from_urdf(
-        path, frame or spec.frame, axes, name=key,
-        lock=tuple(spec.lock if lock is None else lock), q_lock=q_lock,
+        path,
+        frame or spec.frame,
+        axes,
+        name=key,
+        lock=tuple(spec.lock if lock is None else lock),
+        q_lock=q_lock,
         package_dirs=example_robot_data_package_dirs(),
     )
 
@@ -155,8 +169,9 @@ def estimate_from_urdf(robot: RobotModel, path: str | Path, *, name: str | None 
     Raises:
         ModelError: If it cannot be loaded or its joints differ from ``robot``'s.
     """
-    est = RobotModel.from_urdf(path, robot.frame, robot.axes_names, name=name or f"estimate {Path(path).name}",
-                               lock=robot.locked_joints)
+    est = RobotModel.from_urdf(
+        path, robot.frame, robot.axes_names, name=name or f"estimate {Path(path).name}", lock=robot.locked_joints
+    )
     if est.joint_names != robot.joint_names or est.nq != robot.nq:
         raise ModelError(
             f"the estimate URDF {str(path)!r} has joints {est.joint_names}, the robot {robot.joint_names}; "

@@ -70,7 +70,9 @@ def contact_configuration(
         raise ValueError(f"X_target has shape {X_target.shape}; the task has {robot.m} axes ({robot.axes_names})")
     d0 = float(np.max(np.abs(surface.distance(X_target))))
     if d0 > 1e-9:
-        raise ValueError(f"X_target {X_target.tolist()} is {d0:.3g} m off the surface; project it first (surface.project)")
+        raise ValueError(
+            f"X_target {X_target.tolist()} is {d0:.3g} m off the surface; project it first (surface.project)"
+        )
     q = q0.copy()
     m, n = robot.m, robot.nv
     err = np.inf
@@ -91,9 +93,10 @@ def contact_configuration(
         q = robot.integrate(q, dq)
     else:
         raise UnreachableTarget(
-            f"the task frame {robot.frame!r} of {robot.name} cannot reach the surface point {np.round(X_target, 6).tolist()} "
-            f"from the given guess: the closest it got is {err:.3g} m away after {max_iter} damped Newton steps. "
-            "The surface may be out of reach: move it (or the path start) into the workspace, or give a better q guess.",
+            f"the task frame {robot.frame!r} of {robot.name} cannot reach the surface point "
+            f"{np.round(X_target, 6).tolist()} from the given guess: the closest it got is {err:.3g} m away "
+            f"after {max_iter} damped Newton steps. The surface may be out of reach: move it (or the path start) "
+            "into the workspace, or give a better q guess.",
             residual=err,
         )
     sigma = robot.smallest_singular_value(q)
@@ -156,5 +159,13 @@ def surface_scenario(
     if initial_error is not None:
         X0 = surface.project(X0 + np.asarray(initial_error, dtype=float))
     q0 = contact_configuration(robot, surface, q_guess, X0)
-    return Scenario(name=name, robot=robot, surface=surface, reference=Reference(path, force), q0=q0,
-                    v0=np.zeros(robot.nv), duration=float(duration), description=description)
+    return Scenario(
+        name=name,
+        robot=robot,
+        surface=surface,
+        reference=Reference(path, force),
+        q0=q0,
+        v0=np.zeros(robot.nv),
+        duration=float(duration),
+        description=description,
+    )

@@ -49,7 +49,7 @@ def null_space_motion(robot: RobotModel, result) -> NullSpaceMotion:
         result: A :class:`~sliding_force.simulator.SimulationResult`.
     """
     model = robot.copy()
-    vn = np.array([null_space_projector(model.jacobian(q)) @ v for q, v in zip(result.q, result.v)])
+    vn = np.array([null_space_projector(model.jacobian(q)) @ v for q, v in zip(result.q, result.v, strict=True)])
     t = np.asarray(result.t)
     disp = np.zeros_like(vn)
     if len(t) > 1:

@@ -80,7 +80,10 @@ __all__ = [
 ]
 
 SURFACE_TYPES = {"plane": ("point", "normal"), "sphere": ("center", "radius"), "cylinder": ("point", "axis", "radius")}
-PATH_TYPES = {"line": ("center", "direction", "amplitude", "omega"), "circle": ("center", "radius", "e1", "e2", "omega")}
+PATH_TYPES = {
+    "line": ("center", "direction", "amplitude", "omega"),
+    "circle": ("center", "radius", "e1", "e2", "omega"),
+}
 _SURFACE_OPTIONAL = {"plane": (), "sphere": ("side",), "cylinder": ("side",)}
 _PATH_OPTIONAL = {"line": ("phase",), "circle": ("phase", "sweep")}
 _TOP_KEYS = {"name", "description", "duration", "robot", "surface", "path", "force", "start", "estimate", "controller"}
@@ -109,11 +112,18 @@ class ScenarioSpec:
     raw: dict = field(default_factory=dict)
 
     def make_controller(self, **overrides):
-        """``CartesianSlidingPD(estimate, surface, reference, **controller, **overrides)``."""
+        """``CartesianSlidingPD(estimate, surface, reference, **controller, **overrides)``.
+
+        With a ``posture_gain`` (or ``posture``) option, the controller is
+        :class:`~sliding_force.controllers.redundant.RedundantSlidingPD`.
+        """
         from .controllers import CartesianSlidingPD
+        from .controllers.redundant import RedundantSlidingPD
 
         sc = self.scenario
-        return CartesianSlidingPD(self.estimate, sc.surface, sc.reference, **{**self.controller, **overrides})
+        options = {**self.controller, **overrides}
+        cls = RedundantSlidingPD if ("posture_gain" in options or "posture" in options) else CartesianSlidingPD
+        return cls(self.estimate, sc.surface, sc.reference, **options)
 
 
 def shipped_scenario(name: str) -> Path:
@@ -165,8 +175,9 @@ def _check_keys(table: dict, required, optional, where: str) -> None:
         raise ScenarioFileError(f"{where} is missing {', '.join(missing)}; it needs {', '.join(required)}")
     unknown = [k for k in table if k not in (*required, *optional, "type", "project")]
     if unknown:
-        raise ScenarioFileError(f"{where} has unknown key(s) {', '.join(unknown)}; allowed: "
-                                f"{', '.join((*required, *optional))}")
+        raise ScenarioFileError(
+            f"{where} has unknown key(s) {', '.join(unknown)}; allowed: {', '.join((*required, *optional))}"
+        )
 
 
 def build_surface(table: dict, where: str = "[surface]") -> Surface:
@@ -200,13 +211,24 @@ def build_path(table: dict, surface: Surface | None = None, where: str = "[path]
         raise ScenarioFileError(f"{where}.type is {kind!r}; choose one of {', '.join(PATH_TYPES)}")
     _check_keys(table, PATH_TYPES[kind], _PATH_OPTIONAL[kind], where)
     if kind == "line":
-        path = SinusoidalPath(_vec(table, "center", where), _vec(table, "direction", where),
-                              float(table["amplitude"]), float(table["omega"]), float(table.get("phase", 0.0)))
+        path = SinusoidalPath(
+            _vec(table, "center", where),
+            _vec(table, "direction", where),
+            float(table["amplitude"]),
+            float(table["omega"]),
+            float(table.get("phase", 0.0)),
+        )
     else:
         sweep = table.get("sweep")
-        path = CirclePath(_vec(table, "center", where), float(table["radius"]), _vec(table, "e1", where),
-                          _vec(table, "e2", where), float(table["omega"]), float(table.get("phase", 0.0)),
-                          None if sweep is None else float(sweep))
+        path = CirclePath(
+            _vec(table, "center", where),
+            float(table["radius"]),
+            _vec(table, "e1", where),
+            _vec(table, "e2", where),
+            float(table["omega"]),
+            float(table.get("phase", 0.0)),
+            None if sweep is None else float(sweep),
+        )
     if table.get("project", False):
         if surface is None:
             raise ScenarioFileError(f"{where}.project = true needs a surface")
@@ -233,7 +255,9 @@ def build_robot(table: dict, base_dir: Path | None = None, where: str = "[robot]
     allowed = {"urdf", "robot", "frame", "axes", "lock", "q_lock", "q_guess"}
     unknown = [k for k in table if k not in allowed]
     if unknown:
-        raise ScenarioFileError(f"{where} has unknown key(s) {', '.join(unknown)}; allowed: {', '.join(sorted(allowed))}")
+        raise ScenarioFileError(
+            f"{where} has unknown key(s) {', '.join(unknown)}; allowed: {', '.join(sorted(allowed))}"
+        )
     if ("urdf" in table) == ("robot" in table):
         raise ScenarioFileError(f"{where} needs exactly one of urdf = PATH or robot = NAME (example-robot-data)")
     axes = table.get("axes", "xyz")
@@ -264,8 +288,9 @@ def _build_estimate(robot: RobotModel, table: dict, base_dir: Path | None) -> Ro
     return exact(robot) if np.all(np.asarray(scale) == 1.0) else scaled_link_lengths(robot, scale)
 
 
-def scenario_from_dict(data: dict, *, base_dir: str | Path | None = None, source: Path | None = None,
-                       check_path: bool = True) -> ScenarioSpec:
+def scenario_from_dict(
+    data: dict, *, base_dir: str | Path | None = None, source: Path | None = None, check_path: bool = True
+) -> ScenarioSpec:
     """Build a :class:`ScenarioSpec` from parsed TOML tables (see the module docstring).
 
     Raises:
@@ -278,7 +303,9 @@ def scenario_from_dict(data: dict, *, base_dir: str | Path | None = None, source
     base_dir = None if base_dir is None else Path(base_dir)
     unknown = [k for k in data if k not in _TOP_KEYS]
     if unknown:
-        raise ScenarioFileError(f"unknown top-level key(s) {', '.join(unknown)}; allowed: {', '.join(sorted(_TOP_KEYS))}")
+        raise ScenarioFileError(
+            f"unknown top-level key(s) {', '.join(unknown)}; allowed: {', '.join(sorted(_TOP_KEYS))}"
+        )
     for key in ("robot", "surface", "path", "force"):
         if key not in data:
             raise ScenarioFileError(f"the scenario has no [{key}] table; it needs [robot], [surface], [path], [force]")
@@ -296,7 +323,10 @@ def scenario_from_dict(data: dict, *, base_dir: str | Path | None = None, source
         raise ScenarioFileError(f"[start] has unknown key(s) {', '.join(bad)}; allowed: initial_error")
     q_guess = data["robot"].get("q_guess")
     scenario = surface_scenario(
-        robot, surface, path, force,
+        robot,
+        surface,
+        path,
+        force,
         q_guess=None if q_guess is None else np.asarray(q_guess, dtype=float),
         duration=float(data.get("duration", 5.0)),
         initial_error=start.get("initial_error"),
@@ -319,7 +349,9 @@ def parse_spec(text: str, what: str = "spec") -> dict:
     """
     kind, sep, rest = text.partition(":")
     if not sep or not kind.strip():
-        raise ScenarioFileError(f"{what} {text!r} must read TYPE:key=value;key=value, e.g. 'plane:point=0.45,0;normal=-1,0'")
+        raise ScenarioFileError(
+            f"{what} {text!r} must read TYPE:key=value;key=value, e.g. 'plane:point=0.45,0;normal=-1,0'"
+        )
     out: dict = {"type": kind.strip()}
     for item in filter(None, (s.strip() for s in rest.split(";"))):
         key, eq, value = item.partition("=")

@@ -11,13 +11,11 @@ from sliding_force import (
     RobotModel,
     Simulator,
     SingularConfiguration,
-    SinusoidalForce,
-    SinusoidalPath,
     UnreachableTarget,
     paper_wall,
 )
 from sliding_force.arms import ARMS, estimate_from_urdf, example_robot_data_dir, load_arm, resolve_package_uri
-from sliding_force.contact import contact_configuration, surface_scenario
+from sliding_force.contact import contact_configuration
 from sliding_force.redundancy import null_space_motion, null_space_projector, period_drift
 from sliding_force.scenario_file import ScenarioFileError, load_scenario_file, parse_spec, scenario_from_dict
 from sliding_force.scenarios import urdf_path
@@ -28,7 +26,8 @@ FLOATING_URDF = """<?xml version="1.0"?>
 <robot name="flyer">
   <link name="world"/>
   <joint name="base" type="{kind}"><parent link="world"/><child link="body"/></joint>
-  <link name="body"><inertial><mass value="1"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>
+  <link name="body"><inertial><mass value="1"/>
+    <inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>
 </robot>
 """
 
@@ -39,8 +38,9 @@ FLOATING_URDF = """<?xml version="1.0"?>
 def test_example_robot_data_is_located_and_its_package_uris_resolve():
     root = example_robot_data_dir()
     assert (root / "ur_description").is_dir()
-    mesh = resolve_package_uri("package://example-robot-data/robots/ur_description/meshes/ur5/visual/base.dae",
-                               [root.parent.parent])
+    mesh = resolve_package_uri(
+        "package://example-robot-data/robots/ur_description/meshes/ur5/visual/base.dae", [root.parent.parent]
+    )
     assert mesh.is_file()
 
 
@@ -132,7 +132,7 @@ def test_redundant_arm_null_space_motion_stays_bounded():
     sc = _incline(1.0)
     robot = sc.robot
     ctrl = CartesianSlidingPD(scaled_link_lengths(robot, 1.25), sc.surface, sc.reference, switching="tanh")
-    res = Simulator(robot, sc.surface, ctrl, sc.reference, output_period=1e-2).run(sc.q0, sc.v0, 1.0)
+    res = Simulator(robot, sc.surface, ctrl, sc.reference, output_period=1e-2, dt=2.5e-4).run(sc.q0, sc.v0, 1.0)
     assert res.ok
     ns = null_space_motion(robot, res)
     # The projector is the null space of J.
@@ -167,17 +167,19 @@ def test_paper_scenario_file_is_the_paper_scenario():
     np.testing.assert_allclose(spec.scenario.q0, ref.q0, atol=1e-12)
     for t in (0.0, 0.7, 2.3):
         a, b = spec.scenario.reference.sample(t), ref.reference.sample(t)
-        for x, y in zip(a, b):
+        for x, y in zip(a, b, strict=True):
             np.testing.assert_allclose(x, y, atol=1e-15)
     q = np.array([0.4, -1.5])
     np.testing.assert_allclose(spec.estimate.jacobian(q), scaled_link_lengths(ref.robot, 1.25).jacobian(q))
 
 
 def test_scenario_file_and_spec_errors():
-    base = {"robot": {"urdf": "paper_2dof", "frame": "tip", "axes": "xz", "q_guess": [0.7, -1.9]},
-            "surface": {"type": "plane", "point": [0.45, 0.0], "normal": [-1.0, 0.0]},
-            "path": {"type": "line", "center": [0.45, 0.0], "direction": [0.0, 1.0], "amplitude": 0.1, "omega": 2.0},
-            "force": {"mean": 20.0}}
+    base = {
+        "robot": {"urdf": "paper_2dof", "frame": "tip", "axes": "xz", "q_guess": [0.7, -1.9]},
+        "surface": {"type": "plane", "point": [0.45, 0.0], "normal": [-1.0, 0.0]},
+        "path": {"type": "line", "center": [0.45, 0.0], "direction": [0.0, 1.0], "amplitude": 0.1, "omega": 2.0},
+        "force": {"mean": 20.0},
+    }
     assert scenario_from_dict(base).scenario.robot.nv == 2
     with pytest.raises(ScenarioFileError, match="unknown top-level key"):
         scenario_from_dict({**base, "gains": {}})
@@ -194,7 +196,11 @@ def test_scenario_file_and_spec_errors():
     with pytest.raises(ScenarioFileError, match="must read TYPE:key=value"):
         parse_spec("radius=0.1")
     assert parse_spec("sphere:center=0.4,0,0.1;radius=0.2;side=inside") == {
-        "type": "sphere", "center": [0.4, 0.0, 0.1], "radius": 0.2, "side": "inside"}
+        "type": "sphere",
+        "center": [0.4, 0.0, 0.1],
+        "radius": 0.2,
+        "side": "inside",
+    }
 
 
 def test_cli_run_writes_the_same_outputs_as_paper(tmp_path):
@@ -202,17 +208,39 @@ def test_cli_run_writes_the_same_outputs_as_paper(tmp_path):
     from sliding_force.io import load_trajectory
 
     out = tmp_path / "ur5"
-    rc = main(["run", "--robot", "ur5", "--surface", "plane:point=0,0,0.1;normal=0,0,1",
-               "--path", "circle:center=0.45,0.1,0.1;radius=0.08;e1=1,0,0;e2=0,1,0;omega=1",
-               "--force", "20,5,2", "--q-guess", "0,-1.2,1.5,-1.9,-1.57,0", "--initial-error", "0,0.01,0",
-               "--switching", "smooth", "--duration", "0.02", "--out", str(out), "--quiet", "--no-figures"])
+    rc = main(
+        [
+            "run",
+            "--robot",
+            "ur5",
+            "--surface",
+            "plane:point=0,0,0.1;normal=0,0,1",
+            "--path",
+            "circle:center=0.45,0.1,0.1;radius=0.08;e1=1,0,0;e2=0,1,0;omega=1",
+            "--force",
+            "20,5,2",
+            "--q-guess",
+            "0,-1.2,1.5,-1.9,-1.57,0",
+            "--initial-error",
+            "0,0.01,0",
+            "--switching",
+            "smooth",
+            "--duration",
+            "0.02",
+            "--out",
+            str(out),
+            "--quiet",
+            "--no-figures",
+        ]
+    )
     assert rc == 0
     cols = load_trajectory(out)
     assert {"x", "y", "z", "x_d", "y_d", "z_d", "q6", "lambda", "phi"} <= set(cols)
     assert np.max(np.abs(cols["phi"])) < 1e-12
     assert (out / "metrics.json").is_file()
-    rc = main(["run", "--scenario", "paper", "--duration", "0.01", "--out", str(tmp_path / "p"), "--quiet",
-               "--no-figures"])
+    rc = main(
+        ["run", "--scenario", "paper", "--duration", "0.01", "--out", str(tmp_path / "p"), "--quiet", "--no-figures"]
+    )
     assert rc == 0 and {"x", "z"} <= set(load_trajectory(tmp_path / "p"))
     assert main(["run", "--scenario", "no_such_scenario", "--out", str(tmp_path / "n")]) == 2
 
@@ -230,3 +258,33 @@ def test_yourdfpy_edited_estimate_changes_the_jacobian_as_the_edit_says():
     q = np.array([0.4, -1.2])
     np.testing.assert_allclose(est.jacobian(q), scaled_link_lengths(robot, [1.25, 1.0]).jacobian(q), atol=1e-12)
     assert not np.allclose(est.jacobian(q), robot.jacobian(q))
+
+
+def test_null_space_posture_stops_the_self_motion_drift():
+    """Planar 3-DOF arm, path period 1 s, 25 % error: with the posture term the joint change per period decays."""
+    from sliding_force.controllers.redundant import RedundantSlidingPD
+
+    spec = load_scenario_file("planar_incline")
+    raw = dict(spec.raw)
+    raw["path"] = {**raw["path"], "omega": 2 * np.pi}
+    sc = scenario_from_dict(raw).scenario
+    est = scaled_link_lengths(sc.robot, 1.25)
+    ctrl = RedundantSlidingPD(est, sc.surface, sc.reference, switching="tanh", posture_gain=5.0)
+    # dt = 0.25 ms gives the same drift as 0.1 ms to 1e-9 rad (checked in sims/null_space_20s.py's notes).
+    res = Simulator(sc.robot, sc.surface, ctrl, sc.reference, output_period=1e-2, dt=2.5e-4).run(sc.q0, sc.v0, 2.0)
+    assert res.ok
+    _, drift = period_drift(res, 1.0)
+    assert drift[1] < 0.01 * drift[0]
+    assert null_space_motion(sc.robot, res).excursion < 0.02
+    # A square arm gets exactly the base law.
+    paper = load_scenario_file("paper").scenario
+    a = RedundantSlidingPD(paper.robot.copy(), paper.surface, paper.reference, posture_gain=5.0)
+    b = CartesianSlidingPD(paper.robot.copy(), paper.surface, paper.reference)
+    from sliding_force import Measurement
+
+    y = Measurement(0.1, paper.q0, np.array([0.1, -0.2]), paper.robot.position(paper.q0), np.zeros(2), np.array([20.0]))
+    a.reset(0.0, y), b.reset(0.0, y)
+    z = np.array([1e-3, -2e-3, 0.1, 0.02])
+    np.testing.assert_array_equal(a.torque(0.1, z, y), b.torque(0.1, z, y))
+    with pytest.raises(ValueError, match="posture_gain must be >= 0"):
+        RedundantSlidingPD(est, sc.surface, sc.reference, posture_gain=-1.0)

@@ -9,7 +9,7 @@ from sliding_force import CartesianSlidingPD, RobotModel, Simulator, SinusoidalF
 from sliding_force.contact import surface_scenario
 from sliding_force.paths import CirclePath, ProjectedPath, check_on_surface
 from sliding_force.scenarios import urdf_path
-from sliding_force.surfaces import Cylinder, ImplicitSurface, Plane, Sphere, Surface, joint_constraint
+from sliding_force.surfaces import Cylinder, ImplicitSurface, Sphere, Surface, joint_constraint
 from sliding_force.uncertainty import scaled_link_lengths
 
 RNG = np.random.default_rng(3)
@@ -81,8 +81,7 @@ def test_drift_term_is_derivative_of_Jphi_qdot_along_a_trajectory(name):
     """J̇_φ q̇ = d/dt (J_φ(q) q̇) along q(t) = q₀ ⊕ t v (q̈ = 0), UR-like 3-DOF spatial arm."""
     from sliding_force.arms import load_arm
 
-    robot = load_arm("ur5").locked(["wrist_1_joint", "wrist_2_joint", "wrist_3_joint"],
-                                   {"wrist_2_joint": -1.57})
+    robot = load_arm("ur5").locked(["wrist_1_joint", "wrist_2_joint", "wrist_3_joint"], {"wrist_2_joint": -1.57})
     s = SURFACES[name]
     q0 = np.array([0.2, -1.0, 1.4])
     v = np.array([0.7, -0.4, 0.9])
@@ -135,7 +134,7 @@ def test_exact_projected_motion_equals_generic_finite_difference_one():
         Y, Yd, Ydd = s.project(np.array([0.55, 0.2, 0.2])) * 1.1, RNG.normal(size=3), RNG.normal(size=3)
         exact = s.project_motion(Y, Yd, Ydd)
         generic = Surface.project_motion(s, Y, Yd, Ydd)
-        for a, b in zip(exact, generic):
+        for a, b in zip(exact, generic, strict=True):
             np.testing.assert_allclose(a, b, atol=1e-8)
 
 
@@ -174,10 +173,17 @@ def test_short_run_on_a_circle_keeps_phi_below_1e_8():
     robot = RobotModel.from_urdf(urdf_path("planar_3dof"), "tip", "xz")
     circle = Sphere([0.75, 0.0], 0.15)  # free space outside the disc
     path = CirclePath(circle.center, circle.radius, [1, 0], [0, 1], omega=2.0, phase=np.pi, sweep=0.4)
-    sc = surface_scenario(robot, circle, path, SinusoidalForce(15.0, 3.0, 4.0), q_guess=np.array([0.5, -1.0, -0.5]),
-                          duration=0.5, initial_error=[0.0, 0.005])
+    sc = surface_scenario(
+        robot,
+        circle,
+        path,
+        SinusoidalForce(15.0, 3.0, 4.0),
+        q_guess=np.array([0.5, -1.0, -0.5]),
+        duration=0.5,
+        initial_error=[0.0, 0.005],
+    )
     ctrl = CartesianSlidingPD(scaled_link_lengths(robot, 1.25), circle, sc.reference, switching="tanh")
-    res = Simulator(robot, circle, ctrl, sc.reference).run(sc.q0, sc.v0, 0.5)
+    res = Simulator(robot, circle, ctrl, sc.reference, dt=2.5e-4).run(sc.q0, sc.v0, 0.5)
     assert res.ok
     assert np.max(np.abs(res.phi)) < 1e-8
     assert np.min(res.lam) > 0

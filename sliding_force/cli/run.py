@@ -35,9 +35,10 @@ def _names(text: str) -> list[str]:
 def register(sub) -> None:
     """Add ``sliding-force run`` to the sub-command parsers."""
     p = sub.add_parser(
-        "run", help="any URDF arm on a plane, sphere or cylinder (CLI specs or a TOML scenario)",
+        "run",
+        help="any URDF arm on a plane, sphere or cylinder (CLI specs or a TOML scenario)",
         description="Simulate the sliding PD controller for any fixed-base arm on a surface; "
-                    "writes figures, trajectory.csv and metrics.json.",
+        "writes figures, trajectory.csv and metrics.json.",
     )
     p.add_argument("--scenario", help="TOML scenario file, or a shipped scenario name (paper, planar_incline, ...)")
     arm = p.add_mutually_exclusive_group()
@@ -46,15 +47,24 @@ def register(sub) -> None:
     p.add_argument("--frame", help="task frame (default for --robot: its flange/TCP)")
     p.add_argument("--axes", help="task axes, e.g. xz or xyz (default xyz)")
     p.add_argument("--lock", type=_names, help="comma-separated joints to lock (e.g. gripper fingers)")
-    p.add_argument("--surface", help="e.g. 'plane:point=0,0,0.1;normal=0,0,1', 'sphere:center=..;radius=..;side=outside', "
-                                     "'cylinder:point=..;axis=..;radius=..'")
-    p.add_argument("--path", help="e.g. 'line:center=..;direction=..;amplitude=0.1;omega=2' or "
-                                  "'circle:center=..;radius=..;e1=..;e2=..;omega=1[;sweep=0.5][;project=true]'")
+    p.add_argument(
+        "--surface",
+        help="e.g. 'plane:point=0,0,0.1;normal=0,0,1', 'sphere:center=..;radius=..;side=outside', "
+        "'cylinder:point=..;axis=..;radius=..'",
+    )
+    p.add_argument(
+        "--path",
+        help="e.g. 'line:center=..;direction=..;amplitude=0.1;omega=2' or "
+        "'circle:center=..;radius=..;e1=..;e2=..;omega=1[;sweep=0.5][;project=true]'",
+    )
     p.add_argument("--force", type=_floats, help="desired force mean[,amplitude[,omega]] in N, N, rad/s")
     p.add_argument("--q-guess", type=_floats, help="comma-separated guess of the start configuration")
-    p.add_argument("--initial-error", type=_floats, help="offset of the start from X_d(0) in m (projected on the surface)")
+    p.add_argument(
+        "--initial-error", type=_floats, help="offset of the start from X_d(0) in m (projected on the surface)"
+    )
     p.add_argument("--estimate-urdf", help="second URDF as the model behind J-hat (instead of --uncertainty)")
     p.add_argument("--Kd", type=float, help="K_d gain (scalar) in N·m·s/rad")
+    p.add_argument("--posture-gain", type=float, help="null-space posture gain k_n in 1/s (redundant arms)")
     add_run_options(p)
     p.set_defaults(func=run, uncertainty=None, switching=None)
 
@@ -91,7 +101,7 @@ def spec_from_args(args):
     if args.force:
         if not 1 <= len(args.force) <= 3:
             raise ValueError("--force takes mean[,amplitude[,omega]]")
-        data["force"] = dict(zip(("mean", "amplitude", "omega"), args.force))
+        data["force"] = dict(zip(("mean", "amplitude", "omega")[: len(args.force)], args.force, strict=True))
     if args.initial_error is not None:
         data["start"] = {"initial_error": args.initial_error}
     if args.estimate_urdf:
@@ -107,6 +117,8 @@ def spec_from_args(args):
         controller["tangent_projection"] = False
     if args.Kd is not None:
         controller["Kd"] = args.Kd
+    if args.posture_gain is not None:
+        controller["posture_gain"] = args.posture_gain
     data["controller"] = controller
     if not path and "robot" not in data:
         raise ValueError("give --scenario FILE, or --urdf PATH / --robot NAME with --surface, --path and --force")
@@ -121,12 +133,26 @@ def run(args) -> int:
     sc = spec.scenario
     controller = spec.make_controller()
     dt = args.dt if args.dt is not None else (min(1e-4, args.period) if args.control == "sampled" else 1e-4)
-    sim = Simulator(sc.robot, sc.surface, controller, sc.reference, control=args.control, period=args.period, dt=dt,
-                    integrator=args.integrator)
+    sim = Simulator(
+        sc.robot,
+        sc.surface,
+        controller,
+        sc.reference,
+        control=args.control,
+        period=args.period,
+        dt=dt,
+        integrator=args.integrator,
+    )
     duration = args.duration if args.duration is not None else sc.duration
     result = sim.run(sc.q0, sc.v0, duration, on_failure="return", progress=not args.quiet)
-    extra = {"scenario": sc.name, "robot": sc.robot.name, "frame": sc.robot.frame, "surface": repr(sc.surface),
-             "estimate": spec.estimate.name, "scenario_file": str(spec.source) if spec.source else None}
+    extra = {
+        "scenario": sc.name,
+        "robot": sc.robot.name,
+        "frame": sc.robot.frame,
+        "surface": repr(sc.surface),
+        "estimate": spec.estimate.name,
+        "scenario_file": str(spec.source) if spec.source else None,
+    }
     title = f"{sc.name}: {sc.robot.name}, Ĵ = {spec.estimate.name}, {controller.switching}"
     summary = save_run(result, args.out, title=title, figures=not args.no_figures, extra=extra)
     if not args.quiet:
