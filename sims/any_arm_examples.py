@@ -4,6 +4,7 @@ Scenarios (TOML files shipped with the package, ``sliding_force/urdf/*.toml``):
 
 * ``planar_incline``: 3-DOF planar arm (n = 3 > m = 2) on a wall inclined 30 deg;
 * ``ur5_table``: UR5 pressing on a table z = 0.1 m while tracing a circle;
+* ``panda_table``: the same task for a Panda, with ``K_d = 100 · diag(Ĥ(q₀))``;
 * ``ur5_sphere``: UR5 along a latitude circle of a sphere;
 * ``ur5_cylinder``: UR5 along an arc over a horizontal cylinder.
 
@@ -26,28 +27,21 @@ import argparse
 import json
 from pathlib import Path
 
-import numpy as np
-
-from sliding_force import CartesianSlidingPD, Simulator
+from sliding_force import Simulator
 from sliding_force.io import save_run, to_jsonable
 from sliding_force.scenario_file import load_scenario_file
 from sliding_force.uncertainty import exact, scaled_link_lengths
 
-SCENARIOS = ("planar_incline", "ur5_table", "ur5_sphere", "ur5_cylinder")
+SCENARIOS = ("planar_incline", "ur5_table", "panda_table", "ur5_sphere", "ur5_cylinder")
 ERRORS = (0.0, 0.25)
 
 
-def run_case(name: str, error: float, duration: float, out: Path, *, Kd_rate: float | None = None) -> dict:
+def run_case(name: str, error: float, duration: float, out: Path, *, overrides=None, tag: str = "") -> dict:
     spec = load_scenario_file(name)
     sc = spec.scenario
     estimate = exact(sc.robot) if error == 0 else scaled_link_lengths(sc.robot, 1.0 + error)
-    gains = dict(spec.controller)
-    label = f"{name}_{int(round(error * 100))}pct"
-    if Kd_rate is not None:
-        # K_d = rate * diag(H(q0)): every joint gets the same time constant 1/rate.
-        gains["Kd"] = Kd_rate * np.diag(np.diag(sc.robot.mass_matrix(sc.q0)))
-        label += f"_Kd{Kd_rate:g}H"
-    controller = CartesianSlidingPD(estimate, sc.surface, sc.reference, **gains)
+    label = f"{name}_{int(round(error * 100))}pct{tag}"
+    controller = spec.make_controller(estimate=estimate, **(overrides or {}))
     sim = Simulator(sc.robot, sc.surface, controller, sc.reference)
     result = sim.run(sc.q0, sc.v0, duration, on_failure="return")
     summary = save_run(result, out / label, title=f"{name}, J-hat links x{1 + error:g}", extra={"scenario": name})
@@ -69,13 +63,18 @@ def main(argv=None) -> None:
     parser.add_argument(
         "--Kd-rate", type=float, default=None, help="also run K_d = rate * diag(H(q0)) [1/s] (inertia-scaled damping)"
     )
+    parser.add_argument("--paper-Kd", action="store_true", help="also run the paper's K_d = 150 I")
     args = parser.parse_args(argv)
+    variants = [({}, "")]
+    if args.Kd_rate is not None:
+        variants.append(({"Kd_inertia_rate": args.Kd_rate}, f"_Kd{args.Kd_rate:g}H"))
+    if args.paper_Kd:
+        variants.append(({"Kd_inertia_rate": None, "Kd": 150.0}, "_Kd150"))
     rows = []
     for name in args.only:
         for error in ERRORS:
-            rows.append(run_case(name, error, args.duration, args.out))
-            if args.Kd_rate is not None:
-                rows.append(run_case(name, error, args.duration, args.out, Kd_rate=args.Kd_rate))
+            for overrides, tag in variants:
+                rows.append(run_case(name, error, args.duration, args.out, overrides=overrides, tag=tag))
     lines = [
         "| case | n | m | tangential RMS after 1 s [m] | force RMS [N] | max abs phi [m] | min lambda [N] | status |",
         "|---|---|---|---|---|---|---|---|",

@@ -111,19 +111,36 @@ class ScenarioSpec:
     source: Path | None = None
     raw: dict = field(default_factory=dict)
 
-    def make_controller(self, **overrides):
+    def make_controller(self, *, estimate: RobotModel | None = None, **overrides):
         """``CartesianSlidingPD(estimate, surface, reference, **controller, **overrides)``.
 
         With a ``posture_gain`` (or ``posture``) option, the controller is
-        :class:`~sliding_force.controllers.redundant.RedundantSlidingPD`.
+        :class:`~sliding_force.controllers.redundant.RedundantSlidingPD`.  A
+        ``Kd_inertia_rate = c`` option [1/s] sets ``K_d = c · diag(Ĥ(q₀))``
+        (the estimate's joint inertias at the start): every joint then gets the
+        same damping time constant ``1/c``, whatever its inertia.
+
+        Args:
+            estimate: Model behind ``Ĵ`` (default: the file's).
+            **overrides: Controller options that replace the file's.
         """
         from .controllers import CartesianSlidingPD
         from .controllers.redundant import RedundantSlidingPD
 
         sc = self.scenario
+        est = self.estimate if estimate is None else estimate
         options = {**self.controller, **overrides}
+        rate = options.pop("Kd_inertia_rate", None)
+        if rate is not None and "Kd" in overrides and "Kd_inertia_rate" not in overrides:
+            rate = None  # an explicit Kd override replaces the file's inertia rate
+        if rate is not None:
+            if options.get("Kd") is not None:
+                raise ScenarioFileError("give Kd or Kd_inertia_rate, not both")
+            if not float(rate) > 0:
+                raise ScenarioFileError(f"Kd_inertia_rate must be positive [1/s]; got {rate}")
+            options["Kd"] = float(rate) * np.diag(np.diag(est.mass_matrix(sc.q0)))
         cls = RedundantSlidingPD if ("posture_gain" in options or "posture" in options) else CartesianSlidingPD
-        return cls(self.estimate, sc.surface, sc.reference, **options)
+        return cls(est, sc.surface, sc.reference, **options)
 
 
 def shipped_scenario(name: str) -> Path:
