@@ -288,3 +288,13 @@ def test_null_space_posture_stops_the_self_motion_drift():
     np.testing.assert_array_equal(a.torque(0.1, z, y), b.torque(0.1, z, y))
     with pytest.raises(ValueError, match="posture_gain must be >= 0"):
         RedundantSlidingPD(est, sc.surface, sc.reference, posture_gain=-1.0)
+
+
+def test_inertia_scaled_damping_from_scenario_file():
+    spec = load_scenario_file("panda_table")
+    ctrl = spec.make_controller()
+    H = spec.estimate.mass_matrix(spec.scenario.q0)
+    np.testing.assert_allclose(ctrl.Kd, 100.0 * np.diag(np.diag(H)))
+    assert spec.make_controller(Kd=150.0).Kd[6, 6] == 150.0
+    with pytest.raises(ScenarioFileError, match="must be positive"):
+        spec.make_controller(Kd_inertia_rate=-1.0)
