@@ -190,3 +190,18 @@ def test_short_run_on_a_circle_keeps_phi_below_1e_8():
     # The tangential error shrinks from its 5 mm start (about e^{-κ_p t}, κ_p = 10/s).
     err = np.linalg.norm(res.tangential_error(), axis=1)
     assert err[-1] < 0.05 * err[0]
+
+
+@pytest.mark.parametrize("name", ["sphere", "cylinder", "ellipsoid_fd"])
+def test_constraint_jacobian_is_gradient_of_phi_of_q_on_the_surface(name):
+    """On φ = 0, J_φ = J_φX J equals ∂(φ/‖∇φ‖)(f(q))/∂q, by finite differences in q."""
+    from sliding_force.arms import load_arm
+    from sliding_force.contact import contact_configuration
+
+    robot = load_arm("ur5")
+    s = SURFACES[name]
+    q = contact_configuration(robot, s, np.array([0.0, -1.2, 1.5, -1.9, -1.57, 0.0]))
+    kin = robot.kinematics(q, np.zeros(robot.nv))
+    _, Jphi, _ = joint_constraint(s, kin.X, kin.Xdot, kin.J, kin.Jdot_qdot)
+    fd = _fd(lambda qq: s.distance(robot.position(qq)), q, h=1e-6)
+    np.testing.assert_allclose(Jphi, fd, atol=1e-8)
