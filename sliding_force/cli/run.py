@@ -116,6 +116,7 @@ def spec_from_args(args):
     if args.no_tangent_projection:
         controller["tangent_projection"] = False
     if args.Kd is not None:
+        controller.pop("Kd_inertia_rate", None)
         controller["Kd"] = args.Kd
     if args.posture_gain is not None:
         controller["posture_gain"] = args.posture_gain
