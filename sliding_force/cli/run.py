@@ -64,6 +64,7 @@ def register(sub) -> None:
     )
     p.add_argument("--estimate-urdf", help="second URDF as the model behind J-hat (instead of --uncertainty)")
     p.add_argument("--Kd", type=float, help="K_d gain (scalar) in N·m·s/rad")
+    p.add_argument("--Kd-inertia-rate", type=float, help="K_d = rate * diag(H(q0)), rate in 1/s (light or 7-DOF arms)")
     p.add_argument("--posture-gain", type=float, help="null-space posture gain k_n in 1/s (redundant arms)")
     add_run_options(p)
     p.set_defaults(func=run, uncertainty=None, switching=None)
@@ -118,6 +119,9 @@ def spec_from_args(args):
     if args.Kd is not None:
         controller.pop("Kd_inertia_rate", None)
         controller["Kd"] = args.Kd
+    if args.Kd_inertia_rate is not None:
+        controller.pop("Kd", None)
+        controller["Kd_inertia_rate"] = args.Kd_inertia_rate
     if args.posture_gain is not None:
         controller["posture_gain"] = args.posture_gain
     data["controller"] = controller
