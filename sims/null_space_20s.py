@@ -42,16 +42,18 @@ CASES = (
 )
 
 
-def study(name: str, null_damping: float, posture_gain: float, duration: float) -> dict:
+def study(
+    name: str, null_damping: float, posture_gain: float, duration: float, error: float = 0.25, dt: float = 1e-4
+) -> dict:
     spec = load_scenario_file(name)
     sc = spec.scenario
     gains = {**spec.controller, "null_damping": null_damping}
-    estimate = scaled_link_lengths(sc.robot, 1.25)
+    estimate = scaled_link_lengths(sc.robot, 1.0 + error)
     if posture_gain > 0:
         ctrl = RedundantSlidingPD(estimate, sc.surface, sc.reference, posture_gain=posture_gain, **gains)
     else:
         ctrl = CartesianSlidingPD(estimate, sc.surface, sc.reference, **gains)
-    res = Simulator(sc.robot, sc.surface, ctrl, sc.reference, output_period=1e-3).run(
+    res = Simulator(sc.robot, sc.surface, ctrl, sc.reference, output_period=1e-3, dt=dt).run(
         sc.q0, sc.v0, duration, on_failure="return"
     )
     ns = null_space_motion(sc.robot, res)
@@ -59,7 +61,7 @@ def study(name: str, null_damping: float, posture_gain: float, duration: float) 
     tk, drift = period_drift(res, period)
     late = res.t >= res.t[-1] - period
     row = {
-        "case": f"{name} K_null={null_damping:g} k_posture={posture_gain:g}",
+        "case": f"{name} K_null={null_damping:g} k_posture={posture_gain:g} error={error:g}",
         "status": res.status,
         "simulated_s": res.duration,
         "path_period_s": period,
@@ -86,9 +88,14 @@ def main(argv=None) -> None:
     parser.add_argument("--out", type=Path, default=Path("runs/null_space"))
     parser.add_argument("--only", nargs="*", default=None, help="scenario names to run (default: all cases)")
     parser.add_argument("--posture", type=float, default=None, help="only the cases with this posture gain")
+    parser.add_argument("--error", type=float, default=0.25, help="Jacobian error: links in J-hat x (1 + error)")
+    parser.add_argument("--dt", type=float, default=1e-4, help="integration step [s]")
     args = parser.parse_args(argv)
-    rows = [study(n, k, kp, args.duration) for n, k, kp in CASES if (args.only is None or n in args.only)
-            and (args.posture is None or kp == args.posture)]
+    rows = [
+        study(n, k, kp, args.duration, args.error, args.dt)
+        for n, k, kp in CASES
+        if (args.only is None or n in args.only) and (args.posture is None or kp == args.posture)
+    ]
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "null_space.json").write_text(json.dumps(to_jsonable(rows), indent=2) + "\n")
 
