@@ -25,7 +25,10 @@ def main(argv=None) -> int:
     p.add_argument("--controllers", default=None, help="comma-separated: " + ", ".join(CONTROLLERS))
     p.add_argument("--cases", default=None, help="comma-separated: " + ", ".join(c.name for c in CASES))
     args = p.parse_args(argv)
-    split = (lambda s: s.split(",") if s else None)
+
+    def split(text):
+        return text.split(",") if text else None
+
     command = "python sims/compare_baselines.py " + " ".join(argv if argv is not None else sys.argv[1:])
     rows = run_comparison(args.out, duration=args.duration, controllers=split(args.controllers),
                           cases=split(args.cases), command=command, progress=print)

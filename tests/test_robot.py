@@ -79,7 +79,7 @@ def test_missing_urdf(tmp_path):
 def test_unparseable_urdf(tmp_path):
     bad = tmp_path / "bad.urdf"
     bad.write_text("<robot name='x'><link name='a'></robot>")
-    with pytest.raises(sf.ModelError, match="could not read"):
+    with pytest.raises(sf.ModelError, match="is not valid XML"):
         sf.RobotModel.from_urdf(bad, "a")
 
 
