@@ -6,7 +6,7 @@ null-space velocity.  No posture is held.  This study runs 20 s of
 
 * ``planar_incline`` (3-DOF arm, 2-D task, 1-D null space), with ``K_null`` = 10 and 0;
 * ``ur5_table`` (6-DOF arm, 3-D task, 3-D null space), ``K_null`` = 10;
-* both again with the null-space posture of ``RedundantSlidingPD`` (``k_n`` = 5/s);
+* both again with the null-space posture of ``CartesianSlidingPD``'s posture term (``k_n`` = 5/s);
 
 with 25 % Jacobian error and ``switching="tanh"``, and reports the null-space
 speed ``‖N q̇‖``, the accumulated null-space displacement ``∫ N q̇ dt``, and the
@@ -27,7 +27,6 @@ from pathlib import Path
 import numpy as np
 
 from sliding_force import CartesianSlidingPD, Simulator
-from sliding_force.controllers.redundant import RedundantSlidingPD
 from sliding_force.io import to_jsonable
 from sliding_force.redundancy import null_space_motion, period_drift
 from sliding_force.scenario_file import load_scenario_file
@@ -49,10 +48,7 @@ def study(
     sc = spec.scenario
     gains = {**spec.controller, "null_damping": null_damping}
     estimate = scaled_link_lengths(sc.robot, 1.0 + error)
-    if posture_gain > 0:
-        ctrl = RedundantSlidingPD(estimate, sc.surface, sc.reference, posture_gain=posture_gain, **gains)
-    else:
-        ctrl = CartesianSlidingPD(estimate, sc.surface, sc.reference, **gains)
+    ctrl = CartesianSlidingPD(estimate, sc.surface, sc.reference, posture_gain=posture_gain, **gains)
     res = Simulator(sc.robot, sc.surface, ctrl, sc.reference, output_period=1e-3, dt=dt).run(
         sc.q0, sc.v0, duration, on_failure="return"
     )

@@ -114,9 +114,7 @@ class ScenarioSpec:
     def make_controller(self, *, estimate: RobotModel | None = None, **overrides):
         """``CartesianSlidingPD(estimate, surface, reference, **controller, **overrides)``.
 
-        With a ``posture_gain`` (or ``posture``) option, the controller is
-        :class:`~sliding_force.controllers.redundant.RedundantSlidingPD`.  A
-        ``Kd_inertia_rate = c`` option [1/s] sets ``K_d = c · diag(Ĥ(q₀))``
+        A ``Kd_inertia_rate = c`` option [1/s] sets ``K_d = c · diag(Ĥ(q₀))``
         (the estimate's joint inertias at the start): every joint then gets the
         same damping time constant ``1/c``, whatever its inertia.
 
@@ -125,7 +123,6 @@ class ScenarioSpec:
             **overrides: Controller options that replace the file's.
         """
         from .controllers import CartesianSlidingPD
-        from .controllers.redundant import RedundantSlidingPD
 
         sc = self.scenario
         est = self.estimate if estimate is None else estimate
@@ -139,8 +136,7 @@ class ScenarioSpec:
             if not float(rate) > 0:
                 raise ScenarioFileError(f"Kd_inertia_rate must be positive [1/s]; got {rate}")
             options["Kd"] = float(rate) * np.diag(np.diag(est.mass_matrix(sc.q0)))
-        cls = RedundantSlidingPD if ("posture_gain" in options or "posture" in options) else CartesianSlidingPD
-        return cls(est, sc.surface, sc.reference, **options)
+        return CartesianSlidingPD(est, sc.surface, sc.reference, **options)
 
 
 def shipped_scenario(name: str) -> Path:

@@ -54,7 +54,7 @@ ROWS_FILE = "rows.csv"
 #: Every parameter a run has, with its default.  ``gain_<name>`` entries are
 #: passed to :class:`~sliding_force.controllers.CartesianSlidingPD` as ``<name>``.
 PARAMETERS: dict[str, Any] = {
-    "scenario": "paper_wall",
+    "scenario": "paper_wall",  # or a shipped scenario file's name, or a path to one
     "uncertainty": "scale",  # one of sliding_force.uncertainty.MODELS
     "scale": 1.25,
     "delta": 0.0,
@@ -239,14 +239,13 @@ def load_spec(path: str | Path) -> SweepSpec:
 
 
 def _scenario(name: str):
+    """``"paper_wall"``, a shipped scenario file's name (``"ur5_table"``) or a TOML path."""
     from . import scenarios
+    from .scenario_file import load_scenario_file
 
     if name == "paper_wall":
         return scenarios.paper_wall()
-    loader = getattr(scenarios, "load_scenario", None)
-    if loader is not None:
-        return loader(name)
-    raise ValueError(f"unknown scenario {name!r}; known: paper_wall")
+    return load_scenario_file(name).scenario
 
 
 def build_run(params: Mapping[str, Any]):

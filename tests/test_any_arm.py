@@ -262,14 +262,12 @@ def test_yourdfpy_edited_estimate_changes_the_jacobian_as_the_edit_says():
 
 def test_null_space_posture_stops_the_self_motion_drift():
     """Planar 3-DOF arm, path period 1 s, 25 % error: with the posture term the joint change per period decays."""
-    from sliding_force.controllers.redundant import RedundantSlidingPD
-
     spec = load_scenario_file("planar_incline")
     raw = dict(spec.raw)
     raw["path"] = {**raw["path"], "omega": 2 * np.pi}
     sc = scenario_from_dict(raw).scenario
     est = scaled_link_lengths(sc.robot, 1.25)
-    ctrl = RedundantSlidingPD(est, sc.surface, sc.reference, switching="tanh", posture_gain=5.0)
+    ctrl = CartesianSlidingPD(est, sc.surface, sc.reference, switching="tanh", posture_gain=5.0)
     # dt = 0.25 ms gives the same drift as 0.1 ms to 1e-9 rad (checked in sims/null_space_20s.py's notes).
     res = Simulator(sc.robot, sc.surface, ctrl, sc.reference, output_period=1e-2, dt=2.5e-4).run(sc.q0, sc.v0, 2.0)
     assert res.ok
@@ -278,8 +276,8 @@ def test_null_space_posture_stops_the_self_motion_drift():
     assert null_space_motion(sc.robot, res).excursion < 0.02
     # A square arm gets exactly the base law.
     paper = load_scenario_file("paper").scenario
-    a = RedundantSlidingPD(paper.robot.copy(), paper.surface, paper.reference, posture_gain=5.0)
-    b = CartesianSlidingPD(paper.robot.copy(), paper.surface, paper.reference)
+    a = CartesianSlidingPD(paper.robot.copy(), paper.surface, paper.reference, posture_gain=5.0)
+    b = CartesianSlidingPD(paper.robot.copy(), paper.surface, paper.reference, posture_gain=0.0)
     from sliding_force import Measurement
 
     y = Measurement(0.1, paper.q0, np.array([0.1, -0.2]), paper.robot.position(paper.q0), np.zeros(2), np.array([20.0]))
@@ -287,7 +285,7 @@ def test_null_space_posture_stops_the_self_motion_drift():
     z = np.array([1e-3, -2e-3, 0.1, 0.02])
     np.testing.assert_array_equal(a.torque(0.1, z, y), b.torque(0.1, z, y))
     with pytest.raises(ValueError, match="posture_gain must be >= 0"):
-        RedundantSlidingPD(est, sc.surface, sc.reference, posture_gain=-1.0)
+        CartesianSlidingPD(est, sc.surface, sc.reference, posture_gain=-1.0)
 
 
 def test_inertia_scaled_damping_from_scenario_file():

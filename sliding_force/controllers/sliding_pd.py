@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pinocchio as pin
 
 from .._linalg import solve
 from ..robot import RobotModel
@@ -61,7 +62,15 @@ class CartesianSlidingPD(Controller):
     plane; ``False`` gives the paper's plain form.
 
     Redundant arms (``n > m``): ``Ĵ⁻¹`` is the damped pseudo-inverse
-    ``Ĵᵀ(Ĵ Ĵᵀ + d² I)⁻¹`` and ``−K_null (I − Ĵ⁺Ĵ) q̇`` damps the null space.
+    ``Ĵᵀ(Ĵ Ĵᵀ + d² I)⁻¹``; ``−K_null (I − Ĵ⁺Ĵ) q̇`` damps the null space, and
+    the nominal reference gets the null-space posture term
+    ``q̇_r ← q̇_r − k_n (I − Ĵ⁺Ĵ)(q ⊖ q_ref)`` (``q_ref``: the configuration at
+    :meth:`reset` unless given), so that ``−K_d Ŝ`` holds a posture.  Damping
+    alone leaves the self-motion free: gravity, which the law does not
+    compensate, drifts it (``sims/null_space_20s.py``: 0.06 → 0.09 rad per
+    path period over 20 s for the 3-DOF planar arm without it, 1e-7 rad with
+    ``k_n = 5``).  It uses ``Ĵ`` and ``q`` only: the law stays model-free.
+    Neither term exists for a square arm.
 
     Internal states ``z = (∫ sw(S_qp), ΔF, ∫ sw(S_qf))``, sizes ``(m, r, r)``.
 
@@ -92,6 +101,8 @@ class CartesianSlidingPD(Controller):
         damping: ``d`` of the damped pseudo-inverse [m]; 0 uses the exact inverse
             for a square ``Ĵ``.
         null_damping: ``K_null`` [N·m·s/rad] (redundant arms only).
+        posture_gain: ``k_n`` [1/s] of the null-space posture (redundant arms only).
+        posture: ``q_ref``, shape ``(nq,)``; default: ``q`` at :meth:`reset`.
 
     Raises:
         ValueError: For an unknown ``switching`` or ``reading``, a surface whose
@@ -124,6 +135,8 @@ class CartesianSlidingPD(Controller):
         tangent_projection: bool = True,
         damping: float = 0.0,
         null_damping: float = 10.0,
+        posture_gain: float = 5.0,
+        posture=None,
     ):
         if reading not in READINGS:
             raise ValueError(f"unknown reading {reading!r} of eq. 15; choose 'task' or 'joint'")
@@ -160,6 +173,15 @@ class CartesianSlidingPD(Controller):
         self.tangent_projection = bool(tangent_projection)
         self.damping = float(damping)
         self.null_damping = float(null_damping)
+        if not posture_gain >= 0:
+            raise ValueError(f"posture_gain must be >= 0 [1/s]; got {posture_gain}")
+        self.posture_gain = float(posture_gain)
+        self._fixed_posture = posture is not None
+        if posture is not None:
+            posture = np.asarray(posture, dtype=float)
+            if posture.shape != (jacobian_model.nq,):
+                raise ValueError(f"posture has shape {posture.shape}; the arm has nq = {jacobian_model.nq}")
+        self.posture = posture
         self.redundant = n > m
         self._damp2 = self.damping**2 * np.eye(m)
         self._eye_n = np.eye(n)
@@ -226,13 +248,22 @@ class CartesianSlidingPD(Controller):
             qdot_r = self.inverse_jacobian(Jh, v_p + self.beta * (N.T @ S_vf))
         else:
             qdot_r = self.constraint_projector(Jphi) @ self.inverse_jacobian(Jh, v_p) + self.beta * (Jphi.T @ S_vf)
+        if self.redundant and self.posture_gain > 0:
+            qdot_r = qdot_r + self.posture_velocity(y.q, Jh)
         return qdot_r, Jh, Jphi, S_qf
+
+    def posture_velocity(self, q: np.ndarray, Jh: np.ndarray) -> np.ndarray:
+        """``−k_n (I − Ĵ⁺Ĵ)(q ⊖ q_ref)`` [rad/s], shape ``(n,)`` (redundant arms)."""
+        dq = pin.difference(self.model.model, self.posture, q)
+        return -self.posture_gain * (dq - np.linalg.pinv(Jh) @ (Jh @ dq))
 
     # -- Controller interface ---------------------------------------------------------
 
     def reset(self, t0: float, y0: Measurement) -> np.ndarray:
         """Store ``t₀``, ``S_p(t₀)`` and ``ΔF(t₀) = 0``; return ``z(t₀) = 0``."""
         self.t0 = float(t0)
+        if not self._fixed_posture:
+            self.posture = np.array(y0.q, dtype=float)
         self.S_p0 = np.zeros(self.m)
         self.dF0 = np.zeros(self.r)
         S_p, *_ = self.position_surface(t0, y0)
@@ -276,4 +307,5 @@ class CartesianSlidingPD(Controller):
             "kappa_p": self.kappa_p, "kappa_f": self.kappa_f, "mu": self.mu, "switching": self.switching,
             "eps_p": self.eps_p, "eps_f": self.eps_f, "reading": self.reading,
             "tangent_projection": self.tangent_projection,
+            **({"null_damping": self.null_damping, "posture_gain": self.posture_gain} if self.redundant else {}),
         }
