@@ -145,14 +145,9 @@ def shipped_scenario(name: str) -> Path:
     Raises:
         FileNotFoundError: If none is shipped under that name (the message lists those that are).
     """
-    from importlib import resources
+    from .scenarios import shipped_file
 
-    folder = resources.files("sliding_force.urdf")
-    path = folder / f"{name}.toml"
-    if not path.is_file():
-        shipped = sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
-        raise FileNotFoundError(f"no scenario named {name!r} is shipped; shipped scenarios: {', '.join(shipped)}")
-    return Path(str(path))
+    return shipped_file(name, ".toml", "scenario")
 
 
 def load_scenario_file(path: str | Path) -> ScenarioSpec:

@@ -28,7 +28,24 @@ __all__ = [
     "paper_wall",
     "paper_robot",
     "urdf_path",
+    "shipped_file",
 ]
+
+
+def shipped_file(name: str, suffix: str, what: str) -> Path:
+    """Path of a file shipped in the package's ``urdf/`` folder (``name`` + ``suffix``).
+
+    Raises:
+        FileNotFoundError: If none is shipped under that name (the message lists those that are).
+    """
+    from importlib import resources
+
+    folder = resources.files("sliding_force.urdf")
+    path = folder / f"{name}{suffix}"
+    if not path.is_file():
+        shipped = sorted(p.name[: -len(suffix)] for p in folder.iterdir() if p.name.endswith(suffix))
+        raise FileNotFoundError(f"no {what} named {name!r} is shipped; shipped {what}s: {', '.join(shipped)}")
+    return Path(str(path))
 
 
 def urdf_path(name: str) -> Path:
@@ -37,14 +54,7 @@ def urdf_path(name: str) -> Path:
     Raises:
         FileNotFoundError: If no such URDF is shipped; the message lists those that are.
     """
-    from importlib import resources
-
-    folder = resources.files("sliding_force.urdf")
-    path = folder / f"{name}.urdf"
-    if not path.is_file():
-        shipped = sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".urdf"))
-        raise FileNotFoundError(f"no URDF named {name!r} is shipped; shipped URDFs: {', '.join(shipped)}")
-    return Path(str(path))
+    return shipped_file(name, ".urdf", "URDF")
 
 
 class Desired(NamedTuple):
