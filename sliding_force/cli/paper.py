@@ -44,6 +44,10 @@ def add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--reading", choices=("joint", "task"), default="joint",
                    help="reading of eq. 15 (NOTES item 4): joint (a, default: measured better) or task (b)")
     p.add_argument("--no-tangent-projection", action="store_true", help="the paper's plain form (NOTES item 1)")
+    p.add_argument("--eps-p", type=positive, default=None,
+                   help="boundary-layer width for S_qp in m/s (smooth switching; default 1e-3)")
+    p.add_argument("--eps-f", type=positive, default=None,
+                   help="boundary-layer width for S_qf in N·s (smooth switching; default 1e-3)")
     p.add_argument("--integrator", default="rk4", help="rk4, or a scipy method: Radau, BDF, LSODA, ...")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
@@ -65,8 +69,9 @@ def run(args) -> int:
     from ..simulator import simulate
 
     scenario = paper_wall()
+    widths = {k: getattr(args, k) for k in ("eps_p", "eps_f") if getattr(args, k) is not None}
     controller = paper_controller(scenario, uncertainty=args.uncertainty, switching=SWITCHING_CHOICES[args.switching],
-                                  reading=args.reading, tangent_projection=not args.no_tangent_projection)
+                                  reading=args.reading, tangent_projection=not args.no_tangent_projection, **widths)
     if getattr(args, "view", False):
         from ..visualization import live_controller
 

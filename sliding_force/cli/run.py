@@ -67,7 +67,7 @@ def register(sub) -> None:
     p.add_argument("--Kd-inertia-rate", type=float, help="K_d = rate * diag(H(q0)), rate in 1/s (light or 7-DOF arms)")
     p.add_argument("--posture-gain", type=float, help="null-space posture gain k_n in 1/s (redundant arms)")
     add_run_options(p)
-    p.set_defaults(func=run, uncertainty=None, switching=None)
+    p.set_defaults(func=run, uncertainty=None, switching=None, reading=None)
 
 
 def spec_from_args(args):
@@ -112,8 +112,11 @@ def spec_from_args(args):
     controller = dict(data.get("controller", {}))
     if args.switching is not None:
         controller["switching"] = SWITCHING_CHOICES[args.switching]
-    if args.reading != "task":
+    if args.reading is not None:
         controller["reading"] = args.reading
+    for key in ("eps_p", "eps_f"):
+        if getattr(args, key, None) is not None:
+            controller[key] = getattr(args, key)
     if args.no_tangent_projection:
         controller["tangent_projection"] = False
     if args.Kd is not None:
