@@ -18,8 +18,9 @@ Two control modes:
   multiple of the integration step ``dt``), its states advance by forward
   Euler, and the torque is held in between (zero-order hold).
 
-Integrators: fixed-step ``"rk4"`` (on the configuration manifold, through
-``pin.integrate``), or any of scipy's ``solve_ivp`` methods (``"Radau"``,
+Integrators: fixed-step ``"rk4"`` or ``"midpoint"`` (explicit second order, two
+evaluations per step), both on the configuration manifold through
+``pin.integrate``; or any of scipy's ``solve_ivp`` methods (``"Radau"``,
 ``"BDF"``, ``"LSODA"``, ``"RK45"``, ...) run over each step ``dt`` with
 tolerances ``rtol``/``atol``, for checking.
 
@@ -47,6 +48,7 @@ __all__ = ["Simulator", "SimulationResult", "constrained_forward_dynamics", "CON
 
 CONTROL_MODES = ("continuous", "sampled")
 _SCIPY_METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
+_FIXED_STEP = ("rk4", "midpoint")
 
 
 def constrained_forward_dynamics(robot: RobotModel, q, v, tau, Jphi, gamma):
@@ -162,7 +164,7 @@ class Simulator:
         period: Control period ``T_s`` [s] (sampled mode); a whole multiple of ``dt``.
         dt: Integration step [s] (the fixed step of RK4, or the interval over
             which a scipy method is called).
-        integrator: ``"rk4"`` or a ``scipy.integrate.solve_ivp`` method name.
+        integrator: ``"rk4"``, ``"midpoint"`` or a ``scipy.integrate.solve_ivp`` method name.
         output_period: Period of the logged time series [s]; a whole multiple of ``dt``.
         baumgarte: Natural frequency ``ω`` of the drift correction [rad/s]
             (``0`` disables it).  ``ω dt`` should stay well below 1.
@@ -204,8 +206,10 @@ class Simulator:
     ):
         if control not in CONTROL_MODES:
             raise ValueError(f"unknown control mode {control!r}; choose 'continuous' or 'sampled'")
-        if integrator != "rk4" and integrator not in _SCIPY_METHODS:
-            raise ValueError(f"unknown integrator {integrator!r}; choose 'rk4' or one of {', '.join(_SCIPY_METHODS)}")
+        if integrator not in _FIXED_STEP and integrator not in _SCIPY_METHODS:
+            raise ValueError(
+                f"unknown integrator {integrator!r}; choose 'rk4', 'midpoint' or one of {', '.join(_SCIPY_METHODS)}"
+            )
         if not dt > 0:
             raise ValueError(f"integration step dt must be positive; got {dt}")
         if surface.dim != robot.m:
@@ -213,7 +217,7 @@ class Simulator:
                 f"the surface lives in {surface.dim}-D task space but the robot's task has {robot.m} axes "
                 f"({robot.axes_names}); give the surface in task coordinates"
             )
-        if integrator != "rk4" and robot.nq != robot.nv:
+        if integrator not in _FIXED_STEP and robot.nq != robot.nv:
             raise ValueError("scipy integrators need nq == nv (no continuous joints); use integrator='rk4'")
         self.robot = robot.copy()
         self.surface = surface
@@ -395,6 +399,8 @@ class Simulator:
                     break
                 if self.integrator == "rk4":
                     q, v, z, force_prev = self._rk4(t, q, v, z, tau_hold, first)
+                elif self.integrator == "midpoint":
+                    q, v, z, force_prev = self._midpoint(t, q, v, z, tau_hold, first)
                 else:
                     q, v, z, force_prev = self._scipy(t, q, v, z, tau_hold, force_prev)
                 k += 1
@@ -451,6 +457,16 @@ class Simulator:
         v_new = v + s * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
         z_new = z + s * (zd1 + 2.0 * zd2 + 2.0 * zd3 + zd4) if cont else z
         return q_new, v_new, z_new, f
+
+    def _midpoint(self, t, q, v, z, tau_hold, first):
+        """Explicit midpoint (second-order Runge-Kutta): two evaluations per step."""
+        dt, h2 = self.dt, 0.5 * self.dt
+        a1, zd1, f = first[0], first[1], first[3]
+        cont = tau_hold is None
+        q2, v2 = self.robot.integrate(q, h2 * v), v + h2 * a1
+        z2 = z + h2 * zd1 if cont else z
+        a2, zd2, _, f, *_ = self._evaluate(t + h2, q2, v2, z2, tau_hold, f)
+        return (self.robot.integrate(q, dt * v2), v + dt * a2, z + dt * zd2 if cont else z, f)
 
     def _scipy(self, t, q, v, z, tau_hold, force_prev):
         from scipy.integrate import solve_ivp

@@ -6,16 +6,19 @@ turns one such dict into one row: the parameters, the seed, every metric of
 ``metrics.json``, the ``status`` and, for a failure, the ``cause``.
 
 :func:`run_sweep` runs the pending runs on local processes (all cores by
-default) or on a Dask cluster (``scheduler="tcp://host:port"``) and appends each
-row to ``rows.csv`` the moment it finishes.  A restart with the same spec and
-output folder skips the runs already there, so a killed sweep loses at most the
-runs in flight.  CSV rather than Parquet: one line per finished run can be
+default) or on a Dask cluster (``scheduler="tcp://host:port"``) and appends the
+rows to ``rows.csv`` the moment their task finishes.  Sampled runs with one
+plant step per period go in tasks of several runs simulated in lockstep
+(:func:`run_batch`, :mod:`sliding_force.batch`); others one by one.  A restart
+with the same spec and output folder skips the runs already there, so a killed
+sweep loses at most the tasks in flight.  CSV rather than Parquet: one line per finished run can be
 appended and flushed on its own, and a half-written last line (a kill during
 a write) is detected and dropped; Parquet files are written whole.
 
 The rows do not depend on the executor: a run's outcome is a function of its
-parameters only (seeded uncertainty, deterministic simulation), and the table
-is ordered by the run index of the spec.
+parameters only (seeded uncertainty, deterministic simulation, and a batch
+whose arithmetic does not depend on which runs share it), and the table is
+ordered by the run index of the spec.
 """
 
 from __future__ import annotations
@@ -38,6 +41,7 @@ import numpy as np
 from . import metrics as _metrics
 
 __all__ = [
+    "run_batch",
     "PARAMETERS",
     "SweepSpec",
     "load_spec",
@@ -64,6 +68,7 @@ PARAMETERS: dict[str, Any] = {
     "period": 1e-3,
     "dt": 0.0,  # 0: the period (sampled; one RK4 step per sample) or 1e-4 s (continuous)
     "duration": 5.0,
+    "integrator": "rk4",  # the plant's: "rk4" or "midpoint" (two evaluations per step instead of four)
     "switching": "tanh",
     "reading": "joint",
     "tangent_projection": True,
@@ -248,42 +253,89 @@ def _scenario(name: str):
     return load_scenario_file(name).scenario
 
 
-def build_run(params: Mapping[str, Any]):
-    """``(scenario, controller, simulator options)`` for one run's parameters."""
+def build_run(params: Mapping[str, Any], scenario=None):
+    """``(scenario, controller, simulator options)`` for one run's parameters.
+
+    ``scenario`` reuses an already built scenario (the runs of a batch share one).
+    """
     from .controllers import CartesianSlidingPD
     from .uncertainty import make_estimate
 
     p = _coerce(dict(PARAMETERS, **params))
-    scenario = _scenario(p["scenario"])
+    scenario = _scenario(p["scenario"]) if scenario is None else scenario
     estimate = make_estimate(scenario.robot, p["uncertainty"], scale=p["scale"], delta=p["delta"], seed=p["seed"],
                              path=p["estimate_urdf"] or None)
     gains = {k[5:]: v for k, v in p.items() if k.startswith("gain_")}
     controller = CartesianSlidingPD(estimate, scenario.surface, scenario.reference, switching=p["switching"],
                                     reading=p["reading"], tangent_projection=p["tangent_projection"], **gains)
     dt = p["dt"] if p["dt"] > 0 else (p["period"] if p["control"] == "sampled" else 1e-4)
-    options = {"control": p["control"], "period": p["period"], "dt": dt, "duration": p["duration"]}
+    options = {"control": p["control"], "period": p["period"], "dt": dt, "duration": p["duration"],
+               "integrator": p["integrator"]}
     return scenario, controller, options
 
 
+def _row(params: dict, result=None, error: Exception | None = None, wall: float = 0.0) -> dict:
+    row = {"run_id": run_id(params), **params}
+    if error is None:
+        row.update(_metrics.summary(result))
+        row["cause"] = "" if result.ok else result.status
+    else:
+        row.update({k: math.nan for k in _metrics.METRIC_KEYS})
+        row["status"] = "error"
+        row["cause"] = f"{type(error).__name__}: {error}"
+        row["wall_time_s"] = wall
+    return row
+
+
 def run_one(params: Mapping[str, Any]) -> dict:
-    """Run one parameter set; return its row (never raises for a failing run)."""
+    """Run one parameter set with the plain simulator; return its row (never raises for a failing run)."""
     from .simulator import simulate
 
     params = _coerce(dict(PARAMETERS, **params))
-    row = {"run_id": run_id(params), **params}
     t0 = time.perf_counter()
     try:
         scenario, controller, options = build_run(params)
-        result = simulate(scenario, controller, on_failure="return", **options)
-        summary = _metrics.summary(result)
-        row.update(summary)
-        row["cause"] = "" if result.ok else result.status
+        return _row(params, simulate(scenario, controller, on_failure="return", **options))
     except Exception as exc:  # a run that raises is a row with its cause; the sweep goes on
-        row.update({k: math.nan for k in _metrics.METRIC_KEYS})
-        row["status"] = "error"
-        row["cause"] = f"{type(exc).__name__}: {exc}"
-        row["wall_time_s"] = time.perf_counter() - t0
-    return row
+        return _row(params, error=exc, wall=time.perf_counter() - t0)
+
+
+def _batch_key(params: dict):
+    """Runs with equal keys may share a batch (:func:`sliding_force.batch.simulate_batch`); ``None``: never."""
+    dt = params["dt"] if params["dt"] > 0 else params["period"]
+    if params["control"] != "sampled" or abs(dt - params["period"]) > 1e-15:
+        return None
+    return tuple(params[k] for k in ("scenario", "period", "duration", "integrator", "switching", "reading",
+                                     "tangent_projection"))
+
+
+def run_batch(param_list: list[Mapping[str, Any]]) -> list[dict]:
+    """Rows of several runs that share a :func:`_batch_key`, simulated in lockstep.
+
+    Falls back to :func:`run_one` for runs that cannot be batched. A run's row
+    does not depend on which runs share its batch.
+    """
+    from .batch import batchable, simulate_batch
+
+    params = [_coerce(dict(PARAMETERS, **p)) for p in param_list]
+    keys = {_batch_key(p) for p in params}
+    if len(keys) != 1 or None in keys:
+        return [run_one(p) for p in params]
+    t0 = time.perf_counter()
+    try:
+        scenario = _scenario(params[0]["scenario"])
+        controllers = [build_run(p, scenario)[1] for p in params]
+    except Exception:
+        return [run_one(p) for p in params]
+    if not batchable(scenario, controllers):
+        return [run_one(p) for p in params]
+    try:
+        p0 = params[0]
+        results = simulate_batch(scenario, controllers, period=p0["period"], duration=p0["duration"],
+                                 integrator=p0["integrator"])
+    except Exception as exc:
+        return [_row(p, error=exc, wall=(time.perf_counter() - t0) / len(params)) for p in params]
+    return [_row(p, r) for p, r in zip(params, results)]
 
 
 def outcome(row: Mapping[str, Any], *, position_bound: float = 1e-4, force_bound: float = 1.0) -> str:
@@ -387,6 +439,7 @@ def run_sweep(
     scheduler: str | None = None,
     progress: bool = True,
     max_runs: int | None = None,
+    batch_size: int | None = None,
 ) -> list[dict]:
     """Run every pending run of ``spec``; return all rows of ``out_dir``, in run order.
 
@@ -399,6 +452,9 @@ def run_sweep(
         progress: Show a progress bar (runs done, failures, time left).
         max_runs: Run at most this many pending runs, then return (for tests
             and staged sweeps).
+        batch_size: Runs simulated together in one task (sampled runs with one
+            plant step per period; :mod:`sliding_force.batch`); default: enough
+            tasks for four per worker, at most 64 runs each.
 
     Raises:
         ValueError: If ``out_dir`` holds a different sweep.
@@ -428,7 +484,7 @@ def run_sweep(
                    unit="run", desc=spec.name, file=sys.stderr)
     failures = 0
     try:
-        for index, row in _execute(pending, workers=workers, scheduler=scheduler):
+        for index, row in _execute(pending, workers=workers, scheduler=scheduler, batch_size=batch_size):
             row["index"] = index
             writer.write(row)
             if outcome(row) != "converged":
@@ -443,30 +499,41 @@ def run_sweep(
     return read_rows(out)
 
 
-def _indexed_run(item):
-    index, params = item
-    return index, run_one(params)
+def _indexed_batch(items):
+    rows = run_batch([p for _, p in items])
+    return [(index, row) for (index, _), row in zip(items, rows)]
 
 
-def _execute(pending: list, *, workers: int | None, scheduler: str | None) -> Iterable:
+def _chunks(pending: list, workers: int, batch_size: int | None) -> list[list]:
+    """Pending runs grouped by batch key, in spec order, cut into chunks."""
+    groups: dict = {}
+    for item in pending:
+        key = _batch_key(_coerce(dict(PARAMETERS, **item[1])))
+        groups.setdefault(("single", item[0]) if key is None else key, []).append(item)
+    size = batch_size or max(1, min(64, math.ceil(len(pending) / (4 * max(1, workers)))))
+    return [items[i : i + size] for items in groups.values() for i in range(0, len(items), size)]
+
+
+def _execute(pending: list, *, workers: int | None, scheduler: str | None, batch_size: int | None = None) -> Iterable:
     if not pending:
         return
+    workers = workers or os.cpu_count() or 1
+    chunks = _chunks(pending, workers, batch_size)
     if scheduler:
         from distributed import Client, as_completed
 
         with Client(scheduler) as client:
-            futures = client.map(_indexed_run, pending, pure=False)
+            futures = client.map(_indexed_batch, chunks, pure=False)
             for fut in as_completed(futures):
-                yield fut.result()
+                yield from fut.result()
         return
-    workers = workers or os.cpu_count() or 1
     if workers == 1:
-        for item in pending:
-            yield _indexed_run(item)
+        for chunk in chunks:
+            yield from _indexed_batch(chunk)
         return
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
     with ProcessPoolExecutor(max_workers=workers) as pool:
-        futures = [pool.submit(_indexed_run, item) for item in pending]
+        futures = [pool.submit(_indexed_batch, chunk) for chunk in chunks]
         for fut in as_completed(futures):
-            yield fut.result()
+            yield from fut.result()
