@@ -20,11 +20,11 @@ import time
 from sliding_force.sweep import SweepSpec, run_one, run_sweep
 
 
-def spec(n: int, offset: int = 0) -> SweepSpec:
+def spec(n: int, offset: int = 0, integrator: str = "rk4") -> SweepSpec:
     return SweepSpec(
-        name="bench",
+        name=f"bench-{integrator}",
         base={"uncertainty": "per_link", "delta": 0.1, "control": "sampled", "period": 1e-3, "duration": 5.0,
-              "switching": "tanh", "gain_eps_p": 0.01, "gain_eps_f": 0.01},
+              "switching": "tanh", "gain_eps_p": 0.01, "gain_eps_f": 0.01, "integrator": integrator},
         grid={"seed": list(range(offset, offset + n))},
     )
 
@@ -34,6 +34,8 @@ def main() -> None:
     parser.add_argument("--runs", type=int, default=20, help="runs for each of the serial and pool measurements")
     parser.add_argument("--workers", type=int, default=os.cpu_count())
     parser.add_argument("--sweep", type=int, default=0, help="also time a sweep of this many runs")
+    parser.add_argument("--integrator", choices=("rk4", "midpoint", "both"), default="both",
+                        help="plant integrator of the timed sweep (default: both, one after the other)")
     args = parser.parse_args()
 
     runs = spec(args.runs).runs()
@@ -44,25 +46,28 @@ def main() -> None:
             print(f"note: run seed={params['seed']} stopped early: {row['cause']}")
     serial = time.perf_counter() - t0
 
-    with tempfile.TemporaryDirectory() as tmp:
-        t0 = time.perf_counter()
-        rows = run_sweep(spec(args.runs, offset=10_000), tmp, workers=args.workers, progress=False)
-        pool = time.perf_counter() - t0
-    if len(rows) != args.runs:
-        raise SystemExit(f"the pool returned {len(rows)} rows for {args.runs} runs")
-
-    print(f"machine: {os.cpu_count()} cores; {args.runs} runs of 5 s, sampled 1 ms")
-    print(f"serial loop : {args.runs / serial:6.3f} runs/s  ({serial / args.runs:.3f} s per run)")
-    print(f"pool ({args.workers} workers): {args.runs / pool:6.3f} runs/s  ({pool:.1f} s for {args.runs} runs)")
-    print(f"pool / serial: {serial / pool:.2f}x")
-
-    if args.sweep:
+    def timed_sweep(n, offset, workers, integrator="rk4", progress=False):
         with tempfile.TemporaryDirectory() as tmp:
             t0 = time.perf_counter()
-            rows = run_sweep(spec(args.sweep, offset=20_000), tmp, workers=args.workers, progress=True)
+            rows = run_sweep(spec(n, offset, integrator), tmp, workers=workers, progress=progress)
             wall = time.perf_counter() - t0
-        ok = sum(r["status"] == "ok" for r in rows)
-        print(f"{args.sweep}-run sweep: {wall:.1f} s wall ({ok} finished ok)")
+        if len(rows) != n:
+            raise SystemExit(f"the sweep returned {len(rows)} rows for {n} runs")
+        return wall, sum(r["status"] == "ok" for r in rows)
+
+    batched_1, _ = timed_sweep(args.runs, 10_000, 1)
+    pool, _ = timed_sweep(args.runs, 20_000, args.workers)
+
+    print(f"machine: {os.cpu_count()} cores; {args.runs} runs of 5 s, sampled 1 ms, RK4")
+    print(f"plain serial loop (run_one)     : {args.runs / serial:6.3f} runs/s  ({serial / args.runs:.3f} s per run)")
+    print(f"batched, 1 process (workers=1)  : {args.runs / batched_1:6.3f} runs/s")
+    print(f"batched pool ({args.workers} workers)          : {args.runs / pool:6.3f} runs/s  ({pool:.1f} s)")
+    print(f"pool / plain serial loop: {serial / pool:.2f}x;  pool / batched 1 process: {batched_1 / pool:.2f}x")
+
+    if args.sweep:
+        for integrator in (("rk4", "midpoint") if args.integrator == "both" else (args.integrator,)):
+            wall, ok = timed_sweep(args.sweep, 30_000, args.workers, integrator, progress=True)
+            print(f"{args.sweep}-run sweep, {integrator}: {wall:.1f} s wall ({ok} finished ok)", flush=True)
 
 
 if __name__ == "__main__":

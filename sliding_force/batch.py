@@ -132,13 +132,11 @@ def simulate_batch(
     for b, s in enumerate(sims):
         q[b], v[b] = s.consistent_state(scenario.q0, scenario.v0)
 
+    plant = robots[0]
+    datas = [r.data for r in robots]  # every run's plant works in its own pin.Data
+
     def terms(idx, qq, vv):
-        X = np.empty((len(idx), m))
-        J = np.empty((len(idx), m, n))
-        Jdq = np.empty((len(idx), m))
-        for i, b in enumerate(idx):
-            kin = robots[b].dynamics_terms(qq[i], vv[i])
-            X[i], J[i], Jdq[i] = kin.X, kin.J, kin.Jdot_qdot
+        X, J, Jdq = plant.batch_task_terms([datas[b] for b in idx], qq, vv)
         Jphi = np.einsum("m,bmn->bn", Nv, J)  # (b, n): r = 1
         Xdot = np.einsum("bmn,bn->bm", J, vv)
         dist = np.einsum("bm,m->b", X, Nv) - offset
@@ -146,12 +144,8 @@ def simulate_batch(
         return X, Xdot, Jphi, gamma, dist
 
     def solve_kkt(idx, tau, Jphi, gamma):
-        a = np.empty((len(idx), n))
-        lam = np.empty(len(idx))
-        for i, b in enumerate(idx):
-            a[i], lam_b = robots[b].constrained_acceleration(tau[i], Jphi[i : i + 1], gamma[i : i + 1])
-            lam[i] = lam_b[0]
-        return a, lam
+        a, lam = plant.batch_constrained_acceleration([datas[b] for b in idx], tau, Jphi[:, None, :], gamma[:, None])
+        return a, lam[:, 0]
 
     all_idx = np.arange(B)
     X, Xdot, Jphi, gamma, dist = terms(all_idx, q, v)
@@ -187,9 +181,7 @@ def simulate_batch(
             v_p = np.einsum("ij,bj->bi", Q_X, v_p)
         S_qf = dF  # ΔF(t₀) = 0
         S_vf = S_qf + gamma_F[idx] * I_f
-        Jh = np.empty((len(idx), m, n))
-        for i, b in enumerate(idx):
-            Jh[i] = est[b].jacobian(qq[i])
+        Jh = np.array([est[b].jacobian(qi) for b, qi in zip(idx, qq)])  # each model's own Ĵ (may be overridden)
         Jphi_h = np.einsum("m,bmn->bn", Nv, Jh)
         if reading == "task":
             rhs = v_p + beta[idx] * S_vf * Nv
@@ -240,19 +232,19 @@ def simulate_batch(
             bad = ~np.isfinite(qa.sum(1) + va.sum(1) + z[idx].sum(1) + tq.sum(1) + a1.sum(1))
             vmax = np.abs(va).max(1)
             dmax = np.abs(dist)
-            for i, b in enumerate(idx):
-                cause = None
+            flagged = bad | (vmax > max_velocity) | (dmax > max_constraint_error) | (lam1 < -contact_tolerance)
+            for i in np.flatnonzero(flagged):
+                b = idx[i]
                 if bad[i]:
                     cause = "nan or inf in the state"
                 elif vmax[i] > max_velocity:
                     cause = f"blow-up: joint speed {vmax[i]:.3g} rad/s above {max_velocity:g}"
                 elif dmax[i] > max_constraint_error:
                     cause = f"constraint failure: {dmax[i]:.3g} m from the surface"
-                elif lam1[i] < -contact_tolerance:
+                else:
                     cause = f"contact lost: lambda = {lam1[i]:.4g} N < 0"
-                if cause is not None:
-                    status[b] = cause
-                    active[b] = False
+                status[b] = cause
+                active[b] = False
             if k == n_steps:
                 break
             keep = active[idx]

@@ -257,19 +257,68 @@ class RobotModel:
         ``pin.Data`` at ``(q, q̇)``, so that :meth:`constrained_acceleration`
         can follow without recomputing them (the simulator's hot path).
         """
+        X, J, Jdot_qdot = self.dynamics_task_terms(q, v)
+        return Kinematics(X, J, J @ v, Jdot_qdot)
+
+    def dynamics_task_terms(self, q: np.ndarray, v: np.ndarray):
+        """``(X, J, J̇q̇)`` as :meth:`dynamics_terms`, without ``Ẋ`` (for batched callers)."""
         model, data, fid, rows = self.model, self.data, self.frame_id, self._rows
         pin.computeAllTerms(model, data, q, v)  # data.a is the acceleration at q̈ = 0
-        X = pin.updateFramePlacement(model, data, fid).translation[rows]
-        J = pin.getFrameJacobian(model, data, fid, _LWA)[rows]
-        Jdot_qdot = pin.getFrameClassicalAcceleration(model, data, fid, _LWA).linear[rows]
-        return Kinematics(X, J, J @ v, Jdot_qdot)
+        return (
+            pin.updateFramePlacement(model, data, fid).translation[rows],
+            pin.getFrameJacobian(model, data, fid, _LWA)[rows],
+            pin.getFrameClassicalAcceleration(model, data, fid, _LWA).linear[rows],
+        )
+
+    def batch_task_terms(self, datas, Q: np.ndarray, V: np.ndarray):
+        """:meth:`dynamics_task_terms` for many states, each in its own ``pin.Data`` of this model.
+
+        Args:
+            datas: One ``pin.Data`` of this model per state (from ``model.createData()``).
+            Q: Configurations, shape ``(B, nq)``.
+            V: Velocities, shape ``(B, n)``.
+
+        Returns:
+            ``(X, J, J̇q̇)`` of shapes ``(B, m)``, ``(B, m, n)``, ``(B, m)``; each
+            data is left ready for :meth:`batch_constrained_acceleration`.
+        """
+        model, fid, rows = self.model, self.frame_id, self._rows
+        all_terms, placement, jacobian, acceleration = (
+            pin.computeAllTerms, pin.updateFramePlacement, pin.getFrameJacobian, pin.getFrameClassicalAcceleration)
+        X, J, A = [], [], []
+        for data, q, v in zip(datas, Q, V):
+            all_terms(model, data, q, v)
+            X.append(placement(model, data, fid).translation[rows])
+            J.append(jacobian(model, data, fid, _LWA)[rows])
+            A.append(acceleration(model, data, fid, _LWA).linear[rows])
+        return np.array(X), np.array(J), np.array(A)
+
+    def batch_constrained_acceleration(self, datas, tau: np.ndarray, Jphi: np.ndarray, gamma: np.ndarray):
+        """:meth:`constrained_acceleration` for many states (after :meth:`batch_task_terms`).
+
+        Args:
+            datas: The ``pin.Data`` of each state.
+            tau: Torques, shape ``(B, n)``.
+            Jphi: Constraint Jacobians, shape ``(B, r, n)``.
+            gamma: Constraint drifts, shape ``(B, r)``.
+
+        Returns:
+            ``(q̈, λ)`` of shapes ``(B, n)`` and ``(B, r)``.
+        """
+        model, fd = self.model, pin.forwardDynamics
+        A, L = [], []
+        for data, t, Jp, g in zip(datas, tau, Jphi, gamma):
+            A.append(fd(model, data, t, Jp, g))
+            L.append(data.lambda_c)  # a view; np.array below copies it before the data is used again
+        return np.array(A), np.array(L)
 
     def constrained_acceleration(self, tau: np.ndarray, Jphi: np.ndarray, gamma: np.ndarray):
         """Solve ``H q̈ = τ − (C q̇ + g) + J_φᵀ λ`` with ``J_φ q̈ = −γ``.
 
         Must follow :meth:`dynamics_terms` at the same state.  This is the one
-        call of ``pin.forwardDynamics(model, data, τ, J, γ)`` in the package
-        (that entry point is deprecated in Pinocchio's C++ API: replace it here).
+        call of ``pin.forwardDynamics(model, data, τ, J, γ)`` in the package,
+        with its batched twin :meth:`batch_constrained_acceleration` (that
+        entry point is deprecated in Pinocchio's C++ API: replace it here).
 
         Returns:
             ``(q̈, λ)``: joint accelerations, shape ``(n,)``, and the contact

@@ -57,3 +57,13 @@ def test_unbatchable_sets_are_refused(paper):
         simulate_batch(paper, mixed)
     with pytest.raises(ValueError, match="unknown batch integrator"):
         simulate_batch(paper, controllers(paper, [0]), integrator="euler")
+
+
+def test_multiplicative_jacobian_error_is_honoured_in_a_batch(paper):
+    est = make_estimate(paper.robot, "multiplicative", delta=0.3, seed=2)
+    kw = dict(switching="tanh", eps_p=0.01, eps_f=0.01)
+    batch = simulate_batch(paper, [sf.CartesianSlidingPD(est, paper.surface, paper.reference, **kw)], duration=0.2)[0]
+    single = sf.simulate(paper, sf.CartesianSlidingPD(make_estimate(paper.robot, "multiplicative", delta=0.3, seed=2),
+                                                      paper.surface, paper.reference, **kw),
+                         control="sampled", period=1e-3, dt=1e-3, duration=0.2)
+    np.testing.assert_allclose(batch.tau, single.tau, atol=1e-9)
