@@ -416,8 +416,10 @@ class _RowWriter:
             self.writer.writerow(COLUMNS)
             self._flush()
 
-    def write(self, row: dict) -> None:
-        self.writer.writerow([_format(row.get(c, "")) for c in COLUMNS])
+    def write(self, rows: list[dict]) -> None:
+        """Append rows, then flush and fsync once (a task's rows land together)."""
+        for row in rows:
+            self.writer.writerow([_format(row.get(c, "")) for c in COLUMNS])
         self._flush()
 
     def _flush(self):
@@ -484,13 +486,14 @@ def run_sweep(
                    unit="run", desc=spec.name, file=sys.stderr)
     failures = 0
     try:
-        for index, row in _execute(pending, workers=workers, scheduler=scheduler, batch_size=batch_size):
-            row["index"] = index
-            writer.write(row)
-            if outcome(row) != "converged":
-                failures += 1
+        for task_rows in _execute(pending, workers=workers, scheduler=scheduler, batch_size=batch_size):
+            for index, row in task_rows:
+                row["index"] = index
+            rows = [row for _, row in task_rows]
+            writer.write(rows)
+            failures += sum(outcome(row) != "converged" for row in rows)
             if bar is not None:
-                bar.update(1)
+                bar.update(len(rows))
                 bar.set_postfix(not_converged=failures, refresh=False)
     finally:
         writer.close()
@@ -525,15 +528,15 @@ def _execute(pending: list, *, workers: int | None, scheduler: str | None, batch
         with Client(scheduler) as client:
             futures = client.map(_indexed_batch, chunks, pure=False)
             for fut in as_completed(futures):
-                yield from fut.result()
+                yield fut.result()
         return
     if workers == 1:
         for chunk in chunks:
-            yield from _indexed_batch(chunk)
+            yield _indexed_batch(chunk)
         return
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
     with ProcessPoolExecutor(max_workers=workers) as pool:
         futures = [pool.submit(_indexed_batch, chunk) for chunk in chunks]
         for fut in as_completed(futures):
-            yield from fut.result()
+            yield fut.result()
