@@ -11,7 +11,27 @@ import numpy as np
 from . import metrics as _metrics
 from .simulator import SimulationResult
 
-__all__ = ["save_run", "load_trajectory", "to_jsonable"]
+__all__ = ["save_run", "load_trajectory", "to_jsonable", "read_toml"]
+
+
+def read_toml(path: str | Path, what: str, error: type[Exception] = ValueError) -> dict:
+    """Parse the TOML file ``path`` (a ``what``: "scenario file", "sweep spec", ...).
+
+    Raises:
+        FileNotFoundError: If there is no such file.
+        error: If it is not valid TOML (the message names the file and the fault).
+    """
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # Python 3.10
+        import tomli as tomllib
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"{what} {str(path)!r} does not exist")
+    try:
+        return tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise error(f"{what} {str(path)!r} is not valid TOML: {exc}") from exc
 
 
 def to_jsonable(obj):

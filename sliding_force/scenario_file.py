@@ -49,7 +49,6 @@ URDF shipped with the package.  The same tables, written inline as
 
 from __future__ import annotations
 
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -59,11 +58,6 @@ from .errors import ModelError
 from .robot import RobotModel
 from .scenarios import Scenario, SinusoidalForce, SinusoidalPath, urdf_path
 from .surfaces import Cylinder, Plane, Sphere, Surface
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover - Python 3.10
-    import tomli as tomllib
 
 __all__ = [
     "ScenarioSpec",
@@ -163,10 +157,9 @@ def load_scenario_file(path: str | Path) -> ScenarioSpec:
         p = shipped_scenario(str(path))
     if not p.is_file():
         raise FileNotFoundError(f"scenario file {str(p)!r} does not exist; give a .toml file or a shipped name")
-    try:
-        data = tomllib.loads(p.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioFileError(f"scenario file {str(p)!r} is not valid TOML: {exc}") from exc
+    from .io import read_toml
+
+    data = read_toml(p, "scenario file", ScenarioFileError)
     return scenario_from_dict(data, base_dir=p.parent, source=p)
 
 

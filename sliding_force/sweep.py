@@ -209,17 +209,10 @@ def load_spec(path: str | Path) -> SweepSpec:
         FileNotFoundError: If the file does not exist.
         ValueError: For a malformed spec (the message names the entry).
     """
-    try:
-        import tomllib
-    except ModuleNotFoundError:  # Python 3.10
-        import tomli as tomllib
+    from .io import read_toml
+
     path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"no sweep spec at {str(path)!r}")
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"{path}: not valid TOML: {exc}") from exc
+    data = read_toml(path, "sweep spec")
     known = {"name", "base", "grid", "random", "samples", "seed"}
     unknown = set(data) - known
     if unknown:

@@ -72,7 +72,8 @@ def register(sub) -> None:
 
 def spec_from_args(args):
     """The :class:`~sliding_force.scenario_file.ScenarioSpec` described by ``args`` (file, then overrides)."""
-    from ..scenario_file import parse_spec, scenario_from_dict, tomllib
+    from ..io import read_toml
+    from ..scenario_file import ScenarioFileError, parse_spec, scenario_from_dict
 
     if args.scenario:
         from ..scenario_file import shipped_scenario
@@ -82,7 +83,7 @@ def spec_from_args(args):
             path = shipped_scenario(args.scenario)
         if not path.is_file():
             raise FileNotFoundError(f"scenario file {args.scenario!r} does not exist")
-        data = tomllib.loads(path.read_text())
+        data = read_toml(path, "scenario file", ScenarioFileError)
         base = path.parent
     else:
         data, base, path = {}, Path.cwd(), None
