@@ -29,6 +29,7 @@ import time as _time
 import numpy as np
 
 from .controllers.sliding_pd import CartesianSlidingPD
+from .robot import RobotModel
 from .simulator import SimulationResult, Simulator
 from .surfaces import Plane
 
@@ -181,7 +182,7 @@ def simulate_batch(
             v_p = np.einsum("ij,bj->bi", Q_X, v_p)
         S_qf = dF  # ΔF(t₀) = 0
         S_vf = S_qf + gamma_F[idx] * I_f
-        Jh = np.array([est[b].jacobian(qi) for b, qi in zip(idx, qq)])  # each model's own Ĵ (may be overridden)
+        Jh = RobotModel.batch_jacobians([est[b] for b in idx], qq)
         Jphi_h = np.einsum("m,bmn->bn", Nv, Jh)
         if reading == "task":
             rhs = v_p + beta[idx] * S_vf * Nv

@@ -231,6 +231,19 @@ class RobotModel:
         pin.forwardKinematics(self.model, self.data, q)
         return pin.updateFramePlacement(self.model, self.data, self.frame_id).translation[self._rows]
 
+    @staticmethod
+    def batch_jacobians(robots, Q: np.ndarray) -> np.ndarray:
+        """``J`` of each robot (different models allowed) at its configuration, shape ``(B, m, n)``.
+
+        A robot whose class overrides :meth:`jacobian` (an uncertainty model
+        such as ``Ĵ = (I + Δ) J``) is asked through it.
+        """
+        cfj, plain = pin.computeFrameJacobian, RobotModel.jacobian
+        return np.array([
+            cfj(r.model, r.data, q, r.frame_id, _LWA)[r._rows] if type(r).jacobian is plain else r.jacobian(q)
+            for r, q in zip(robots, Q)
+        ])
+
     def jacobian(self, q: np.ndarray) -> np.ndarray:
         """Task Jacobian ``J(q) = ∂f/∂q``, shape ``(m, n)``."""
         return pin.computeFrameJacobian(self.model, self.data, q, self.frame_id, _LWA)[self._rows]
@@ -288,10 +301,11 @@ class RobotModel:
         X, J, A = [], [], []
         for data, q, v in zip(datas, Q, V):
             all_terms(model, data, q, v)
-            X.append(placement(model, data, fid).translation[rows])
-            J.append(jacobian(model, data, fid, _LWA)[rows])
-            A.append(acceleration(model, data, fid, _LWA).linear[rows])
-        return np.array(X), np.array(J), np.array(A)
+            X.append(placement(model, data, fid).translation)
+            J.append(jacobian(model, data, fid, _LWA))
+            A.append(acceleration(model, data, fid, _LWA).linear)
+        # The task rows are taken once for the whole batch (np.array copies the views first).
+        return np.array(X)[:, rows], np.array(J)[:, rows], np.array(A)[:, rows]
 
     def batch_constrained_acceleration(self, datas, tau: np.ndarray, Jphi: np.ndarray, gamma: np.ndarray):
         """:meth:`constrained_acceleration` for many states (after :meth:`batch_task_terms`).
