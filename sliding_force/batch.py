@@ -30,7 +30,7 @@ import numpy as np
 
 from .controllers.sliding_pd import CartesianSlidingPD
 from .robot import RobotModel
-from .simulator import SimulationResult, Simulator
+from .simulator import SimulationResult, Simulator, divergence_cause
 from .surfaces import Plane
 
 __all__ = ["simulate_batch", "batchable", "BATCH_INTEGRATORS"]
@@ -236,15 +236,9 @@ def simulate_batch(
             flagged = bad | (vmax > max_velocity) | (dmax > max_constraint_error) | (lam1 < -contact_tolerance)
             for i in np.flatnonzero(flagged):
                 b = idx[i]
-                if bad[i]:
-                    cause = "nan or inf in the state"
-                elif vmax[i] > max_velocity:
-                    cause = f"blow-up: joint speed {vmax[i]:.3g} rad/s above {max_velocity:g}"
-                elif dmax[i] > max_constraint_error:
-                    cause = f"constraint failure: {dmax[i]:.3g} m from the surface"
-                else:
-                    cause = f"contact lost: lambda = {lam1[i]:.4g} N < 0"
-                status[b] = cause
+                status[b] = divergence_cause(
+                    not bad[i], float(vmax[i]), float(dmax[i]), float(lam1[i]), max_velocity=max_velocity,
+                    max_constraint_error=max_constraint_error, contact_tolerance=contact_tolerance)
                 active[b] = False
             if k == n_steps:
                 break

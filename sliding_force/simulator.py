@@ -423,18 +423,12 @@ class Simulator:
     def _check(self, q, v, z, first):
         a, _, tau, lam, _, dist, _ = first
         # One sum per array: it is finite iff every entry is (cheaper than np.isfinite(...).all()).
-        if not math.isfinite(q.sum() + v.sum() + z.sum() + tau.sum() + a.sum()):
-            return "nan or inf in the state"
-        vmax = float(np.abs(v).max())
-        if vmax > self.max_velocity:
-            return f"blow-up: joint speed {vmax:.3g} rad/s above {self.max_velocity:g}"
-        dmax = float(np.abs(dist).max())
-        if dmax > self.max_constraint_error:
-            return f"constraint failure: {dmax:.3g} m from the surface"
-        lmin = float(lam.min())
-        if lmin < -self.contact_tolerance:
-            return f"contact lost: lambda = {lmin:.4g} N < 0"
-        return None
+        return divergence_cause(
+            math.isfinite(q.sum() + v.sum() + z.sum() + tau.sum() + a.sum()),
+            float(np.abs(v).max()), float(np.abs(dist).max()), float(lam.min()),
+            max_velocity=self.max_velocity, max_constraint_error=self.max_constraint_error,
+            contact_tolerance=self.contact_tolerance,
+        )
 
     def _rk4(self, t, q, v, z, tau_hold, first):
         dt, h2 = self.dt, 0.5 * self.dt
@@ -518,6 +512,27 @@ def simulate(scenario, controller: Controller, *, duration: float | None = None,
 
 
 # -- helpers ----------------------------------------------------------------------------
+
+
+def divergence_cause(finite: bool, vmax: float, dmax: float, lmin: float, *, max_velocity: float,
+                     max_constraint_error: float, contact_tolerance: float) -> str | None:
+    """Why a state can no longer be trusted (``None`` if it can), checked in this order.
+
+    Args:
+        finite: Whether every entry of the state, torque and acceleration is finite.
+        vmax: Largest joint speed [rad/s].
+        dmax: Largest distance to the surface [m].
+        lmin: Smallest contact force [N].
+    """
+    if not finite:
+        return "nan or inf in the state"
+    if vmax > max_velocity:
+        return f"blow-up: joint speed {vmax:.3g} rad/s above {max_velocity:g}"
+    if dmax > max_constraint_error:
+        return f"constraint failure: {dmax:.3g} m from the surface"
+    if lmin < -contact_tolerance:
+        return f"contact lost: lambda = {lmin:.4g} N < 0"
+    return None
 
 
 def _whole_multiple(value: float, step: float, what: str) -> int:

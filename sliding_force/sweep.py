@@ -504,7 +504,7 @@ def _chunks(pending: list, workers: int, batch_size: int | None) -> list[list]:
     """Pending runs grouped by batch key, in spec order, cut into chunks."""
     groups: dict = {}
     for item in pending:
-        key = _batch_key(_coerce(dict(PARAMETERS, **item[1])))
+        key = _batch_key(item[1])  # the spec's runs are full, coerced parameter dicts
         groups.setdefault(("single", item[0]) if key is None else key, []).append(item)
     size = batch_size or max(1, min(64, math.ceil(len(pending) / (4 * max(1, workers)))))
     return [items[i : i + size] for items in groups.values() for i in range(0, len(items), size)]

@@ -211,8 +211,12 @@ class CartesianSlidingPD(Controller):
         Q_X = self.surface.tangent_projector(y.X)
         if self.tangent_projection:
             S_p = Q_X @ S_p
-        S_dp = self.S_p0 * math.exp(-self.kappa_p * (t - self.t0))
+        S_dp = self.decaying_surface(t)
         return S_p, S_dp, S_p - S_dp, dX, Q_X
+
+    def decaying_surface(self, t: float) -> np.ndarray:
+        """``S_dp = S_p(t₀) e^{−κ_p (t − t₀)}`` (eq. 10)."""
+        return self.S_p0 * math.exp(-self.kappa_p * (t - self.t0))
 
     def force_surface(self, t: float, dF: np.ndarray) -> np.ndarray:
         """``S_qf = ΔF − ΔF(t₀) e^{−κ_f (t − t₀)}`` (eq. 9's force sliding surface)."""
@@ -234,12 +238,10 @@ class CartesianSlidingPD(Controller):
         I_p, dF, I_f = z[:m], z[m : m + r], z[m + r :]
         d = self.reference.sample(t)
         dX = y.X - d.X
-        Q_X = self.surface.tangent_projector(y.X)
-        S_dp = self.S_p0 * math.exp(-self.kappa_p * (t - self.t0))
-        v_p = d.Xdot - self.alpha * dX + S_dp - self.gamma_p * I_p
+        v_p = d.Xdot - self.alpha * dX + self.decaying_surface(t) - self.gamma_p * I_p
         if self.tangent_projection:
-            v_p = Q_X @ v_p
-        S_qf = dF - self.dF0 * math.exp(-self.kappa_f * (t - self.t0))
+            v_p = self.surface.tangent_projector(y.X) @ v_p
+        S_qf = self.force_surface(t, dF)
         S_vf = S_qf + self.gamma_F * I_f
         N = self.surface.normal_jacobian(y.X)
         Jh = self.model.jacobian(y.q)
@@ -255,7 +257,11 @@ class CartesianSlidingPD(Controller):
     def posture_velocity(self, q: np.ndarray, Jh: np.ndarray) -> np.ndarray:
         """``−k_n (I − Ĵ⁺Ĵ)(q ⊖ q_ref)`` [rad/s], shape ``(n,)`` (redundant arms)."""
         dq = pin.difference(self.model.model, self.posture, q)
-        return -self.posture_gain * (dq - np.linalg.pinv(Jh) @ (Jh @ dq))
+        return -self.posture_gain * (self.null_space_projector(Jh) @ dq)
+
+    def null_space_projector(self, Jh: np.ndarray) -> np.ndarray:
+        """``I − Ĵ⁺Ĵ`` with the (damped) pseudo-inverse of :meth:`inverse_jacobian`, shape ``(n, n)``."""
+        return self._eye_n - Jh.T @ solve(Jh @ Jh.T + self._damp2, Jh)
 
     # -- Controller interface ---------------------------------------------------------
 
@@ -280,22 +286,17 @@ class CartesianSlidingPD(Controller):
             self.eta * dF - lam_d + self.gamma_F * (np.tanh(self.mu * S_qf) + self.eta * I_f)
         )
         if self.redundant:
-            Jpinv = Jh.T @ np.linalg.inv(Jh @ Jh.T + self._damp2)
-            tau -= self.null_damping * (y.v - Jpinv @ (Jh @ y.v))
+            tau -= self.null_damping * (self.null_space_projector(Jh) @ y.v)
         return tau
 
     def state_derivative(self, t: float, z: np.ndarray, y: Measurement) -> np.ndarray:
         """``(sw(S_qp), λ − λ_d, sw(S_qf))``."""
         m, r = self.m, self.r
-        d = self.reference.sample(t)
-        S_p = (y.Xdot - d.Xdot) + self.alpha * (y.X - d.X)
-        if self.tangent_projection:
-            S_p = self.surface.tangent_projector(y.X) @ S_p
-        S_qp = S_p - self.S_p0 * math.exp(-self.kappa_p * (t - self.t0))
-        S_qf = z[m : m + r] - self.dF0 * math.exp(-self.kappa_f * (t - self.t0))
+        _, _, S_qp, _, _ = self.position_surface(t, y)
+        S_qf = self.force_surface(t, z[m : m + r])
         out = self._zdot
         out[:m] = self._sw_p(S_qp)
-        out[m : m + r] = y.force - d.force
+        out[m : m + r] = y.force - self.reference.sample(t).force
         out[m + r :] = self._sw_f(S_qf)
         return out.copy()
 
