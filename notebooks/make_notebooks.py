@@ -39,9 +39,9 @@ import numpy as np
 import matplotlib.pyplot as plt
 
 from sliding_force import CartesianSlidingPD, paper_wall, simulate
-from sliding_force.metrics import summary
-from sliding_force.plots import cartesian_errors, contact_force, joint_torques
-from sliding_force.uncertainty import scaled_link_lengths
+from sliding_force.analysis.metrics import summary
+from sliding_force.viz.plots import cartesian_errors, contact_force, joint_torques
+from sliding_force.model.uncertainty import scaled_link_lengths
 """),
     code("""
 scenario = paper_wall()
@@ -70,7 +70,7 @@ desired path (green), the end effector's trace (blue) and the contact force on t
 The same page is written by `sliding-force view RUN_DIR --html run.html`.
 """),
     code("""
-from sliding_force.visualization import Frames, Viewer, notebook_html
+from sliding_force.viz import Frames, Viewer, notebook_html
 
 viewer = Viewer(scenario.robot, scenario.surface, live=False)
 page = viewer.animation_html(Frames.from_result(result), fps=30)
@@ -92,9 +92,9 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from sliding_force import CartesianSlidingPD, paper_wall, simulate
-from sliding_force.metrics import summary
-from sliding_force.plots import overlay
-from sliding_force.uncertainty import scaled_link_lengths
+from sliding_force.analysis.metrics import summary
+from sliding_force.viz.plots import overlay
+from sliding_force.model.uncertainty import scaled_link_lengths
 """),
     code("""
 scenario = paper_wall()
@@ -138,10 +138,10 @@ import numpy as np
 
 from sliding_force import (CartesianSlidingPD, FrameNotFound, Plane, Reference, RobotModel, Scenario,
                            SinusoidalForce, SinusoidalPath, simulate)
-from sliding_force.metrics import summary
-from sliding_force.plots import cartesian_errors, contact_force
-from sliding_force.scenarios import urdf_path
-from sliding_force.uncertainty import scaled_link_lengths
+from sliding_force.analysis.metrics import summary
+from sliding_force.viz.plots import cartesian_errors, contact_force
+from sliding_force.task.scenario import urdf_path
+from sliding_force.model.uncertainty import scaled_link_lengths
 """),
     code("""
 path = urdf_path("paper_2dof")        # any .urdf file works here
@@ -168,7 +168,7 @@ print(result.status, {k: float(f"{m[k]:.3g}") for k in ("tangential_rms_m", "for
     code("cartesian_errors(result, title='Paper arm on the floor: errors (z, x)');"),
     code("contact_force(result, title='Paper arm on the floor: force');"),
     code("""
-from sliding_force.visualization import Frames, Viewer, notebook_html
+from sliding_force.viz import Frames, Viewer, notebook_html
 
 notebook_html(Viewer(robot, floor, live=False).animation_html(Frames.from_result(result)), height=380)
 """),

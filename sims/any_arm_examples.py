@@ -29,8 +29,8 @@ from pathlib import Path
 
 from sliding_force import Simulator
 from sliding_force.io import save_run, to_jsonable
-from sliding_force.scenario_file import load_scenario_file
-from sliding_force.uncertainty import exact, scaled_link_lengths
+from sliding_force.model.uncertainty import exact, scaled_link_lengths
+from sliding_force.task.scenario_file import load_scenario_file
 
 SCENARIOS = ("planar_incline", "ur5_table", "panda_table", "ur5_sphere", "ur5_cylinder")
 ERRORS = (0.0, 0.25)

@@ -16,7 +16,7 @@ import numpy as np
 
 import sliding_force as sf
 from sliding_force.controllers import Measurement
-from sliding_force.uncertainty import scaled_link_lengths
+from sliding_force.model.uncertainty import scaled_link_lengths
 
 
 def median_us(fn, number: int, repeat: int) -> float:

@@ -17,7 +17,7 @@ import os
 import tempfile
 import time
 
-from sliding_force.sweep import SweepSpec, run_one, run_sweep
+from sliding_force.experiments.sweep import SweepSpec, run_one, run_sweep
 
 
 def spec(n: int, offset: int = 0, integrator: str = "rk4") -> SweepSpec:

@@ -3,7 +3,7 @@
     python sims/compare_baselines.py --out results/compare --duration 5
 
 is the same experiment as ``sliding-force compare`` (both call
-:func:`sliding_force.compare.run_comparison`); this script adds the chattering
+:func:`sliding_force.experiments.compare.run_comparison`); this script adds the chattering
 summary (torque TV per second, first-order sliding mode vs the paper's law)
 printed at the end.  A full 5 s run of 8 controllers x 8 cases takes several
 minutes per core; use ``--duration 1`` while developing.
@@ -15,7 +15,7 @@ import argparse
 import math
 import sys
 
-from sliding_force.compare import CASES, CONTROLLERS, run_comparison
+from sliding_force.experiments.compare import CASES, CONTROLLERS, run_comparison
 
 
 def main(argv=None) -> int:

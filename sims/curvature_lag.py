@@ -16,11 +16,11 @@ from __future__ import annotations
 import numpy as np
 
 from sliding_force import CartesianSlidingPD, RobotModel, Simulator, SinusoidalForce
-from sliding_force.contact import surface_scenario
-from sliding_force.metrics import summary
-from sliding_force.paths import CirclePath
-from sliding_force.scenarios import urdf_path
-from sliding_force.surfaces import Sphere
+from sliding_force.analysis.metrics import summary
+from sliding_force.task.contact import surface_scenario
+from sliding_force.task.paths import CirclePath
+from sliding_force.task.scenario import urdf_path
+from sliding_force.task.surfaces import Sphere
 
 BASE = {"R": 0.15, "omega": 2.0, "force": 15.0, "dt": 2.5e-4}
 CASES = [

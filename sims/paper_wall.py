@@ -8,9 +8,9 @@ from __future__ import annotations
 import argparse
 
 import sliding_force as sf
-from sliding_force.analysis import force_loop_gain, max_stable_period
+from sliding_force.analysis.force_loop import force_loop_gain, max_stable_period
 from sliding_force.io import save_run
-from sliding_force.uncertainty import scaled_link_lengths
+from sliding_force.model.uncertainty import scaled_link_lengths
 
 
 def main() -> None:

@@ -10,10 +10,10 @@ import argparse
 import statistics
 
 from sliding_force.controllers import CartesianSlidingPD
-from sliding_force.scenarios import paper_wall
-from sliding_force.simulator import simulate
-from sliding_force.uncertainty import scaled_link_lengths
-from sliding_force.visualization import Frames, LiveView, Viewer, watch
+from sliding_force.model.uncertainty import scaled_link_lengths
+from sliding_force.sim.simulator import simulate
+from sliding_force.task.scenario import paper_wall
+from sliding_force.viz import Frames, LiveView, Viewer, watch
 
 p = argparse.ArgumentParser()
 p.add_argument("--duration", type=float, default=0.5)

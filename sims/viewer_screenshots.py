@@ -13,8 +13,8 @@ import tempfile
 from pathlib import Path
 
 from sliding_force import CartesianSlidingPD, paper_wall, simulate
-from sliding_force.uncertainty import scaled_link_lengths
-from sliding_force.visualization import Frames, Viewer
+from sliding_force.model.uncertainty import scaled_link_lengths
+from sliding_force.viz import Frames, Viewer
 
 p = argparse.ArgumentParser()
 p.add_argument("--duration", type=float, default=5.0)

@@ -1,8 +1,6 @@
 """sliding-force: Cartesian sliding PD force-position control of arms on rigid surfaces."""
 
-from . import metrics
-from .arms import load_arm
-from .contact import contact_configuration, surface_scenario
+from .analysis import metrics
 from .controllers import CartesianSlidingPD, Controller, Measurement
 from .errors import (
     FrameNotFound,
@@ -13,12 +11,14 @@ from .errors import (
     SlidingForceError,
     UnreachableTarget,
 )
-from .paths import CirclePath, ProjectedPath
-from .robot import Kinematics, RobotModel
-from .scenario_file import load_scenario_file
-from .scenarios import PAPER, Desired, PaperSetup, Reference, Scenario, SinusoidalForce, SinusoidalPath, paper_wall
-from .simulator import SimulationResult, Simulator, simulate
-from .surfaces import Cylinder, ImplicitSurface, Plane, Sphere, Surface
+from .model.arms import load_arm
+from .model.robot import Kinematics, RobotModel
+from .sim import SimulationResult, Simulator, simulate
+from .task.contact import contact_configuration, surface_scenario
+from .task.paths import CirclePath, ProjectedPath
+from .task.scenario import PAPER, Desired, PaperSetup, Reference, Scenario, SinusoidalForce, SinusoidalPath, paper_wall
+from .task.scenario_file import load_scenario_file
+from .task.surfaces import Cylinder, ImplicitSurface, Plane, Sphere, Surface
 
 __version__ = "0.1.0"
 

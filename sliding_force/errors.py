@@ -11,7 +11,7 @@ from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .simulator import SimulationResult
+    from .sim.result import SimulationResult
 
 __all__ = [
     "SlidingForceError",
@@ -84,7 +84,7 @@ class SimulationDiverged(SlidingForceError):
     Attributes:
         time: Simulated time at which the run stopped [s].
         cause: Short text naming the cause (``"nan"``, ``"contact lost"``, ...).
-        result: The :class:`~sliding_force.simulator.SimulationResult` of
+        result: The :class:`~sliding_force.sim.simulator.SimulationResult` of
             everything computed up to ``time``; its ``status`` names the cause.
     """
 

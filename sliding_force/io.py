@@ -8,8 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import metrics as _metrics
-from .simulator import SimulationResult
+from .analysis import metrics as _metrics
+from .sim.result import SimulationResult
 
 __all__ = ["save_run", "load_trajectory", "to_jsonable", "read_toml"]
 
@@ -56,7 +56,7 @@ def save_run(result: SimulationResult, out_dir: str | Path, *, title: str = "", 
 
     Files: ``fig1_cartesian_errors.png``, ``fig2_joint_torques.png``,
     ``fig3_force.png`` (when ``figures``), ``trajectory.csv`` and
-    ``metrics.json`` (the metrics of :func:`sliding_force.metrics.summary`,
+    ``metrics.json`` (the metrics of :func:`sliding_force.analysis.metrics.summary`,
     plus ``settings``: the run's ``info`` and ``extra``).
     """
     out = Path(out_dir)
@@ -67,7 +67,7 @@ def save_run(result: SimulationResult, out_dir: str | Path, *, title: str = "", 
     payload["settings"] = {**result.info, **(extra or {})}
     (out / "metrics.json").write_text(json.dumps(to_jsonable(payload), indent=2) + "\n")
     if figures and len(result.t) > 1:
-        from .plots import paper_figures
+        from .viz.plots import paper_figures
 
         paper_figures(result, out, title=title)
     return summary

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 import sliding_force as sf
-from sliding_force.analysis import force_loop_gain, max_stable_period
+from sliding_force.analysis.force_loop import force_loop_gain, max_stable_period
 from sliding_force.cli.paper import paper_controller
 from sliding_force.controllers import Controller
 

@@ -14,13 +14,13 @@ from sliding_force import (
     UnreachableTarget,
     paper_wall,
 )
-from sliding_force.arms import ARMS, estimate_from_urdf, example_robot_data_dir, load_arm, resolve_package_uri
-from sliding_force.contact import contact_configuration
-from sliding_force.redundancy import null_space_motion, null_space_projector, period_drift
-from sliding_force.scenario_file import ScenarioFileError, load_scenario_file, parse_spec, scenario_from_dict
-from sliding_force.scenarios import urdf_path
-from sliding_force.surfaces import Plane, Sphere
-from sliding_force.uncertainty import scaled_link_lengths
+from sliding_force.analysis.redundancy import null_space_motion, null_space_projector, period_drift
+from sliding_force.model.arms import ARMS, estimate_from_urdf, example_robot_data_dir, load_arm, resolve_package_uri
+from sliding_force.model.uncertainty import scaled_link_lengths
+from sliding_force.task.contact import contact_configuration
+from sliding_force.task.scenario import urdf_path
+from sliding_force.task.scenario_file import ScenarioFileError, load_scenario_file, parse_spec, scenario_from_dict
+from sliding_force.task.surfaces import Plane, Sphere
 
 FLOATING_URDF = """<?xml version="1.0"?>
 <robot name="flyer">
@@ -247,7 +247,7 @@ def test_cli_run_writes_the_same_outputs_as_paper(tmp_path):
 
 def test_yourdfpy_edited_estimate_changes_the_jacobian_as_the_edit_says():
     """Edit L1 from 0.45 to 0.5625 m (x 1.25): Ĵ equals scaled_link_lengths with scale (1.25, 1)."""
-    from sliding_force.arms import estimate_from_edited_urdf
+    from sliding_force.model.arms import estimate_from_edited_urdf
 
     robot = RobotModel.from_urdf(urdf_path("paper_2dof"), "tip", "xz")
 

@@ -14,15 +14,6 @@ import pytest
 from scipy.linalg import expm
 
 from sliding_force.cli import main
-from sliding_force.compare import (
-    CONTROLLERS,
-    Case,
-    TimedController,
-    read_csv,
-    run_case,
-    run_comparison,
-    with_payload,
-)
 from sliding_force.controllers import (
     CartesianSlidingPD,
     ConstrainedComputedTorque,
@@ -32,10 +23,19 @@ from sliding_force.controllers import (
     JointSlidingPID,
     Measurement,
 )
-from sliding_force.scenarios import Reference, SinusoidalForce, SinusoidalPath, paper_wall
-from sliding_force.simulator import simulate
-from sliding_force.surfaces import Plane
-from sliding_force.uncertainty import scaled_link_lengths
+from sliding_force.experiments.compare import (
+    CONTROLLERS,
+    Case,
+    TimedController,
+    read_csv,
+    run_case,
+    run_comparison,
+    with_payload,
+)
+from sliding_force.model.uncertainty import scaled_link_lengths
+from sliding_force.sim.simulator import simulate
+from sliding_force.task.scenario import Reference, SinusoidalForce, SinusoidalPath, paper_wall
+from sliding_force.task.surfaces import Plane
 
 
 @pytest.fixture(scope="module")

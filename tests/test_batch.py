@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 
 import sliding_force as sf
-from sliding_force.batch import batchable, simulate_batch
-from sliding_force.uncertainty import make_estimate
+from sliding_force.model.uncertainty import make_estimate
+from sliding_force.sim.batch import batchable, simulate_batch
 
 
 def controllers(paper, seeds, **kw):

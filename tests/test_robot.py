@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 import sliding_force as sf
-from sliding_force.scenarios import urdf_path
+from sliding_force.task.scenario import urdf_path
 
 
 @pytest.fixture(scope="module")

@@ -4,8 +4,8 @@ import pytest
 
 import sliding_force as sf
 from sliding_force.controllers import Controller
-from sliding_force.simulator import constrained_forward_dynamics
-from sliding_force.uncertainty import scaled_link_lengths
+from sliding_force.model.uncertainty import scaled_link_lengths
+from sliding_force.sim.simulator import constrained_forward_dynamics
 
 
 class ConstantTorque(Controller):

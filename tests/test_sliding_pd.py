@@ -3,7 +3,7 @@ import pytest
 
 import sliding_force as sf
 from sliding_force.controllers import Measurement, switching_function
-from sliding_force.uncertainty import exact, scaled_link_lengths
+from sliding_force.model.uncertainty import exact, scaled_link_lengths
 
 
 def measurement_on_reference(paper, t, force=20.0):

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from sliding_force.surfaces import Plane, joint_constraint
+from sliding_force.task.surfaces import Plane, joint_constraint
 
 
 def test_plane_basics():
@@ -24,7 +24,7 @@ def test_tangent_projector_is_an_orthogonal_projector(rng):
 def test_generic_hessian_and_normal_dot_for_plane_are_zero(rng):
     plane = Plane(rng.normal(size=2), rng.normal(size=2))
     X, V = rng.normal(size=2), rng.normal(size=2)
-    from sliding_force.surfaces import Surface
+    from sliding_force.task.surfaces import Surface
 
     # The base-class formulas, applied to the plane's value and gradient.
     np.testing.assert_allclose(Surface.hessian(plane, X), 0, atol=1e-9)

@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from sliding_force import CartesianSlidingPD, RobotModel, Simulator, SinusoidalForce, SinusoidalPath
-from sliding_force.contact import surface_scenario
-from sliding_force.paths import CirclePath, ProjectedPath, check_on_surface
-from sliding_force.scenarios import urdf_path
-from sliding_force.surfaces import Cylinder, ImplicitSurface, Sphere, Surface, joint_constraint
-from sliding_force.uncertainty import scaled_link_lengths
+from sliding_force.model.uncertainty import scaled_link_lengths
+from sliding_force.task.contact import surface_scenario
+from sliding_force.task.paths import CirclePath, ProjectedPath, check_on_surface
+from sliding_force.task.scenario import urdf_path
+from sliding_force.task.surfaces import Cylinder, ImplicitSurface, Sphere, Surface, joint_constraint
 
 RNG = np.random.default_rng(3)
 
@@ -79,7 +79,7 @@ def test_normal_jacobian_dot_is_time_derivative_of_normal(name):
 @pytest.mark.parametrize("name", ["sphere", "cylinder", "ellipsoid_fd"])
 def test_drift_term_is_derivative_of_Jphi_qdot_along_a_trajectory(name):
     """J̇_φ q̇ = d/dt (J_φ(q) q̇) along q(t) = q₀ ⊕ t v (q̈ = 0), UR-like 3-DOF spatial arm."""
-    from sliding_force.arms import load_arm
+    from sliding_force.model.arms import load_arm
 
     robot = load_arm("ur5").locked(["wrist_1_joint", "wrist_2_joint", "wrist_3_joint"], {"wrist_2_joint": -1.57})
     s = SURFACES[name]
@@ -195,8 +195,8 @@ def test_short_run_on_a_circle_keeps_phi_below_1e_8():
 @pytest.mark.parametrize("name", ["sphere", "cylinder", "ellipsoid_fd"])
 def test_constraint_jacobian_is_gradient_of_phi_of_q_on_the_surface(name):
     """On φ = 0, J_φ = J_φX J equals ∂(φ/‖∇φ‖)(f(q))/∂q, by finite differences in q."""
-    from sliding_force.arms import load_arm
-    from sliding_force.contact import contact_configuration
+    from sliding_force.model.arms import load_arm
+    from sliding_force.task.contact import contact_configuration
 
     robot = load_arm("ur5")
     s = SURFACES[name]

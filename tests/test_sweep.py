@@ -8,9 +8,9 @@ import time
 import numpy as np
 import pytest
 
-from sliding_force import sweep
-from sliding_force.sweep import SweepSpec, load_spec, outcome, read_rows, run_one, run_sweep
-from sliding_force.uncertainty import make_estimate, multiplicative, per_link_scales
+from sliding_force.experiments import sweep
+from sliding_force.experiments.sweep import SweepSpec, load_spec, outcome, read_rows, run_one, run_sweep
+from sliding_force.model.uncertainty import make_estimate, multiplicative, per_link_scales
 
 WALL = ("wall_time_s", "wall_time_per_sim_s")
 
@@ -88,7 +88,7 @@ def test_killed_sweep_restarts_to_the_same_table(reference_rows, tmp_path):
     code = (
         f"import sys; sys.path.insert(0, {os.path.dirname(__file__)!r})\n"
         "from test_sweep import SMALL\n"
-        "from sliding_force.sweep import run_sweep\n"
+        "from sliding_force.experiments.sweep import run_sweep\n"
         f"run_sweep(SMALL, {str(tmp_path)!r}, workers=1, progress=False)\n"
     )
     proc = subprocess.Popen([sys.executable, "-c", code], start_new_session=True)
@@ -174,7 +174,7 @@ def test_uncertainty_models_are_seeded(paper):
 
 
 def test_report_writes_plots_and_worst_cases(reference_rows, tmp_path):
-    from sliding_force.sweep_report import largest_converged_level, write_report
+    from sliding_force.experiments.report import largest_converged_level, write_report
 
     run_sweep(SMALL, tmp_path, workers=1, progress=False)
     text = write_report(tmp_path)

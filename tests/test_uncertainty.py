@@ -2,7 +2,7 @@ import closed_form as cf
 import numpy as np
 import pytest
 
-from sliding_force.uncertainty import exact, scaled_link_lengths
+from sliding_force.model.uncertainty import exact, scaled_link_lengths
 
 
 @pytest.mark.parametrize("scale", [1.25, 0.75])

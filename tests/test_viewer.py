@@ -17,11 +17,11 @@ pytest.importorskip("meshcat")
 from sliding_force.cli import main  # noqa: E402
 from sliding_force.controllers import CartesianSlidingPD  # noqa: E402
 from sliding_force.io import load_trajectory, save_run  # noqa: E402
-from sliding_force.robot import RobotModel  # noqa: E402
-from sliding_force.scenarios import paper_wall  # noqa: E402
-from sliding_force.simulator import simulate  # noqa: E402
-from sliding_force.uncertainty import scaled_link_lengths  # noqa: E402
-from sliding_force.visualization import (  # noqa: E402
+from sliding_force.model.robot import RobotModel  # noqa: E402
+from sliding_force.model.uncertainty import scaled_link_lengths  # noqa: E402
+from sliding_force.sim.simulator import simulate  # noqa: E402
+from sliding_force.task.scenario import paper_wall  # noqa: E402
+from sliding_force.viz import (  # noqa: E402
     Frames,
     LiveView,
     Viewer,
@@ -31,7 +31,7 @@ from sliding_force.visualization import (  # noqa: E402
     watch,
 )
 
-L1, L2 = 0.45, 0.30  # the paper's link lengths (urdf/paper_2dof.urdf)
+L1, L2 = 0.45, 0.30  # the paper's link lengths (sliding_force/urdf/paper_2dof.urdf)
 
 
 @pytest.fixture(scope="module")

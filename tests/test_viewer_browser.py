@@ -19,10 +19,10 @@ pytest.importorskip("meshcat")
 Image = pytest.importorskip("PIL.Image")
 
 from sliding_force.controllers import CartesianSlidingPD  # noqa: E402
-from sliding_force.scenarios import paper_wall  # noqa: E402
-from sliding_force.simulator import simulate  # noqa: E402
-from sliding_force.uncertainty import scaled_link_lengths  # noqa: E402
-from sliding_force.visualization import Frames, LiveView, Viewer, watch  # noqa: E402
+from sliding_force.model.uncertainty import scaled_link_lengths  # noqa: E402
+from sliding_force.sim.simulator import simulate  # noqa: E402
+from sliding_force.task.scenario import paper_wall  # noqa: E402
+from sliding_force.viz import Frames, LiveView, Viewer, watch  # noqa: E402
 
 W, H = 800, 600
 CHROMIUM = next((shutil.which(n) for n in ("chromium", "chromium-browser", "google-chrome") if shutil.which(n)), None)

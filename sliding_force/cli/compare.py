@@ -1,7 +1,7 @@
 """``sliding-force compare``: the paper's law against the baselines (issue 4).
 
 Writes ``comparison.csv``, ``comparison.md`` and ``overlay_<case>.png``; the
-experiment itself is :func:`sliding_force.compare.run_comparison`.
+experiment itself is :func:`sliding_force.experiments.compare.run_comparison`.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ def _names(text: str) -> list[str]:
 
 def register(sub) -> None:
     """Add ``sliding-force compare`` to the sub-command parsers."""
-    from ..compare import CASES, CONTROLLERS
+    from ..experiments.compare import CASES, CONTROLLERS
 
     p = sub.add_parser(
         "compare", help="every controller on the paper's task, in every case (table + overlays)",
@@ -54,7 +54,7 @@ def _command(args) -> str:
 
 
 def run(args) -> int:
-    from ..compare import run_comparison
+    from ..experiments.compare import run_comparison
 
     command = _command(args)
     rows = run_comparison(args.out, duration=args.duration, controllers=args.controllers, cases=args.cases,

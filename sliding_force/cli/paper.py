@@ -21,7 +21,7 @@ def paper_controller(scenario, *, uncertainty: float = 0.25, switching: str = "s
                      tangent_projection: bool = True, **gains):
     """The paper's controller for a scenario, with link lengths in ``Ĵ`` scaled by ``1 + uncertainty``."""
     from ..controllers import CartesianSlidingPD
-    from ..uncertainty import scaled_link_lengths
+    from ..model.uncertainty import scaled_link_lengths
 
     if not 1.0 + uncertainty > 0:
         raise ValueError(f"uncertainty {uncertainty} makes the link scale 1 + u non-positive; use u > -1")
@@ -65,15 +65,15 @@ def register(sub) -> None:
 
 def run(args) -> int:
     from ..io import save_run
-    from ..scenarios import paper_wall
-    from ..simulator import simulate
+    from ..sim.simulator import simulate
+    from ..task.scenario import paper_wall
 
     scenario = paper_wall()
     widths = {k: getattr(args, k) for k in ("eps_p", "eps_f") if getattr(args, k) is not None}
     controller = paper_controller(scenario, uncertainty=args.uncertainty, switching=SWITCHING_CHOICES[args.switching],
                                   reading=args.reading, tangent_projection=not args.no_tangent_projection, **widths)
     if getattr(args, "view", False):
-        from ..visualization import live_controller
+        from ..viz.viewer import live_controller
 
         controller = live_controller(scenario, controller, duration=args.duration, wait=True)
     dt = args.dt if args.dt is not None else (min(1e-4, args.period) if args.control == "sampled" else 1e-4)

@@ -71,12 +71,12 @@ def register(sub) -> None:
 
 
 def spec_from_args(args):
-    """The :class:`~sliding_force.scenario_file.ScenarioSpec` described by ``args`` (file, then overrides)."""
+    """The :class:`~sliding_force.task.scenario_file.ScenarioSpec` described by ``args`` (file, then overrides)."""
     from ..io import read_toml
-    from ..scenario_file import ScenarioFileError, parse_spec, scenario_from_dict
+    from ..task.scenario_file import ScenarioFileError, parse_spec, scenario_from_dict
 
     if args.scenario:
-        from ..scenario_file import shipped_scenario
+        from ..task.scenario_file import shipped_scenario
 
         path = Path(args.scenario)
         if not path.is_file() and path.suffix == "":
@@ -136,7 +136,7 @@ def spec_from_args(args):
 
 def run(args) -> int:
     from ..io import save_run
-    from ..simulator import Simulator
+    from ..sim.simulator import Simulator
 
     spec = spec_from_args(args)
     sc = spec.scenario

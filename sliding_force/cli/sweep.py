@@ -36,7 +36,7 @@ def register(sub) -> None:
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    from ..sweep import load_spec, outcome, run_sweep
+    from ..experiments.sweep import load_spec, outcome, run_sweep
 
     spec = load_spec(args.spec)
     rows = run_sweep(spec, args.out, workers=args.workers, scheduler=args.scheduler, progress=not args.quiet)
@@ -50,7 +50,7 @@ def _sweep(args: argparse.Namespace) -> int:
 
 
 def _report(args: argparse.Namespace) -> int:
-    from ..sweep_report import write_report
+    from ..experiments.report import write_report
 
     text = write_report(args.dir, x=args.x, stability_axes=args.map, n_worst=args.worst)
     print(text)
@@ -58,15 +58,15 @@ def _report(args: argparse.Namespace) -> int:
 
 
 def _replay(args: argparse.Namespace) -> int:
+    from ..experiments.sweep import build_run, read_rows
     from ..io import save_run
-    from ..simulator import simulate
-    from ..sweep import build_run, read_rows
+    from ..sim.simulator import simulate
 
     rows = {r["run_id"]: r for r in read_rows(args.dir)}
     if args.run_id not in rows:
         raise ValueError(f"no run {args.run_id!r} in {args.dir}/rows.csv; it has {len(rows)} runs")
     row = rows[args.run_id]
-    from ..sweep import PARAMETERS
+    from ..experiments.sweep import PARAMETERS
 
     params = {k: row[k] for k in PARAMETERS}
     scenario, controller, options = build_run(params)

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..robot import RobotModel
-from ..surfaces import Surface
+from ..model.robot import RobotModel
+from ..task.surfaces import Surface
 
 
 def check_surface(surface: Surface, model: RobotModel) -> None:

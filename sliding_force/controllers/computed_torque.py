@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..robot import RobotModel
-from ..scenarios import Reference
-from ..surfaces import Surface
+from ..model.robot import RobotModel
+from ..task.reference import Reference
+from ..task.surfaces import Surface
 from ._common import check_non_negative, check_surface, solve_or_pinv
 from .base import Controller, Measurement
 
@@ -22,7 +22,7 @@ class ConstrainedComputedTorque(Controller):
     r"""Constrained computed torque with a force integrator (exact-model reference).
 
     With the model's ``H``, ``C q̇ + g``, ``J`` and ``J̇q̇`` (the controller's own
-    :class:`~sliding_force.robot.RobotModel`), the unit normal ``J_φX = N`` and the
+    :class:`~sliding_force.model.robot.RobotModel`), the unit normal ``J_φX = N`` and the
     tangent projector ``Q_X`` of the known surface::
 
         ΔX = X − X_d,   ΔẊ = Ẋ − Ẋ_d,   ΔF = ∫(λ − λ_d) dt

@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..robot import RobotModel
-from ..scenarios import Reference
-from ..surfaces import Surface
+from ..model.robot import RobotModel
+from ..task.reference import Reference
+from ..task.surfaces import Surface
 from ._common import check_non_negative, check_surface, gain_matrix, solve_or_pinv
 from .base import Controller, Measurement
 

@@ -12,9 +12,9 @@ import numpy as np
 import pinocchio as pin
 
 from .._linalg import solve
-from ..robot import RobotModel
-from ..scenarios import Reference
-from ..surfaces import Surface
+from ..model.robot import RobotModel
+from ..task.reference import Reference
+from ..task.surfaces import Surface
 from .base import SWITCHING, Controller, Measurement, switching_function
 
 __all__ = ["CartesianSlidingPD", "READINGS"]
@@ -76,7 +76,7 @@ class CartesianSlidingPD(Controller):
 
     Args:
         jacobian_model: The controller's model; its Jacobian is ``Ĵ``
-            (see :mod:`sliding_force.uncertainty`).  Used for nothing else.
+            (see :mod:`sliding_force.model.uncertainty`).  Used for nothing else.
         surface: The known surface.
         reference: Desired path and force.
         alpha: ``α`` [1/s] (paper: 20).
@@ -95,7 +95,7 @@ class CartesianSlidingPD(Controller):
             paper's task (``sims/paper_table.py``, README): with ``sign``
             switching, continuous control and 25 % error, "joint" leaves a
             force RMS error of 0.30-0.33 N and "task" 0.39-0.55 N; "task" has a
-            force-loop gain about 10x higher (:mod:`sliding_force.analysis`),
+            force-loop gain about 10x higher (:mod:`sliding_force.analysis.force_loop`),
             so it needs a control period 10x shorter when sampled.
         tangent_projection: Project the position channel on the tangent plane.
         damping: ``d`` of the damped pseudo-inverse [m]; 0 uses the exact inverse
@@ -193,7 +193,7 @@ class CartesianSlidingPD(Controller):
 
     @property
     def force_integral_index(self) -> int:
-        """Index of ``ΔF`` in the states ``z`` (see :mod:`sliding_force.analysis`)."""
+        """Index of ``ΔF`` in the states ``z`` (see :mod:`sliding_force.analysis.force_loop`)."""
         return self.m
 
     # -- pieces of the law (public so that tests can check each) ----------------------

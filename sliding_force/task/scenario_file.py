@@ -44,7 +44,7 @@ URDF shipped with the package.  The same tables, written inline as
 ``"sphere:center=0.45,0.1,0;radius=0.15"``, are the CLI's ``--surface`` and
 ``--path`` specs (:func:`parse_spec`).  User surfaces given by ``φ`` and
 ``∇φ`` are Python callables, so they exist in the Python API only
-(:class:`~sliding_force.surfaces.ImplicitSurface`).
+(:class:`~sliding_force.task.surfaces.ImplicitSurface`).
 """
 
 from __future__ import annotations
@@ -54,9 +54,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import ModelError
-from .robot import RobotModel
-from .scenarios import Scenario, SinusoidalForce, SinusoidalPath, urdf_path
+from ..errors import ModelError
+from ..model.robot import RobotModel
+from .scenario import Scenario, SinusoidalForce, SinusoidalPath, urdf_path
 from .surfaces import Cylinder, Plane, Sphere, Surface
 
 __all__ = [
@@ -92,7 +92,7 @@ class ScenarioSpec:
     """A scenario read from a file, with the model behind ``Ĵ`` and controller options.
 
     Attributes:
-        scenario: The :class:`~sliding_force.scenarios.Scenario`.
+        scenario: The :class:`~sliding_force.task.scenario.Scenario`.
         estimate: The controller's model (its Jacobian is ``Ĵ``).
         controller: Keyword arguments for ``CartesianSlidingPD``.
         source: The file it was read from (``None`` for a dict).
@@ -116,7 +116,7 @@ class ScenarioSpec:
             estimate: Model behind ``Ĵ`` (default: the file's).
             **overrides: Controller options that replace the file's.
         """
-        from .controllers import CartesianSlidingPD
+        from ..controllers import CartesianSlidingPD
 
         sc = self.scenario
         est = self.estimate if estimate is None else estimate
@@ -139,7 +139,7 @@ def shipped_scenario(name: str) -> Path:
     Raises:
         FileNotFoundError: If none is shipped under that name (the message lists those that are).
     """
-    from .scenarios import shipped_file
+    from .scenario import shipped_file
 
     return shipped_file(name, ".toml", "scenario")
 
@@ -157,7 +157,7 @@ def load_scenario_file(path: str | Path) -> ScenarioSpec:
         p = shipped_scenario(str(path))
     if not p.is_file():
         raise FileNotFoundError(f"scenario file {str(p)!r} does not exist; give a .toml file or a shipped name")
-    from .io import read_toml
+    from ..io import read_toml
 
     data = read_toml(p, "scenario file", ScenarioFileError)
     return scenario_from_dict(data, base_dir=p.parent, source=p)
@@ -265,7 +265,7 @@ def build_robot(table: dict, base_dir: Path | None = None, where: str = "[robot]
     lock = tuple(table.get("lock", ()))
     q_lock = table.get("q_lock")
     if "robot" in table:
-        from .arms import load_arm
+        from ..model.arms import load_arm
 
         return load_arm(table["robot"], table.get("frame"), axes, lock=lock if "lock" in table else None, q_lock=q_lock)
     if "frame" not in table:
@@ -274,7 +274,7 @@ def build_robot(table: dict, base_dir: Path | None = None, where: str = "[robot]
 
 
 def _build_estimate(robot: RobotModel, table: dict, base_dir: Path | None) -> RobotModel:
-    from .uncertainty import exact, scaled_link_lengths
+    from ..model.uncertainty import exact, scaled_link_lengths
 
     unknown = [k for k in table if k not in ("link_scale", "urdf")]
     if unknown:
@@ -282,7 +282,7 @@ def _build_estimate(robot: RobotModel, table: dict, base_dir: Path | None) -> Ro
     if "urdf" in table:
         if "link_scale" in table:
             raise ScenarioFileError("[estimate] takes link_scale or urdf, not both")
-        from .arms import estimate_from_urdf
+        from ..model.arms import estimate_from_urdf
 
         return estimate_from_urdf(robot, _urdf_file(table["urdf"], base_dir))
     scale = table.get("link_scale", 1.0)

@@ -1,6 +1,6 @@
 """How the controller's Jacobian estimate ``Ĵ`` differs from the true ``J``.
 
-An uncertainty model returns a new :class:`~sliding_force.robot.RobotModel` (its
+An uncertainty model returns a new :class:`~sliding_force.model.robot.RobotModel` (its
 own ``pin.Model`` and ``pin.Data``) whose Jacobian is the controller's ``Ĵ``.
 The controller measures ``X`` and ``Ẋ`` (as from an external sensor); only the
 map between joint and task velocities is uncertain.

@@ -20,8 +20,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .controllers.base import Controller, Measurement
-from .surfaces import joint_constraint
+from ..controllers.base import Controller, Measurement
+from ..task.surfaces import joint_constraint
 
 __all__ = ["force_loop_gain", "max_stable_period"]
 
@@ -30,7 +30,7 @@ def force_loop_gain(scenario, controller: Controller, *, t: float = 0.0, q=None,
     """``G = −∂λ/∂ΔF`` [1/s] of ``controller`` on ``scenario``'s plant at one state.
 
     Args:
-        scenario: A :class:`~sliding_force.scenarios.Scenario` (its true robot and surface).
+        scenario: A :class:`~sliding_force.task.scenario.Scenario` (its true robot and surface).
         controller: A controller with a ``force_integral_index`` attribute: the
             index of ``ΔF`` in its states.
         t: Time of the state [s].

@@ -3,9 +3,9 @@
 :func:`simulate_batch` runs ``B`` copies of one scenario, each with its own
 :class:`~sliding_force.controllers.CartesianSlidingPD` (its own ``Ĵ`` model and
 gains), under sampled control with one plant step per control period.  It does
-what :class:`~sliding_force.simulator.Simulator` does in ``"sampled"`` mode with
+what :class:`~sliding_force.sim.simulator.Simulator` does in ``"sampled"`` mode with
 ``dt = period`` — same force-sensor timing, same divergence checks, same
-:class:`~sliding_force.simulator.SimulationResult` — but the controller law and
+:class:`~sliding_force.sim.simulator.SimulationResult` — but the controller law and
 the integrator's arithmetic act on arrays of shape ``(B, ...)`` at once, and only
 Pinocchio is called run by run.  With ``integrator="rk4"`` it agrees with the
 plain simulator to rounding (``tests/test_batch.py``); ``"midpoint"`` (explicit
@@ -16,7 +16,7 @@ Every array operation here is elementwise, ``np.einsum`` or a per-matrix
 ``np.linalg.solve`` (no BLAS matrix products, whose rounding can depend on the
 batch size), so a run's result does not depend on which runs share its batch.
 
-Supported: square arms (``n = m``), a :class:`~sliding_force.surfaces.Plane`,
+Supported: square arms (``n = m``), a :class:`~sliding_force.task.surfaces.Plane`,
 one switching kind, reading and projection per batch.  :func:`batchable` says
 whether a set of controllers qualifies; the sweep falls back to single runs
 otherwise.
@@ -28,10 +28,10 @@ import time as _time
 
 import numpy as np
 
-from .controllers.sliding_pd import CartesianSlidingPD
-from .robot import RobotModel
+from ..controllers.sliding_pd import CartesianSlidingPD
+from ..model.robot import RobotModel
+from ..task.surfaces import Plane
 from .simulator import SimulationResult, Simulator, divergence_cause
-from .surfaces import Plane
 
 __all__ = ["simulate_batch", "batchable", "BATCH_INTEGRATORS"]
 
@@ -151,7 +151,7 @@ def simulate_batch(
     all_idx = np.arange(B)
     X, Xdot, Jphi, gamma, dist = terms(all_idx, q, v)
     _, force = solve_kkt(all_idx, np.zeros((B, n)), Jphi, gamma)
-    from .controllers.base import Measurement
+    from ..controllers.base import Measurement
 
     for b, c in enumerate(controllers):
         c.reset(0.0, Measurement(0.0, q[b], v[b], X[b], Xdot[b], force[b : b + 1]))

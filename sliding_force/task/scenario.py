@@ -1,20 +1,19 @@
-"""Reference tasks: desired paths, desired forces, and whole scenarios.
+"""Whole scenarios: the true robot, the surface, the reference, the start.
 
-The paper's wall task (``NOTES.md``, "The paper's set-up") is built by
+The paper's wall task (``docs/theory.md``, "Conventions") is built by
 :func:`paper_wall`; every choice the paper leaves open is a field of
 :class:`PaperSetup`, in this one place.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import NamedTuple
 
 import numpy as np
 
-from .robot import RobotModel
+from ..model.robot import RobotModel
+from .reference import Desired, Reference, SinusoidalForce, SinusoidalPath
 from .surfaces import Plane, Surface
 
 __all__ = [
@@ -55,93 +54,6 @@ def urdf_path(name: str) -> Path:
         FileNotFoundError: If no such URDF is shipped; the message lists those that are.
     """
     return shipped_file(name, ".urdf", "URDF")
-
-
-class Desired(NamedTuple):
-    """The desired task at one instant.
-
-    Attributes:
-        X: Desired position ``X_d`` [m], shape ``(m,)``.
-        Xdot: ``Ẋ_d`` [m/s].
-        Xddot: ``Ẍ_d`` [m/s²].
-        force: Desired contact force ``λ_d`` [N], shape ``(r,)``.
-    """
-
-    X: np.ndarray
-    Xdot: np.ndarray
-    Xddot: np.ndarray
-    force: np.ndarray
-
-
-@dataclass(frozen=True)
-class SinusoidalPath:
-    """``X_d(t) = c + a sin(ω t + ϕ) d``: back and forth along a straight line.
-
-    Args:
-        center: ``c`` [m].
-        direction: ``d``, normalised on construction.
-        amplitude: ``a`` [m].
-        omega: ``ω`` [rad/s].
-        phase: ``ϕ`` [rad].
-    """
-
-    center: np.ndarray
-    direction: np.ndarray
-    amplitude: float
-    omega: float
-    phase: float = 0.0
-
-    def __post_init__(self):
-        c = np.asarray(self.center, dtype=float)
-        d = np.asarray(self.direction, dtype=float)
-        object.__setattr__(self, "center", c)
-        object.__setattr__(self, "direction", d / np.linalg.norm(d))
-
-    def __call__(self, t: float):
-        """``(X_d, Ẋ_d, Ẍ_d)`` at time ``t`` [s]."""
-        s = np.sin(self.omega * t + self.phase)
-        c = np.cos(self.omega * t + self.phase)
-        a, w, d = self.amplitude, self.omega, self.direction
-        return self.center + (a * s) * d, (a * w * c) * d, (-a * w * w * s) * d
-
-
-@dataclass(frozen=True)
-class SinusoidalForce:
-    """``λ_d(t) = mean + amplitude · sin(ω t)`` [N] (one constraint)."""
-
-    mean: float
-    amplitude: float = 0.0
-    omega: float = 0.0
-
-    def __call__(self, t: float) -> np.ndarray:
-        return np.array([self.mean + self.amplitude * np.sin(self.omega * t)])
-
-
-class Reference:
-    """A desired path and a desired contact force.
-
-    Args:
-        path: Callable ``t -> (X_d, Ẋ_d, Ẍ_d)``; the path must lie on the surface.
-        force: Callable ``t -> λ_d`` of shape ``(r,)`` [N].
-    """
-
-    def __init__(self, path: Callable, force: Callable):
-        self.path = path
-        self.force = force
-        self._last_t = None
-        self._last = None
-
-    def sample(self, t: float) -> Desired:
-        """The desired task at ``t`` (the last sample is cached: controllers ask twice)."""
-        if t == self._last_t:
-            return self._last
-        X, Xd, Xdd = self.path(t)
-        out = Desired(X, Xd, Xdd, self.force(t))
-        self._last_t, self._last = t, out
-        return out
-
-    def __repr__(self):
-        return f"Reference(path={self.path!r}, force={self.force!r})"
 
 
 @dataclass(frozen=True)

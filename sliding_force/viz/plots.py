@@ -12,7 +12,7 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
-from .simulator import SimulationResult
+from ..sim.simulator import SimulationResult
 
 __all__ = ["cartesian_errors", "joint_torques", "contact_force", "paper_figures", "overlay"]
 

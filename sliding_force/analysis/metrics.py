@@ -1,6 +1,6 @@
 """Metrics the field reports (NOTES.md, "Metrics the field reports").
 
-All functions take a :class:`~sliding_force.simulator.SimulationResult`.
+All functions take a :class:`~sliding_force.sim.simulator.SimulationResult`.
 Windows are ``[t_from, end]``; the default ``t_from = 1 s`` skips the transient.
 """
 
@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from .simulator import SimulationResult
+from ..sim.result import SimulationResult
 
 __all__ = [
     "tangential_error_norm",

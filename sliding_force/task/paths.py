@@ -1,6 +1,6 @@
 """Desired paths that lie on a surface.
 
-A path is a callable ``t -> (X_d, Ẋ_d, Ẍ_d)`` (as :class:`~sliding_force.scenarios.SinusoidalPath`).
+A path is a callable ``t -> (X_d, Ẋ_d, Ẍ_d)`` (as :class:`~sliding_force.task.scenario.SinusoidalPath`).
 The controller assumes ``φ(X_d(t)) ≡ 0``; two ways to guarantee it:
 
 * a parametric path on the surface, :class:`CirclePath` (a circle of a plane, a
@@ -86,7 +86,7 @@ class ProjectedPath:
 
     Args:
         path: Callable ``t -> (Y, Ẏ, Ÿ)`` near the surface.
-        surface: The surface; its :meth:`~sliding_force.surfaces.Surface.project_motion`
+        surface: The surface; its :meth:`~sliding_force.task.surfaces.Surface.project_motion`
             gives ``(X_d, Ẋ_d, Ẍ_d)``.
     """
 

@@ -21,7 +21,7 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from .errors import FrameNotFound, ModelError, UnreachableTarget
+from ..errors import FrameNotFound, ModelError, UnreachableTarget
 
 __all__ = ["RobotModel", "Kinematics", "parse_axes", "reduced_model"]
 

@@ -15,7 +15,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .robot import RobotModel
+from ..model.robot import RobotModel
 
 __all__ = ["NullSpaceMotion", "null_space_projector", "null_space_motion", "period_drift"]
 
@@ -46,7 +46,7 @@ def null_space_motion(robot: RobotModel, result) -> NullSpaceMotion:
 
     Args:
         robot: The true robot of the run.
-        result: A :class:`~sliding_force.simulator.SimulationResult`.
+        result: A :class:`~sliding_force.sim.simulator.SimulationResult`.
     """
     model = robot.copy()
     vn = np.array([null_space_projector(model.jacobian(q)) @ v for q, v in zip(result.q, result.v, strict=True)])
@@ -66,7 +66,7 @@ def period_drift(result, period: float) -> tuple[np.ndarray, np.ndarray]:
     ``q`` is interpolated linearly between output samples.
 
     Args:
-        result: A :class:`~sliding_force.simulator.SimulationResult`.
+        result: A :class:`~sliding_force.sim.simulator.SimulationResult`.
         period: ``T`` [s].
 
     Returns:

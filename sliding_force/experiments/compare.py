@@ -1,6 +1,6 @@
 """The comparison the paper claims: its law against the baselines, case by case.
 
-Every controller runs the paper's wall task (:func:`~sliding_force.scenarios.paper_wall`)
+Every controller runs the paper's wall task (:func:`~sliding_force.task.scenario.paper_wall`)
 in each :class:`Case`: a Jacobian error (link lengths of the controller's model
 scaled by ``jacobian_scale``), an optional payload at the tip that only the
 plant carries (unknown to every controller), and continuous or sampled control.
@@ -10,7 +10,7 @@ without the payload.  For the model-based baselines that estimate is also where
 case for them too.
 
 The data flow is the project's: scenario → simulator(robot, surface, controller)
-→ :class:`~sliding_force.simulator.SimulationResult` → :func:`~sliding_force.metrics.summary`.
+→ :class:`~sliding_force.sim.simulator.SimulationResult` → :func:`~sliding_force.analysis.metrics.summary`.
 The cost of a controller is measured inside the run by :class:`TimedController`,
 a transparent wrapper that times ``torque`` + ``state_derivative``.
 
@@ -30,8 +30,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from . import metrics as _metrics
-from .controllers import (
+from ..analysis import metrics as _metrics
+from ..controllers import (
     CartesianSlidingPD,
     ConstrainedComputedTorque,
     Controller,
@@ -41,10 +41,10 @@ from .controllers import (
     JointSlidingPID,
     Measurement,
 )
-from .robot import RobotModel
-from .scenarios import Scenario, paper_wall
-from .simulator import SimulationResult, simulate
-from .uncertainty import scaled_link_lengths
+from ..model.robot import RobotModel
+from ..model.uncertainty import scaled_link_lengths
+from ..sim.simulator import SimulationResult, simulate
+from ..task.scenario import Scenario, paper_wall
 
 __all__ = [
     "Case",
@@ -277,7 +277,7 @@ def run_case(spec: ControllerSpec, case: Case, *, scenario: Scenario | None = No
     Args:
         spec: The controller (see :data:`CONTROLLERS`).
         case: The condition.
-        scenario: The task (default :func:`~sliding_force.scenarios.paper_wall`).
+        scenario: The task (default :func:`~sliding_force.task.scenario.paper_wall`).
         duration: Simulated time [s].
         dt: Integration step [s] (RK4); the control period must be a multiple of it.
 
@@ -363,7 +363,7 @@ def _select(names, available: dict, what: str) -> list:
 def _overlay(results, labels, case: Case, path: Path) -> None:
     import matplotlib.pyplot as plt
 
-    from .plots import overlay
+    from ..viz.plots import overlay
 
     fig = overlay(results, labels, title=f"{case.name}: {case.description}")
     fig.savefig(path, dpi=100)

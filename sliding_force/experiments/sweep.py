@@ -9,7 +9,7 @@ turns one such dict into one row: the parameters, the seed, every metric of
 default) or on a Dask cluster (``scheduler="tcp://host:port"``) and appends the
 rows to ``rows.csv`` the moment their task finishes.  Sampled runs with one
 plant step per period go in tasks of several runs simulated in lockstep
-(:func:`run_batch`, :mod:`sliding_force.batch`); others one by one.  A restart
+(:func:`run_batch`, :mod:`sliding_force.sim.batch`); others one by one.  A restart
 with the same spec and output folder skips the runs already there, so a killed
 sweep loses at most the tasks in flight.  CSV rather than Parquet: one line per finished run can be
 appended and flushed on its own, and a half-written last line (a kill during
@@ -38,7 +38,7 @@ from typing import Any
 
 import numpy as np
 
-from . import metrics as _metrics
+from ..analysis import metrics as _metrics
 
 __all__ = [
     "run_batch",
@@ -59,7 +59,7 @@ ROWS_FILE = "rows.csv"
 #: passed to :class:`~sliding_force.controllers.CartesianSlidingPD` as ``<name>``.
 PARAMETERS: dict[str, Any] = {
     "scenario": "paper_wall",  # or a shipped scenario file's name, or a path to one
-    "uncertainty": "scale",  # one of sliding_force.uncertainty.MODELS
+    "uncertainty": "scale",  # one of sliding_force.model.uncertainty.MODELS
     "scale": 1.25,
     "delta": 0.0,
     "seed": 0,
@@ -209,7 +209,7 @@ def load_spec(path: str | Path) -> SweepSpec:
         FileNotFoundError: If the file does not exist.
         ValueError: For a malformed spec (the message names the entry).
     """
-    from .io import read_toml
+    from ..io import read_toml
 
     path = Path(path)
     data = read_toml(path, "sweep spec")
@@ -238,8 +238,8 @@ def load_spec(path: str | Path) -> SweepSpec:
 
 def _scenario(name: str):
     """``"paper_wall"``, a shipped scenario file's name (``"ur5_table"``) or a TOML path."""
-    from . import scenarios
-    from .scenario_file import load_scenario_file
+    from ..task import scenario as scenarios
+    from ..task.scenario_file import load_scenario_file
 
     if name == "paper_wall":
         return scenarios.paper_wall()
@@ -251,8 +251,8 @@ def build_run(params: Mapping[str, Any], scenario=None):
 
     ``scenario`` reuses an already built scenario (the runs of a batch share one).
     """
-    from .controllers import CartesianSlidingPD
-    from .uncertainty import make_estimate
+    from ..controllers import CartesianSlidingPD
+    from ..model.uncertainty import make_estimate
 
     p = _coerce(dict(PARAMETERS, **params))
     scenario = _scenario(p["scenario"]) if scenario is None else scenario
@@ -282,7 +282,7 @@ def _row(params: dict, result=None, error: Exception | None = None, wall: float 
 
 def run_one(params: Mapping[str, Any]) -> dict:
     """Run one parameter set with the plain simulator; return its row (never raises for a failing run)."""
-    from .simulator import simulate
+    from ..sim.simulator import simulate
 
     params = _coerce(dict(PARAMETERS, **params))
     t0 = time.perf_counter()
@@ -294,7 +294,7 @@ def run_one(params: Mapping[str, Any]) -> dict:
 
 
 def _batch_key(params: dict):
-    """Runs with equal keys may share a batch (:func:`sliding_force.batch.simulate_batch`); ``None``: never."""
+    """Runs with equal keys may share a batch (:func:`sliding_force.sim.batch.simulate_batch`); ``None``: never."""
     dt = params["dt"] if params["dt"] > 0 else params["period"]
     if params["control"] != "sampled" or abs(dt - params["period"]) > 1e-15:
         return None
@@ -308,7 +308,7 @@ def run_batch(param_list: list[Mapping[str, Any]]) -> list[dict]:
     Falls back to :func:`run_one` for runs that cannot be batched. A run's row
     does not depend on which runs share its batch.
     """
-    from .batch import batchable, simulate_batch
+    from ..sim.batch import batchable, simulate_batch
 
     params = [_coerce(dict(PARAMETERS, **p)) for p in param_list]
     keys = {_batch_key(p) for p in params}
@@ -448,7 +448,7 @@ def run_sweep(
         max_runs: Run at most this many pending runs, then return (for tests
             and staged sweeps).
         batch_size: Runs simulated together in one task (sampled runs with one
-            plant step per period; :mod:`sliding_force.batch`); default: enough
+            plant step per period; :mod:`sliding_force.sim.batch`); default: enough
             tasks for four per worker, at most 64 runs each.
 
     Raises:

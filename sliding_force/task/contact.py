@@ -4,7 +4,7 @@
 of the surface (the path's start, or the surface point nearest the arm), by
 damped Newton steps from a guess; a redundant arm is pulled towards the guess
 in its null space.  :func:`surface_scenario` assembles a
-:class:`~sliding_force.scenarios.Scenario` from an arm, a surface, a path on it
+:class:`~sliding_force.task.scenario.Scenario` from an arm, a surface, a path on it
 and a force profile.
 """
 
@@ -12,10 +12,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import SingularConfiguration, UnreachableTarget
+from ..errors import SingularConfiguration, UnreachableTarget
+from ..model.robot import RobotModel
 from .paths import check_on_surface
-from .robot import RobotModel
-from .scenarios import Reference, Scenario
+from .scenario import Reference, Scenario
 from .surfaces import Surface
 
 __all__ = ["contact_configuration", "surface_scenario"]

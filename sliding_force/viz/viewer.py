@@ -34,26 +34,21 @@ Three ways to use it:
 
 from __future__ import annotations
 
-import base64
 import json
 import re
 import time
 import warnings
-from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
-from .controllers.base import Controller, Measurement
-from .errors import SlidingForceError
-from .robot import RobotModel
+from ..errors import SlidingForceError
+from ..model.robot import RobotModel
+from .frames import Frames
+from .offline import OfflineWindow
 
-__all__ = [
-    "ViewerUnavailable", "Frames", "Viewer", "LiveView", "watch", "live_controller", "require_meshcat",
-    "load_saved_run", "notebook_html", "ARM_COLOR_FALLBACK", "INSTALL_HINT",
-]
+__all__ = ["ViewerUnavailable", "Viewer", "require_meshcat", "load_saved_run", "ARM_COLOR_FALLBACK", "INSTALL_HINT"]
 
 INSTALL_HINT = "pip install 'sliding-force[viewer]'"
 #: Colour of the arm when the URDF gives none (RGB in [0, 1]).
@@ -86,190 +81,6 @@ def require_meshcat():
             f"the viewer needs meshcat, which is not installed ({exc}); install the extra: {INSTALL_HINT}"
         ) from exc
     return meshcat
-
-
-# -- what to show -------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class Frames:
-    """The time series a viewer shows, ``N`` instants.
-
-    Attributes:
-        t: Time [s], ``(N,)``.
-        q: Joint positions, ``(N, nq)``.
-        X: Task position, ``(N, m)`` [m].
-        X_d: Desired task position, ``(N, m)`` [m].
-        lam: Contact force ``λ`` [N], ``(N, r)``.
-        normal: Unit outward normal, ``(N, r, m)``, or ``None`` (no arrow).
-        axes: Task axis names, e.g. ``"xz"``.
-    """
-
-    t: np.ndarray
-    q: np.ndarray
-    X: np.ndarray
-    X_d: np.ndarray
-    lam: np.ndarray
-    normal: np.ndarray | None
-    axes: str
-
-    @classmethod
-    def from_result(cls, result) -> Frames:
-        """From a :class:`~sliding_force.simulator.SimulationResult`."""
-        return cls(np.asarray(result.t), np.asarray(result.q), np.asarray(result.X), np.asarray(result.X_d),
-                   np.asarray(result.lam), np.asarray(result.normal), result.axes)
-
-    @classmethod
-    def from_trajectory(cls, columns: dict, axes: str, surface=None) -> Frames:
-        """From the columns of a saved ``trajectory.csv`` (:func:`sliding_force.io.load_trajectory`).
-
-        Args:
-            columns: Column name -> array (``t``, ``q1..``, the axes, ``<axis>_d``, ``lambda``...).
-            axes: Task axes of the run (the CSV's position columns), e.g. ``"xz"``.
-            surface: The run's surface, for the force direction (no arrow without it).
-
-        Raises:
-            ValueError: If a needed column is missing.
-        """
-        need = ["t", *axes, *(f"{a}_d" for a in axes)]
-        missing = [c for c in need if c not in columns]
-        if missing:
-            raise ValueError(f"trajectory has no column(s) {', '.join(missing)}; give the folder of a saved run "
-                             f"with task axes {axes!r}")
-        nq = 0
-        while f"q{nq + 1}" in columns:
-            nq += 1
-        if nq == 0:
-            raise ValueError("trajectory has no joint columns q1, q2, ...; give a trajectory.csv written by save_run")
-        t = np.atleast_1d(columns["t"]).astype(float)
-        q = np.column_stack([np.atleast_1d(columns[f"q{i + 1}"]) for i in range(nq)])
-        X = np.column_stack([np.atleast_1d(columns[a]) for a in axes])
-        X_d = np.column_stack([np.atleast_1d(columns[f"{a}_d"]) for a in axes])
-        lam_cols = sorted(c for c in columns if re.fullmatch(r"lambda\d*", c))
-        lam = (np.column_stack([np.atleast_1d(columns[c]) for c in lam_cols]) if lam_cols
-               else np.zeros((t.size, 1)))
-        normal = None
-        if surface is not None and hasattr(surface, "normal_jacobian"):
-            normal = np.stack([surface.normal_jacobian(x) for x in X])
-        return cls(t, q, X, X_d, lam, normal, axes)
-
-    @classmethod
-    def from_scenario(cls, scenario, duration: float | None = None, *, step: float = 0.01) -> Frames:
-        """The desired motion of a scenario before it is run (arm held at ``q₀``): for a live view's scene."""
-        T = scenario.duration if duration is None else float(duration)
-        t = np.arange(0.0, T + 0.5 * step, step)
-        desired = [scenario.reference.sample(tk) for tk in t]
-        X_d = np.array([d.X for d in desired])
-        lam = np.array([d.force for d in desired])
-        q = np.tile(np.asarray(scenario.q0, float), (t.size, 1))
-        normal = np.stack([scenario.surface.normal_jacobian(x) for x in X_d])
-        return cls(t, q, X_d, X_d, lam, normal, scenario.robot.axes_names)
-
-    def subsample(self, fps: float) -> Frames:
-        """At most one instant per ``1/fps`` seconds of simulated time (first and last kept)."""
-        if not fps > 0:
-            raise ValueError(f"frame rate must be positive; got {fps}")
-        if len(self.t) < 3:
-            return self
-        keep = [0]
-        for i in range(1, len(self.t) - 1):
-            if self.t[i] - self.t[keep[-1]] >= 1.0 / fps - 1e-12:
-                keep.append(i)
-        keep.append(len(self.t) - 1)
-        k = np.asarray(keep)
-        return Frames(self.t[k], self.q[k], self.X[k], self.X_d[k], self.lam[k],
-                      None if self.normal is None else self.normal[k], self.axes)
-
-
-# -- an offline Meshcat window: records the scene, makes the static HTML --------------------
-
-
-class _Node:
-    __slots__ = ("object", "transform", "properties", "animation", "children")
-
-    def __init__(self):
-        self.object = None
-        self.transform = None
-        self.properties = []
-        self.animation = None
-        self.children = {}
-
-
-class _OfflineWindow:
-    """Stands in for ``meshcat.visualizer.ViewerWindow`` with no server.
-
-    It keeps the scene tree the way Meshcat's server does (last object and
-    transform per path, properties in order, one animation) and writes the same
-    kind of static page: ``main.min.js`` inlined, then each command as packed
-    msgpack handed to ``viewer.handle_command_bytearray``.
-    """
-
-    web_url = None
-
-    def __init__(self):
-        self.root = _Node()
-
-    def _node(self, path: str) -> _Node:
-        node = self.root
-        for part in filter(None, path.split("/")):
-            node = node.children.setdefault(part, _Node())
-        return node
-
-    def send(self, command):
-        import umsgpack
-
-        data = command.lower()
-        kind, path = data["type"], data["path"]
-        packed = umsgpack.packb(data)
-        if kind == "delete":
-            parts = [p for p in path.split("/") if p]
-            if not parts:
-                self.root = _Node()
-            else:
-                self._node("/".join(parts[:-1])).children.pop(parts[-1], None)
-            return
-        node = self._node(path)
-        if kind == "set_object":
-            node.object, node.properties = packed, []
-        elif kind == "set_transform":
-            node.transform = packed
-        elif kind == "set_property":
-            node.properties.append(packed)
-        elif kind == "set_animation":
-            node.animation = packed
-
-    def _walk(self, node=None):
-        node = self.root if node is None else node
-        yield node
-        for child in node.children.values():
-            yield from self._walk(child)
-
-    def get_scene(self) -> str:
-        import meshcat
-
-        js = (Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js").read_text()
-        commands = []
-        for node in self._walk():
-            for blob in ([node.object] if node.object is not None else []) + node.properties + (
-                    [node.transform] if node.transform is not None else []) + (
-                    [node.animation] if node.animation is not None else []):
-                b64 = base64.b64encode(blob).decode("ascii")
-                commands.append(
-                    f'await fetch("data:application/octet-binary;base64,{b64}")'
-                    ".then(r => r.arrayBuffer()).then(b => viewer.handle_command_bytearray(new Uint8Array(b)));"
-                )
-        body = "\n".join(commands)
-        return (
-            "<!DOCTYPE html>\n<html><head><meta charset=utf-8><title>sliding-force</title>"
-            "<style>body{margin:0}#meshcat-pane{width:100vw;height:100vh;overflow:hidden}</style></head>\n"
-            "<body><div id=\"meshcat-pane\"></div>\n<script>\n" + js + "\n</script>\n<script>\n"
-            "var viewer = new MeshCat.Viewer(document.getElementById(\"meshcat-pane\"));\n"
-            "(async () => {\n" + body + "\ndocument.title = 'sliding-force (loaded)';\n})();\n"
-            "</script></body></html>\n"
-        )
-
-    def close(self):
-        pass
 
 
 # -- the viewer ---------------------------------------------------------------------------
@@ -310,7 +121,7 @@ class Viewer:
         if live:
             self.vis = mc.Visualizer(zmq_url=zmq_url)
         else:
-            self.vis = mc.Visualizer(window=_OfflineWindow())
+            self.vis = mc.Visualizer(window=OfflineWindow())
         self.live = live
         self.root = self.vis["sliding_force"]
         self._trace: list[np.ndarray] = []
@@ -641,15 +452,6 @@ class Viewer:
             self.add_trace_point(self.end_effector(fr.q[i]))
 
 
-def notebook_html(html: str, *, height: int = 420):
-    """``IPython.display.HTML`` showing a page from :meth:`Viewer.animation_html` in an iframe (``srcdoc``)."""
-    from IPython.display import HTML
-
-    doc = html.replace("&", "&amp;").replace('"', "&quot;")
-    style = f"width: 100%; height: {int(height)}px; border: none"
-    return HTML(f'<div><iframe srcdoc="{doc}" style="{style}"></iframe></div>')
-
-
 # -- a saved run -----------------------------------------------------------------------------------
 
 
@@ -668,9 +470,9 @@ def load_saved_run(directory: str | Path, *, urdf: str | Path | None = None, fra
         FileNotFoundError: If the folder has no ``trajectory.csv``.
         ValueError: If the robot cannot be told from the settings and ``urdf`` is not given.
     """
-    from .io import load_trajectory
-    from .scenarios import PAPER, paper_wall, urdf_path
-    from .surfaces import Plane
+    from ..io import load_trajectory
+    from ..task.scenario import PAPER, paper_wall, urdf_path
+    from ..task.surfaces import Plane
 
     directory = Path(directory)
     columns = load_trajectory(directory)
@@ -704,166 +506,6 @@ def load_saved_run(directory: str | Path, *, urdf: str | Path | None = None, fra
         raise ValueError(f"the run has {frames.q.shape[1]} joint columns but the robot {robot.name!r} has nq = "
                          f"{robot.nq}; give the run's URDF")
     return robot, surface, frames
-
-
-# -- live view during a simulation ----------------------------------------------------------------
-
-
-class LiveView:
-    """A throttled callback ``(t, q, force, X)`` that redraws a live :class:`Viewer`.
-
-    A call returns after one clock read unless ``1/fps`` seconds of wall time
-    have passed since the last accepted one.  With ``background=True`` (the
-    default) an accepted call only hands a copy of the state to a drawing
-    thread, which sends it to Meshcat's server; the messages' round trips, the
-    main cost of a frame (a few ms on a loaded machine), then no longer hold
-    up the simulation.  The viewer belongs to that thread until :meth:`close`
-    (or the end of a ``with`` block), which draws the last state handed over.
-
-    Args:
-        viewer: A live :class:`Viewer` (its scene drawn with :meth:`Viewer.draw`).
-        fps: Largest redraw rate [1/s].
-        axes: Task axes of the measurements (for the force arrow).
-        background: Draw in a daemon thread (``False``: in the caller's thread).
-
-    Attributes:
-        frames_drawn: Frames sent so far.
-        time_drawing_s: Wall time spent sending them [s].
-        last_q: The configuration of the last frame drawn.
-    """
-
-    def __init__(self, viewer: Viewer, *, fps: float = 15.0, axes: str | None = None, background: bool = True):
-        if not fps > 0:
-            raise ValueError(f"frame rate must be positive; got {fps}")
-        self.viewer = viewer
-        self.period = 1.0 / fps
-        self.axes = axes or viewer.robot.axes_names
-        self._next = -np.inf
-        self.last_q = None
-        self.frames_drawn = 0
-        self.time_drawing_s = 0.0
-        self._pending = None
-        self._closed = False
-        self._thread = None
-        if background:
-            import threading
-
-            self._wake = threading.Event()
-            self._thread = threading.Thread(target=self._loop, name="sliding-force-live-view", daemon=True)
-            self._thread.start()
-
-    def __call__(self, t: float, q, force=None, X=None) -> None:
-        now = time.perf_counter()
-        if now < self._next or self._closed:
-            return
-        self._next = now + self.period
-        state = (np.array(q, dtype=float), None if force is None else np.array(force, dtype=float),
-                 None if X is None else np.array(X, dtype=float))
-        if self._thread is None:
-            self._draw(state)
-        else:
-            self._pending = state
-            self._wake.set()
-
-    def _draw(self, state) -> None:
-        start = time.perf_counter()
-        q, force, X = state
-        v = self.viewer
-        normal = None
-        if force is not None and X is not None and v.surface is not None:
-            normal = v.surface.normal_jacobian(X)
-        v.show(q, lam=force, normal=normal, axes=self.axes)
-        v.add_trace_point(v.end_effector(q))
-        self.last_q = q
-        self.frames_drawn += 1
-        self.time_drawing_s += time.perf_counter() - start
-
-    def _loop(self) -> None:
-        while True:
-            self._wake.wait()
-            self._wake.clear()
-            state, self._pending = self._pending, None
-            if state is not None:
-                self._draw(state)
-            if self._closed and self._pending is None:
-                return
-
-    def close(self) -> None:
-        """Draw the last state handed over and stop the drawing thread."""
-        if self._closed:
-            return
-        self._closed = True
-        if self._thread is not None:
-            self._wake.set()
-            self._thread.join()
-
-    def __enter__(self) -> LiveView:
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
-
-
-class _Watched(Controller):
-    """Forwards every call to ``inner`` and reports each torque request to ``callback``."""
-
-    def __init__(self, inner: Controller, callback: Callable):
-        self.inner = inner
-        self.callback = callback
-        self.name = inner.name
-        self.needs_model = inner.needs_model
-        self.needs_ik = inner.needs_ik
-        self.n_states = inner.n_states
-
-    def reset(self, t0, y0):
-        return self.inner.reset(t0, y0)
-
-    def torque(self, t, z, y: Measurement):
-        self.callback(t, y.q, y.force, y.X)
-        return self.inner.torque(t, z, y)
-
-    def state_derivative(self, t, z, y):
-        return self.inner.state_derivative(t, z, y)
-
-    def parameters(self):
-        return self.inner.parameters()
-
-    def __getattr__(self, name):  # the inner controller's public methods (projector, ...)
-        if name == "inner":
-            raise AttributeError(name)
-        return getattr(self.inner, name)
-
-
-def live_controller(scenario, controller: Controller, *, duration: float | None = None, fps: float = 15.0,
-                    zmq_url: str | None = None, wait: bool = False) -> Controller:
-    """Start a live viewer of ``scenario`` (its URL printed) and return ``controller`` watched by it.
-
-    For ``--view`` on the command line: ``simulate(scenario, live_controller(scenario, ctrl))``.
-
-    Args:
-        wait: Block until a browser has opened the viewer's page (so that it sees the whole run).
-    """
-    viewer = Viewer(scenario.robot, scenario.surface, live=True, zmq_url=zmq_url)
-    print(f"viewer: {viewer.url}", flush=True)
-    viewer.draw(Frames.from_scenario(scenario, duration))
-    if wait:
-        print("waiting for a browser to open the viewer (Ctrl-C to stop)...", flush=True)
-        viewer.wait_for_browser()
-    live = LiveView(viewer, fps=fps)
-    import atexit
-
-    atexit.register(live.close)  # the last frame is drawn before meshcat's server is stopped (atexit is LIFO)
-    return watch(controller, live)
-
-
-def watch(controller: Controller, callback: Callable) -> Controller:
-    """A controller that behaves exactly like ``controller`` and calls ``callback(t, q, force, X)``.
-
-    Pass it to the simulator to see a run live: ``watch(ctrl, LiveView(viewer))``.
-    The callback sees every torque request (every integrator stage in
-    continuous mode), so it must be cheap; :class:`LiveView` throttles itself.
-    """
-    return _Watched(controller, callback)
 
 
 # -- helpers ------------------------------------------------------------------------------------

@@ -1,0 +1,15 @@
+"""The task: surfaces, desired paths and forces, getting into contact, whole scenarios."""
+
+from .contact import contact_configuration, surface_scenario
+from .paths import CirclePath, ProjectedPath
+from .reference import Desired, Reference, SinusoidalForce, SinusoidalPath
+from .scenario import PAPER, PaperSetup, Scenario, paper_wall
+from .scenario_file import load_scenario_file
+from .surfaces import Cylinder, ImplicitSurface, Plane, Sphere, Surface
+
+__all__ = [
+    "contact_configuration", "surface_scenario", "CirclePath", "ProjectedPath",
+    "Desired", "Reference", "SinusoidalForce", "SinusoidalPath",
+    "PAPER", "PaperSetup", "Scenario", "paper_wall", "load_scenario_file",
+    "Cylinder", "ImplicitSurface", "Plane", "Sphere", "Surface",
+]
