@@ -35,13 +35,10 @@ paper's 5 s (to keep it quick), draws the paper's Figs. 1–3 and embeds the 3-D
 """),
     code("""
 %matplotlib inline
-import numpy as np
-import matplotlib.pyplot as plt
-
 from sliding_force import CartesianSlidingPD, paper_wall, simulate
 from sliding_force.analysis.metrics import summary
-from sliding_force.viz.plots import cartesian_errors, contact_force, joint_torques
 from sliding_force.model.uncertainty import scaled_link_lengths
+from sliding_force.viz.plots import cartesian_errors, contact_force, joint_torques
 """),
     code("""
 scenario = paper_wall()
@@ -93,8 +90,8 @@ import numpy as np
 
 from sliding_force import CartesianSlidingPD, paper_wall, simulate
 from sliding_force.analysis.metrics import summary
-from sliding_force.viz.plots import overlay
 from sliding_force.model.uncertainty import scaled_link_lengths
+from sliding_force.viz.plots import overlay
 """),
     code("""
 scenario = paper_wall()
@@ -139,9 +136,9 @@ import numpy as np
 from sliding_force import (CartesianSlidingPD, FrameNotFound, Plane, Reference, RobotModel, Scenario,
                            SinusoidalForce, SinusoidalPath, simulate)
 from sliding_force.analysis.metrics import summary
-from sliding_force.viz.plots import cartesian_errors, contact_force
-from sliding_force.task.scenario import urdf_path
 from sliding_force.model.uncertainty import scaled_link_lengths
+from sliding_force.task.scenario import urdf_path
+from sliding_force.viz.plots import cartesian_errors, contact_force
 """),
     code("""
 path = urdf_path("paper_2dof")        # any .urdf file works here

@@ -19,7 +19,7 @@ from concurrent.futures import ProcessPoolExecutor
 
 import sliding_force as sf
 from sliding_force import metrics
-from sliding_force.cli.paper import paper_controller
+from sliding_force.recipe import paper_controller
 
 CONTROLS = {"continuous": ("continuous", 1e-3), "sampled 1 ms": ("sampled", 1e-3), "sampled 0.1 ms": ("sampled", 1e-4)}
 

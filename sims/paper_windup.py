@@ -20,7 +20,7 @@ import numpy as np
 
 import sliding_force as sf
 from sliding_force import metrics
-from sliding_force.cli.paper import paper_controller
+from sliding_force.recipe import paper_controller
 
 
 def window_rms(res, t_a, t_b):

@@ -3,8 +3,8 @@ import pytest
 
 import sliding_force as sf
 from sliding_force.analysis.force_loop import force_loop_gain, max_stable_period
-from sliding_force.cli.paper import paper_controller
 from sliding_force.controllers import Controller
+from sliding_force.recipe import paper_controller
 
 
 def test_gain_of_the_joint_reading_matches_its_closed_form(paper):

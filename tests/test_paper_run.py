@@ -6,7 +6,7 @@ import pytest
 
 import sliding_force as sf
 from sliding_force import metrics
-from sliding_force.cli.paper import paper_controller
+from sliding_force.recipe import paper_controller
 
 
 @pytest.fixture(scope="module", params=[0.25, -0.25], ids=["links x1.25", "links x0.75"])

@@ -14,10 +14,12 @@ from sliding_force.model.uncertainty import make_estimate, multiplicative, per_l
 
 WALL = ("wall_time_s", "wall_time_per_sim_s")
 
-# Short runs: 1.05 s sampled at 1 ms (metrics over [1 s, 1.05 s]).
+# Short runs: 1.05 s sampled at 1 ms, one RK4 step per sample (metrics over [1 s, 1.05 s]),
+# over the shipped paper recipe.
+SAMPLED = {"control": "sampled", "period": 1e-3, "dt": 1e-3, "switching": "tanh"}
 SMALL = SweepSpec(
     name="small",
-    base={"duration": 1.05, "uncertainty": "per_link", "gain_eps_p": 0.01, "gain_eps_f": 0.01},
+    base={**SAMPLED, "duration": 1.05, "uncertainty": "per_link", "gain_eps_p": 0.01, "gain_eps_f": 0.01},
     grid={"delta": [0.0, 0.3], "seed": [0, 1, 2]},
 )
 
@@ -120,14 +122,14 @@ def test_failures_are_rows_with_their_cause():
     diverged = run_one({"duration": 0.5, "period": 5e-3, "dt": 1e-3, "control": "sampled"})
     assert diverged["status"].startswith("contact lost") and "contact lost" in diverged["cause"]
     assert outcome(diverged) == "diverged"
-    error = run_one({"duration": 0.5, "period": 1.5e-3, "dt": 1e-3})
+    error = run_one({"duration": 0.5, "period": 1.5e-3, "dt": 1e-3, "control": "sampled"})
     assert error["status"] == "error" and "not a whole multiple" in error["cause"]
     assert math.isnan(error["force_rms_N"])
 
 
 def test_out_folder_of_another_sweep_is_refused(reference_rows, tmp_path):
     run_sweep(SMALL, tmp_path, workers=1, progress=False, max_runs=1)
-    other = SweepSpec(base={"duration": 1.05}, grid={"delta": [0.1]})
+    other = SweepSpec(base={**SAMPLED, "duration": 1.05}, grid={"delta": [0.1]})
     with pytest.raises(ValueError, match="different sweep"):
         run_sweep(other, tmp_path, progress=False)
 

@@ -120,10 +120,11 @@ def test_live_viewer_page_draws_the_arm_during_a_run(run, tmp_path):
             proc.wait()
 
 
-def test_cli_paper_view_shows_the_run_live(tmp_path):
-    """``sliding-force paper --view`` prints the URL, waits for a browser, then draws the run in it."""
+@pytest.mark.parametrize("command", [["paper"], ["run", "--scenario", "paper"]], ids=["paper", "run"])
+def test_cli_view_shows_the_run_live(command, tmp_path):
+    """``sliding-force paper --view`` (and ``run --view``) prints the URL, waits for a browser, then draws the run."""
     entry = "import sys; from sliding_force.cli import main; sys.exit(main())"
-    cmd = [sys.executable, "-c", entry, "paper", "--out", str(tmp_path / "run"), "--duration", "0.2",
+    cmd = [sys.executable, "-c", entry, *command, "--out", str(tmp_path / "run"), "--duration", "0.2",
            "--view", "--quiet", "--no-figures"]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
@@ -149,3 +150,26 @@ def test_cli_paper_view_shows_the_run_live(tmp_path):
     u, v = offline.project(np.zeros(3), W, H).round().astype(int)
     assert mask[v - 12: v + 13, u - 12: u + 13].sum() >= 10, f"no arm at its base near pixel ({u}, {v})"
     assert mask.sum() > 500
+
+
+@pytest.mark.parametrize("name", ["ur5_sphere", "ur5_cylinder"])
+def test_view_of_a_saved_run_draws_its_surface(name, tmp_path):
+    """``view DIR --html`` of a ``run`` rebuilds the arm and the surface from the recipe alone.
+
+    The same frames exported with no surface give the reference: the pages must
+    differ over a large area (the translucent sphere or cylinder), not only where the arm is.
+    """
+    from sliding_force.cli import main
+    from sliding_force.viz import load_saved_run
+
+    run_dir = tmp_path / "run"
+    assert main(["run", "--scenario", name, "--duration", "0.05", "--out", str(run_dir), "--no-figures",
+                 "--quiet"]) == 0
+    assert main(["view", str(run_dir), "--html", str(tmp_path / "view.html")]) == 0
+    shown = screenshot((tmp_path / "view.html").resolve().as_uri(), tmp_path / "shown.png", tmp_path / "chrome")
+    robot, surface, frames = load_saved_run(run_dir)
+    assert type(surface).__name__ == {"ur5_sphere": "Sphere", "ur5_cylinder": "Cylinder"}[name]
+    Viewer(robot, None, live=False).export_html(frames, tmp_path / "bare.html")
+    bare = screenshot((tmp_path / "bare.html").resolve().as_uri(), tmp_path / "bare.png", tmp_path / "chrome")
+    differs = np.abs(shown - bare).max(axis=2) > 6
+    assert differs.sum() > 3000, f"{name}: the surface changes only {differs.sum()} pixels"

@@ -28,6 +28,9 @@ def build_parser() -> argparse.ArgumentParser:
         prog="sliding-force",
         description="Cartesian sliding PD force-position control of robot arms on rigid surfaces.",
     )
+    from .. import __version__
+
+    parser.add_argument("--version", action="version", version=f"sliding-force {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
     for name in COMMANDS:
         importlib.import_module(f"{__name__}.{name}").register(sub)

@@ -16,9 +16,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from .paper import SWITCHING_CHOICES, add_run_options, print_summary
+from .common import add_recipe_options, overrides_from_args, run_recipe
 
-__all__ = ["register", "run", "spec_from_args"]
+__all__ = ["register", "run", "recipe_from_args"]
 
 
 def _floats(text: str) -> list[float]:
@@ -37,8 +37,8 @@ def register(sub) -> None:
     p = sub.add_parser(
         "run",
         help="any URDF arm on a plane, sphere or cylinder (CLI specs or a TOML scenario)",
-        description="Simulate the sliding PD controller for any fixed-base arm on a surface; "
-        "writes figures, trajectory.csv and metrics.json.",
+        description="Simulate a registered controller (default: the sliding PD law) for any fixed-base arm on a surface; "
+        "writes figures, trajectory.csv, metrics.json and recipe.toml.",
     )
     p.add_argument("--scenario", help="TOML scenario file, or a shipped scenario name (paper, planar_incline, ...)")
     arm = p.add_mutually_exclusive_group()
@@ -62,27 +62,18 @@ def register(sub) -> None:
     p.add_argument(
         "--initial-error", type=_floats, help="offset of the start from X_d(0) in m (projected on the surface)"
     )
-    p.add_argument("--estimate-urdf", help="second URDF as the model behind J-hat (instead of --uncertainty)")
-    p.add_argument("--Kd", type=float, help="K_d gain (scalar) in N·m·s/rad")
-    p.add_argument("--Kd-inertia-rate", type=float, help="K_d = rate * diag(H(q0)), rate in 1/s (light or 7-DOF arms)")
-    p.add_argument("--posture-gain", type=float, help="null-space posture gain k_n in 1/s (redundant arms)")
-    add_run_options(p)
-    p.set_defaults(func=run, uncertainty=None, switching=None, reading=None)
+    add_recipe_options(p)
+    p.set_defaults(func=run)
 
 
-def spec_from_args(args):
-    """The :class:`~sliding_force.task.scenario_file.ScenarioSpec` described by ``args`` (file, then overrides)."""
+def recipe_from_args(args):
+    """The :class:`~sliding_force.recipe.Recipe` described by ``args``: the scenario file, then the options."""
     from ..io import read_toml
-    from ..task.scenario_file import ScenarioFileError, parse_spec, scenario_from_dict
+    from ..recipe import Recipe, _scenario_path
+    from ..task.scenario_file import ScenarioFileError, parse_spec
 
     if args.scenario:
-        from ..task.scenario_file import shipped_scenario
-
-        path = Path(args.scenario)
-        if not path.is_file() and path.suffix == "":
-            path = shipped_scenario(args.scenario)
-        if not path.is_file():
-            raise FileNotFoundError(f"scenario file {args.scenario!r} does not exist")
+        path = _scenario_path(args.scenario)
         data = read_toml(path, "scenario file", ScenarioFileError)
         base = path.parent
     else:
@@ -106,64 +97,19 @@ def spec_from_args(args):
         data["force"] = dict(zip(("mean", "amplitude", "omega")[: len(args.force)], args.force, strict=True))
     if args.initial_error is not None:
         data["start"] = {"initial_error": args.initial_error}
-    if args.estimate_urdf:
-        data["estimate"] = {"urdf": str(Path(args.estimate_urdf).resolve())}
-    elif args.uncertainty is not None:
-        data["estimate"] = {"link_scale": 1.0 + args.uncertainty}
-    controller = dict(data.get("controller", {}))
-    if args.switching is not None:
-        controller["switching"] = SWITCHING_CHOICES[args.switching]
-    if args.reading is not None:
-        controller["reading"] = args.reading
-    for key in ("eps_p", "eps_f"):
-        if getattr(args, key, None) is not None:
-            controller[key] = getattr(args, key)
-    if args.no_tangent_projection:
-        controller["tangent_projection"] = False
-    if args.Kd is not None:
-        controller.pop("Kd_inertia_rate", None)
-        controller["Kd"] = args.Kd
-    if args.Kd_inertia_rate is not None:
-        controller.pop("Kd", None)
-        controller["Kd_inertia_rate"] = args.Kd_inertia_rate
-    if args.posture_gain is not None:
-        controller["posture_gain"] = args.posture_gain
-    data["controller"] = controller
     if not path and "robot" not in data:
         raise ValueError("give --scenario FILE, or --urdf PATH / --robot NAME with --surface, --path and --force")
-    return scenario_from_dict(data, base_dir=base, source=path)
+    if path is not None and "name" not in data:
+        data["name"] = path.stem
+    try:
+        recipe = Recipe.from_dict(data, base_dir=base)
+    except ScenarioFileError:
+        raise
+    except ValueError as exc:
+        raise ScenarioFileError(str(exc)) from exc
+    return recipe.with_overrides(overrides_from_args(args))
 
 
 def run(args) -> int:
-    from ..io import save_run
-    from ..sim.simulator import Simulator
-
-    spec = spec_from_args(args)
-    sc = spec.scenario
-    controller = spec.make_controller()
-    dt = args.dt if args.dt is not None else (min(1e-4, args.period) if args.control == "sampled" else 1e-4)
-    sim = Simulator(
-        sc.robot,
-        sc.surface,
-        controller,
-        sc.reference,
-        control=args.control,
-        period=args.period,
-        dt=dt,
-        integrator=args.integrator,
-    )
-    duration = args.duration if args.duration is not None else sc.duration
-    result = sim.run(sc.q0, sc.v0, duration, on_failure="return", progress=not args.quiet)
-    extra = {
-        "scenario": sc.name,
-        "robot": sc.robot.name,
-        "frame": sc.robot.frame,
-        "surface": repr(sc.surface),
-        "estimate": spec.estimate.name,
-        "scenario_file": str(spec.source) if spec.source else None,
-    }
-    title = f"{sc.name}: {sc.robot.name}, Ĵ = {spec.estimate.name}, {controller.switching}"
-    summary = save_run(result, args.out, title=title, figures=not args.no_figures, extra=extra)
-    if not args.quiet:
-        print_summary(summary, args.out)
-    return 0 if result.ok else 1
+    recipe = recipe_from_args(args)
+    return run_recipe(recipe, args, extra={"scenario_file": str(args.scenario) if args.scenario else None})

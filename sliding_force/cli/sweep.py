@@ -16,6 +16,8 @@ def register(sub) -> None:
     p.add_argument("--workers", type=int, default=None, help="local worker processes (default: all cores)")
     p.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://127.0.0.1:8786")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--save-runs", action="store_true",
+                   help="also save every run (recipe.toml, trajectory.csv, ...) to DIR/runs/RUN_ID/")
     p.set_defaults(func=_sweep)
 
     r = sub.add_parser("sweep-report", help="plots and worst cases of a finished sweep",
@@ -28,10 +30,12 @@ def register(sub) -> None:
     r.set_defaults(func=_report)
 
     x = sub.add_parser("sweep-replay", help="re-run one row of a sweep with figures",
-                       description="Re-run the run RUN_ID of the sweep in DIR and write its figures and metrics.")
+                       description="Re-run the run RUN_ID of the sweep in DIR from its recipe and write it as "
+                                   "'sliding-force run' does (recipe.toml, trajectory.csv, metrics.json, figures).")
     x.add_argument("dir", type=Path)
     x.add_argument("run_id")
     x.add_argument("--out", type=Path, required=True)
+    x.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     x.set_defaults(func=_replay)
 
 
@@ -39,7 +43,8 @@ def _sweep(args: argparse.Namespace) -> int:
     from ..experiments.sweep import load_spec, outcome, run_sweep
 
     spec = load_spec(args.spec)
-    rows = run_sweep(spec, args.out, workers=args.workers, scheduler=args.scheduler, progress=not args.quiet)
+    rows = run_sweep(spec, args.out, workers=args.workers, scheduler=args.scheduler, progress=not args.quiet,
+                     save_runs=args.save_runs)
     counts = {}
     for row in rows:
         counts[outcome(row)] = counts.get(outcome(row), 0) + 1
@@ -58,20 +63,16 @@ def _report(args: argparse.Namespace) -> int:
 
 
 def _replay(args: argparse.Namespace) -> int:
-    from ..experiments.sweep import build_run, read_rows
+    from ..experiments.sweep import read_rows, recipe_for
     from ..io import save_run
-    from ..sim.simulator import simulate
 
     rows = {r["run_id"]: r for r in read_rows(args.dir)}
     if args.run_id not in rows:
         raise ValueError(f"no run {args.run_id!r} in {args.dir}/rows.csv; it has {len(rows)} runs")
-    row = rows[args.run_id]
-    from ..experiments.sweep import PARAMETERS
-
-    params = {k: row[k] for k in PARAMETERS}
-    scenario, controller, options = build_run(params)
-    result = simulate(scenario, controller, on_failure="return", progress=True, **options)
-    summary = save_run(result, args.out, title=f"sweep run {args.run_id}", extra={"sweep_params": params})
-    print(f"status {summary['status']}; tangential RMS {summary['tangential_rms_m']:.3g} m; "
+    recipe = recipe_for(rows[args.run_id])
+    result = recipe.run(progress=True)
+    summary = save_run(result, args.out, title=f"sweep run {args.run_id}", figures=not args.no_figures,
+                       extra={"sweep_run_id": args.run_id, "sweep_dir": str(args.dir)})
+    print(f"status {summary['status']}; Ĵ {recipe.estimate.label()}; tangential RMS {summary['tangential_rms_m']:.3g} m; "
           f"force RMS {summary['force_rms_N']:.3g} N; wrote {args.out}/")
     return 0 if result.ok else 1

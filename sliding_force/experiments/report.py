@@ -26,9 +26,15 @@ _OUTCOME_CODE = {"converged": 0, "chatters": 1, "diverged": 2}
 _OUTCOME_COLOURS = ["#2a9d4b", "#e9a23b", "#c0392b"]
 
 
+def _parameters(rows: list[dict]) -> list[str]:
+    """The parameter columns of ``rows``: the short names, then the recipe keys the spec named."""
+    extra = [k for k in (rows[0] if rows else {}) if "." in k]
+    return list(PARAMETERS) + extra
+
+
 def varied_parameters(rows: list[dict]) -> list[str]:
-    """Parameters that take more than one value in ``rows`` (in :data:`PARAMETERS` order)."""
-    return [k for k in PARAMETERS if len({r[k] for r in rows}) > 1]
+    """Parameters that take more than one value in ``rows`` (short names first, then recipe keys)."""
+    return [k for k in _parameters(rows) if len({repr(r.get(k)) for r in rows}) > 1]
 
 
 def _level_key(rows: list[dict]) -> str:
@@ -125,8 +131,8 @@ def write_report(out_dir, *, x: str | None = None, stability_axes=None, n_worst:
     if not rows:
         raise FileNotFoundError(f"no rows in {out}/rows.csv; run 'sliding-force sweep SPEC --out {out}' first")
     for k in [x] + list(stability_axes or []):
-        if k is not None and k not in PARAMETERS:
-            raise ValueError(f"{k!r} is not a sweep parameter; parameters are: {', '.join(PARAMETERS)}")
+        if k is not None and k not in _parameters(rows):
+            raise ValueError(f"{k!r} is not a sweep parameter; parameters are: {', '.join(_parameters(rows))}")
     varied = varied_parameters(rows)
     key = x or _level_key(rows)
     lines = [f"# Sweep report: {out}", "", f"{len(rows)} runs; varied: {', '.join(varied) or 'nothing'}.", ""]

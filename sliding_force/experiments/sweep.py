@@ -1,19 +1,29 @@
-"""Batch runs: grids and Monte Carlo samples over uncertainty, gains, sampling and switching.
+"""Batch runs: grids and Monte Carlo samples of recipes.
 
-A :class:`SweepSpec` expands to a list of runs, each a flat ``dict`` of
-parameters (:data:`PARAMETERS` gives the names and defaults).  :func:`run_one`
-turns one such dict into one row: the parameters, the seed, every metric of
-``metrics.json``, the ``status`` and, for a failure, the ``cause``.
+A :class:`SweepSpec` names a scenario file (``scenario``: a shipped name such
+as ``"ur5_table"``, ``"paper_wall"`` for the shipped ``paper``, or a path) whose
+:class:`~sliding_force.recipe.Recipe` is the base of every run, and the
+parameters its runs change.  A parameter is any recipe key
+(``"controller.alpha"``, ``"sim.period"``, ``"estimate.delta"``,
+``"scenario.force.mean"``, ...) or one of the short names of
+:data:`PARAMETERS` (``"gain_alpha"``, ``"period"``, ``"delta"``, ...).  The
+base recipe's tables stay as they are unless the spec names them: a sweep with
+an empty grid runs exactly ``sliding-force run --scenario FILE``.
+
+:meth:`SweepSpec.runs` expands the spec to full parameter dicts (every short
+name, resolved from the run's recipe, plus the recipe keys the spec names);
+:func:`recipe_for` turns one back into its recipe, and :func:`run_one` into one
+row: the parameters, the seed, every metric of ``metrics.json``, the
+``status`` and, for a failure, the ``cause``.
 
 :func:`run_sweep` runs the pending runs on local processes (all cores by
 default) or on a Dask cluster (``scheduler="tcp://host:port"``) and appends the
-rows to ``rows.csv`` the moment their task finishes.  Sampled runs with one
-plant step per period go in tasks of several runs simulated in lockstep
-(:func:`run_batch`, :mod:`sliding_force.sim.batch`); others one by one.  A restart
-with the same spec and output folder skips the runs already there, so a killed
-sweep loses at most the tasks in flight.  CSV rather than Parquet: one line per finished run can be
-appended and flushed on its own, and a half-written last line (a kill during
-a write) is detected and dropped; Parquet files are written whole.
+rows to ``rows.csv`` (:mod:`sliding_force.experiments.sweep_store`) the moment
+their task finishes.  Sampled runs with one plant step per period go in tasks
+of several runs simulated in lockstep (:func:`run_batch`,
+:mod:`sliding_force.sim.batch`); others one by one.  A restart with the same
+spec and output folder skips the runs already there, so a killed sweep loses
+at most the tasks in flight.
 
 The rows do not depend on the executor: a run's outcome is a function of its
 parameters only (seeded uncertainty, deterministic simulation, and a batch
@@ -23,7 +33,7 @@ ordered by the run index of the spec.
 
 from __future__ import annotations
 
-import csv
+import functools
 import hashlib
 import itertools
 import json
@@ -39,55 +49,77 @@ from typing import Any
 import numpy as np
 
 from ..analysis import metrics as _metrics
+from .sweep_store import ROWS_FILE, RowWriter, read_rows
 
 __all__ = [
     "run_batch",
     "PARAMETERS",
     "SweepSpec",
     "load_spec",
+    "recipe_for",
+    "base_recipe",
     "run_one",
     "run_sweep",
     "read_rows",
+    "parse_parameters",
     "outcome",
-    "build_run",
     "ROWS_FILE",
+    "RUNS_DIR",
 ]
 
-ROWS_FILE = "rows.csv"
+#: Folder of a sweep's saved runs (``run_sweep(..., save_runs=True)``): ``DIR/runs/RUN_ID/``.
+RUNS_DIR = "runs"
 
-#: Every parameter a run has, with its default.  ``gain_<name>`` entries are
-#: passed to :class:`~sliding_force.controllers.CartesianSlidingPD` as ``<name>``.
-PARAMETERS: dict[str, Any] = {
-    "scenario": "paper_wall",  # or a shipped scenario file's name, or a path to one
-    "uncertainty": "scale",  # one of sliding_force.model.uncertainty.MODELS
-    "scale": 1.25,
-    "delta": 0.0,
-    "seed": 0,
-    "estimate_urdf": "",
-    "control": "sampled",
-    "period": 1e-3,
-    "dt": 0.0,  # 0: the period (sampled; one RK4 step per sample) or 1e-4 s (continuous)
-    "duration": 5.0,
-    "integrator": "rk4",  # the plant's: "rk4" or "midpoint" (two evaluations per step instead of four)
-    "switching": "tanh",
-    "reading": "joint",
-    "tangent_projection": True,
-    "gain_alpha": 20.0,
-    "gain_Kd": 150.0,
-    "gain_eta": 10.0,
-    "gain_gamma_p": 5.0,
-    "gain_gamma_F": 4.0,
-    "gain_beta": 2.0,
-    "gain_kappa_p": 10.0,
-    "gain_kappa_f": 10.0,
-    "gain_mu": 1.0,
-    "gain_eps_p": 1e-3,
-    "gain_eps_f": 1e-3,
+#: Short names of sweep parameters and the recipe key each stands for
+#: (``scenario`` picks the base recipe).  ``gain_<name>`` is ``controller.<name>`` for any gain.
+PARAMETERS: dict[str, str] = {
+    "scenario": "",
+    "controller": "controller.name",
+    "uncertainty": "estimate.model",
+    "scale": "estimate.scale",
+    "delta": "estimate.delta",
+    "seed": "estimate.seed",
+    "estimate_urdf": "estimate.urdf",
+    "control": "sim.control",
+    "period": "sim.period",
+    "dt": "sim.dt",
+    "duration": "sim.duration",
+    "integrator": "sim.integrator",
+    "switching": "controller.switching",
+    "reading": "controller.reading",
+    "tangent_projection": "controller.tangent_projection",
+    "gain_alpha": "controller.alpha",
+    "gain_Kd": "controller.Kd",
+    "gain_eta": "controller.eta",
+    "gain_gamma_p": "controller.gamma_p",
+    "gain_gamma_F": "controller.gamma_F",
+    "gain_beta": "controller.beta",
+    "gain_kappa_p": "controller.kappa_p",
+    "gain_kappa_f": "controller.kappa_f",
+    "gain_mu": "controller.mu",
+    "gain_eps_p": "controller.eps_p",
+    "gain_eps_f": "controller.eps_f",
+    "Kd_inertia_rate": "controller.Kd_inertia_rate",
+    "posture_gain": "controller.posture_gain",
+    "null_damping": "controller.null_damping",
 }
 
+_STR = {"scenario", "controller", "uncertainty", "estimate_urdf", "control", "integrator", "switching", "reading"}
 _META = ["index", "run_id"]
 _RESULT = list(_metrics.METRIC_KEYS) + ["cause"]
 COLUMNS = _META + list(PARAMETERS) + _RESULT
+
+
+def _recipe_key(name: str) -> str:
+    """The recipe key of a sweep parameter name (a short name, ``gain_<name>`` or a dotted key)."""
+    if name in PARAMETERS:
+        return PARAMETERS[name]
+    if name.startswith("gain_"):
+        return f"controller.{name[5:]}"
+    if "." in name:
+        return name
+    raise ValueError(f"unknown sweep parameter {name!r}; give a recipe key such as controller.alpha or "
+                     f"sim.period, gain_<name>, or one of: {', '.join(PARAMETERS)}")
 
 
 def _canonical(params: Mapping[str, Any]) -> str:
@@ -99,13 +131,86 @@ def run_id(params: Mapping[str, Any]) -> str:
     return hashlib.sha256(_canonical(params).encode()).hexdigest()[:12]
 
 
+@functools.lru_cache(maxsize=32)
+def base_recipe(scenario: str):
+    """The recipe a sweep's runs start from: the scenario file ``scenario`` (cached)."""
+    from ..recipe import Recipe
+
+    return Recipe.from_file(scenario)
+
+
+def _resolve(recipe, scenario: str, extra_keys) -> dict:
+    """Every short parameter of ``recipe`` (``None`` where it does not apply), then ``extra_keys``."""
+    gains = recipe.controller.resolved_gains()
+    e, sim, c = recipe.estimate, recipe.sim, recipe.controller
+    out: dict[str, Any] = {"scenario": scenario}
+    for name, key in PARAMETERS.items():
+        if name == "scenario":
+            continue
+        section, _, field_ = key.partition(".")
+        if section == "controller":
+            if field_ == "name":
+                out[name] = c.name
+            elif field_ == "Kd_inertia_rate":
+                out[name] = c.Kd_inertia_rate
+            elif field_ == "Kd" and c.Kd_inertia_rate is not None:
+                out[name] = None
+            else:
+                v = gains.get(field_)
+                out[name] = float(v) if isinstance(v, int) and not isinstance(v, bool) else v
+        elif section == "estimate":
+            out[name] = getattr(e, field_)
+        else:
+            out[name] = sim.step if field_ == "dt" else getattr(sim, field_)
+    for key in extra_keys:
+        out[key] = _lookup(recipe, key)
+    return out
+
+
+def _lookup(recipe, key: str):
+    parts = key.split(".")
+    if parts[0] == "controller":
+        name = parts[-1]
+        return recipe.controller.name if name == "name" else (
+            recipe.controller.Kd_inertia_rate if name == "Kd_inertia_rate" else recipe.controller.resolved_gains()[name])
+    if parts[0] == "scenario":
+        obj = recipe.scenario
+        return getattr(obj, parts[1]) if len(parts) == 2 else dict(getattr(obj, parts[1])).get(parts[2])
+    return getattr(getattr(recipe, parts[0]), parts[1])
+
+
+def recipe_for(params: Mapping[str, Any]):
+    """The :class:`~sliding_force.recipe.Recipe` of one run's parameters (a spec's run or a row)."""
+    params = dict(params)
+    scenario = str(params.pop("scenario", "paper_wall"))
+    overrides = {}
+    rate = params.get("Kd_inertia_rate")
+    for name, value in params.items():
+        if name in ("index", "run_id") or name in _RESULT:
+            continue
+        if value is None or (isinstance(value, float) and math.isnan(value)) or value == "":
+            if name not in ("Kd_inertia_rate",):
+                continue
+            value = None
+        if name == "gain_Kd" and rate is not None and not (isinstance(rate, float) and math.isnan(rate)):
+            continue
+        key = _recipe_key(name)
+        if key == "controller.name":
+            overrides = {"controller.name": value, **overrides}  # first: the gains below are its own
+        else:
+            overrides[key] = value
+    recipe = base_recipe(scenario)
+    return recipe.with_overrides(overrides) if overrides else recipe
+
+
 @dataclass(frozen=True)
 class SweepSpec:
     """A grid, or a Monte Carlo sample, of runs.
 
     Args:
         name: Label of the sweep.
-        base: Parameters shared by every run (keys of :data:`PARAMETERS`).
+        base: Parameters shared by every run (``scenario`` picks the base recipe,
+            default ``"paper_wall"``).
         grid: ``{parameter: [values]}``; the runs are the Cartesian product, in
             the order the keys are given (the last key varies fastest).
         random: ``{parameter: ("uniform", lo, hi) | ("loguniform", lo, hi) |
@@ -128,11 +233,12 @@ class SweepSpec:
 
     def __post_init__(self):
         for where, keys in (("base", self.base), ("grid", self.grid), ("random", self.random)):
-            unknown = [k for k in keys if k not in PARAMETERS]
-            if unknown:
-                raise ValueError(
-                    f"unknown sweep parameter {unknown[0]!r} in [{where}]; parameters are: {', '.join(PARAMETERS)}"
-                )
+            for k in keys:
+                if k != "scenario":
+                    try:
+                        _recipe_key(k)
+                    except ValueError as exc:
+                        raise ValueError(f"{exc} (in [{where}])") from None
         for k, dist in self.random.items():
             if not isinstance(dist, (list, tuple)) or not dist or dist[0] not in ("uniform", "loguniform", "choice"):
                 raise ValueError(f"random parameter {k!r}: give ['uniform', lo, hi], ['loguniform', lo, hi] "
@@ -140,18 +246,35 @@ class SweepSpec:
         if self.random and self.samples < 1:
             raise ValueError("a sweep with [random] parameters needs samples >= 1")
 
+    def extra_keys(self) -> list[str]:
+        """The recipe keys the spec names that are not short parameters (extra columns of the rows)."""
+        keys = []
+        for k in (*self.base, *self.grid, *self.random):
+            if k not in PARAMETERS and not k.startswith("gain_") and k not in keys:
+                keys.append(k)
+        return keys
+
+    def columns(self) -> list[str]:
+        """The columns of this sweep's ``rows.csv``."""
+        return _META + list(PARAMETERS) + self.extra_keys() + _RESULT
+
     def runs(self) -> list[dict]:
-        """The runs, in order: each a full parameter dict."""
+        """The runs, in order: each the full parameter dict of its recipe.
+
+        Raises:
+            ValueError: For a value the recipe refuses (the message names the key).
+        """
         grid_points = [dict(zip(self.grid, values)) for values in itertools.product(*self.grid.values())] or [{}]
         draws = self._draws() if self.random else [{}]
+        extra = self.extra_keys()
         out = []
         for point in grid_points:
             for draw in draws:
-                params = dict(PARAMETERS)
-                params.update(self.base)
-                params.update(point)
-                params.update(draw)
-                out.append(_coerce(params))
+                given = {"scenario": "paper_wall", **self.base, **point, **draw}
+                recipe = recipe_for(given)
+                params = _resolve(recipe, str(given["scenario"]), extra)
+                params.update({k: v for k, v in given.items() if k.startswith("gain_") and k not in PARAMETERS})
+                out.append(params)
         return out
 
     def _draws(self) -> list[dict]:
@@ -172,19 +295,23 @@ class SweepSpec:
         return draws
 
 
-def _coerce(params: dict) -> dict:
-    """Parameters with the types of their defaults (TOML and CSV give strings and ints)."""
+def parse_parameters(raw: Mapping[str, str]) -> dict:
+    """Parameter values of a row read from CSV (``""`` is ``None``: the parameter does not apply)."""
     out = {}
-    for k, v in params.items():
-        default = PARAMETERS[k]
-        if isinstance(default, bool):
-            out[k] = v if isinstance(v, bool) else str(v).lower() in ("true", "1", "yes")
-        elif isinstance(default, int):
+    for k, v in raw.items():
+        if v == "":
+            out[k] = None
+        elif k in _STR:
+            out[k] = v
+        elif k == "seed":
             out[k] = int(v)
-        elif isinstance(default, float):
-            out[k] = float(v)
+        elif v in ("true", "false"):
+            out[k] = v == "true"
         else:
-            out[k] = str(v)
+            try:
+                out[k] = float(v)
+            except ValueError:
+                out[k] = v
     return out
 
 
@@ -197,8 +324,10 @@ def load_spec(path: str | Path) -> SweepSpec:
         samples = 0          # Monte Carlo draws (with [random])
         seed = 0
         [base]
+        scenario = "paper_wall"            # the base recipe: a scenario file or a shipped name
         uncertainty = "per_link"
         control = "sampled"
+        "controller.Kd_inertia_rate" = 50  # any recipe key, quoted
         [grid]
         delta = [0.0, 0.1, 0.25]
         seed = {range = 50}  # 0..49; any grid entry may be {range = N} or {linspace = [a, b, n]}
@@ -228,43 +357,17 @@ def load_spec(path: str | Path) -> SweepSpec:
             grid[k] = v
         else:
             raise ValueError(f"{path}: grid entry {k!r} must be a list, {{range = N}} or {{linspace = [a, b, n]}}")
-    return SweepSpec(name=data.get("name", path.stem), base=data.get("base", {}), grid=grid,
+    base = dict(data.get("base", {}))
+    if "scenario" in base and isinstance(base["scenario"], str) and base["scenario"].endswith(".toml"):
+        p = Path(base["scenario"])
+        if not p.is_absolute() and not p.is_file() and (path.parent / p).is_file():
+            base["scenario"] = str((path.parent / p).resolve())
+    return SweepSpec(name=data.get("name", path.stem), base=base, grid=grid,
                      random={k: tuple(v) for k, v in data.get("random", {}).items()},
                      samples=int(data.get("samples", 0)), seed=int(data.get("seed", 0)))
 
 
 # -- one run -----------------------------------------------------------------------------
-
-
-def _scenario(name: str):
-    """``"paper_wall"``, a shipped scenario file's name (``"ur5_table"``) or a TOML path."""
-    from ..task import scenario as scenarios
-    from ..task.scenario_file import load_scenario_file
-
-    if name == "paper_wall":
-        return scenarios.paper_wall()
-    return load_scenario_file(name).scenario
-
-
-def build_run(params: Mapping[str, Any], scenario=None):
-    """``(scenario, controller, simulator options)`` for one run's parameters.
-
-    ``scenario`` reuses an already built scenario (the runs of a batch share one).
-    """
-    from ..controllers import CartesianSlidingPD
-    from ..model.uncertainty import make_estimate
-
-    p = _coerce(dict(PARAMETERS, **params))
-    scenario = _scenario(p["scenario"]) if scenario is None else scenario
-    estimate = make_estimate(scenario.robot, p["uncertainty"], scale=p["scale"], delta=p["delta"], seed=p["seed"],
-                             path=p["estimate_urdf"] or None)
-    gains = {k[5:]: v for k, v in p.items() if k.startswith("gain_")}
-    controller = CartesianSlidingPD(estimate, scenario.surface, scenario.reference, switching=p["switching"],
-                                    reading=p["reading"], tangent_projection=p["tangent_projection"], **gains)
-    dt = p["dt"] if p["dt"] > 0 else (p["period"] if p["control"] == "sampled" else 1e-4)
-    options = {"control": p["control"], "period": p["period"], "dt": dt, "duration": p["duration"],
-               "integrator": p["integrator"]}
-    return scenario, controller, options
 
 
 def _row(params: dict, result=None, error: Exception | None = None, wall: float = 0.0) -> dict:
@@ -280,54 +383,76 @@ def _row(params: dict, result=None, error: Exception | None = None, wall: float 
     return row
 
 
-def run_one(params: Mapping[str, Any]) -> dict:
-    """Run one parameter set with the plain simulator; return its row (never raises for a failing run)."""
-    from ..sim.simulator import simulate
+def _save(result, save_dir, params) -> None:
+    if save_dir is not None:
+        from ..io import save_run
 
-    params = _coerce(dict(PARAMETERS, **params))
+        save_run(result, Path(save_dir) / run_id(params), figures=False)
+
+
+def run_one(params: Mapping[str, Any], save_dir: str | Path | None = None) -> dict:
+    """Run one parameter set with the plain simulator; return its row (never raises for a failing run).
+
+    Args:
+        params: The run's parameters (a spec's run, a row, or a few short names over ``paper_wall``).
+        save_dir: Also save the run (:func:`sliding_force.io.save_run`) to ``save_dir/RUN_ID``.
+    """
+    params = dict(params)
     t0 = time.perf_counter()
     try:
-        scenario, controller, options = build_run(params)
-        return _row(params, simulate(scenario, controller, on_failure="return", **options))
+        recipe = recipe_for(params)
+        if set(params) - {"scenario"} != set(PARAMETERS) - {"scenario"}:  # a few names given: resolve the rest
+            params = {**_resolve(recipe, str(params.get("scenario", "paper_wall")), []),
+                      **{k: v for k, v in params.items() if k not in PARAMETERS}}
+        result = recipe.run()
+        _save(result, save_dir, params)
+        return _row(params, result)
     except Exception as exc:  # a run that raises is a row with its cause; the sweep goes on
+        params.setdefault("scenario", "paper_wall")
         return _row(params, error=exc, wall=time.perf_counter() - t0)
 
 
 def _batch_key(params: dict):
     """Runs with equal keys may share a batch (:func:`sliding_force.sim.batch.simulate_batch`); ``None``: never."""
-    dt = params["dt"] if params["dt"] > 0 else params["period"]
-    if params["control"] != "sampled" or abs(dt - params["period"]) > 1e-15:
+    if params.get("control") != "sampled" or params.get("dt") is None or abs(params["dt"] - params["period"]) > 1e-15:
         return None
-    return tuple(params[k] for k in ("scenario", "period", "duration", "integrator", "switching", "reading",
-                                     "tangent_projection"))
+    shared = ("scenario", "controller", "period", "duration", "integrator", "switching", "reading",
+              "tangent_projection")
+    extra = sorted((k, repr(v)) for k, v in params.items() if "." in k and not k.startswith(("estimate.", "controller.")))
+    return tuple(params.get(k) for k in shared) + tuple(extra)
 
 
-def run_batch(param_list: list[Mapping[str, Any]]) -> list[dict]:
+def run_batch(param_list: list[Mapping[str, Any]], save_dir: str | Path | None = None) -> list[dict]:
     """Rows of several runs that share a :func:`_batch_key`, simulated in lockstep.
 
     Falls back to :func:`run_one` for runs that cannot be batched. A run's row
     does not depend on which runs share its batch.
     """
+    import dataclasses
+
     from ..sim.batch import batchable, simulate_batch
 
-    params = [_coerce(dict(PARAMETERS, **p)) for p in param_list]
+    params = [dict(p) for p in param_list]
     keys = {_batch_key(p) for p in params}
     if len(keys) != 1 or None in keys:
-        return [run_one(p) for p in params]
+        return [run_one(p, save_dir) for p in params]
     t0 = time.perf_counter()
     try:
-        scenario = _scenario(params[0]["scenario"])
-        controllers = [build_run(p, scenario)[1] for p in params]
+        recipes = [recipe_for(p) for p in params]
+        scenario = recipes[0].build_scenario()
+        controllers = [r.build(scenario).controller for r in recipes]
     except Exception:
-        return [run_one(p) for p in params]
+        return [run_one(p, save_dir) for p in params]
     if not batchable(scenario, controllers):
-        return [run_one(p) for p in params]
+        return [run_one(p, save_dir) for p in params]
     try:
-        p0 = params[0]
-        results = simulate_batch(scenario, controllers, period=p0["period"], duration=p0["duration"],
-                                 integrator=p0["integrator"])
+        sim = recipes[0].sim
+        results = simulate_batch(scenario, controllers, period=sim.period, duration=sim.duration,
+                                 integrator=sim.integrator)
     except Exception as exc:
         return [_row(p, error=exc, wall=(time.perf_counter() - t0) / len(params)) for p in params]
+    for p, r, rec in zip(params, results, recipes):
+        _save(dataclasses.replace(r, recipe=rec), save_dir, p)
     return [_row(p, r) for p, r in zip(params, results)]
 
 
@@ -342,87 +467,6 @@ def outcome(row: Mapping[str, Any], *, position_bound: float = 1e-4, force_bound
     return "converged" if (e < position_bound and f < force_bound) else "chatters"
 
 
-# -- storage -----------------------------------------------------------------------------
-
-
-def _format(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, float):
-        return "" if math.isnan(v) else repr(v)
-    return str(v)
-
-
-def read_rows(out_dir: str | Path) -> list[dict]:
-    """The finished rows of a sweep folder, in run-index order.
-
-    A last line cut short by a kill is dropped.
-    """
-    path = Path(out_dir) / ROWS_FILE
-    if not path.is_file():
-        return []
-    text = path.read_text()
-    lines = text.split("\n")
-    if lines and lines[-1] != "":
-        lines = lines[:-1]  # no final newline: the last line was being written
-    reader = csv.reader(lines)
-    header = next(reader, None)
-    if header is None:
-        return []
-    rows = []
-    for fields in reader:
-        if len(fields) != len(header):
-            continue
-        rows.append(_parse_row(dict(zip(header, fields))))
-    rows.sort(key=lambda r: r["index"])
-    return rows
-
-
-def _parse_row(raw: dict) -> dict:
-    row = {"index": int(raw["index"]), "run_id": raw["run_id"]}
-    row.update(_coerce({k: raw[k] for k in PARAMETERS if k in raw}))
-    for k in _metrics.METRIC_KEYS:
-        v = raw.get(k, "")
-        if k == "status":
-            row[k] = v
-        else:
-            row[k] = float(v) if v not in ("", "nan") else math.nan
-    row["cause"] = raw.get("cause", "")
-    return row
-
-
-class _RowWriter:
-    def __init__(self, path: Path):
-        new = not path.exists() or path.stat().st_size == 0
-        if not new:
-            with path.open() as fh:
-                header = fh.readline().rstrip("\n").split(",")
-            if header != COLUMNS:
-                raise ValueError(f"{path} was written by another version of the sweep table; use a new --out folder")
-            # Drop a half-written last line so the next row starts on its own line.
-            data = path.read_bytes()
-            if data and not data.endswith(b"\n"):
-                path.write_bytes(data[: data.rfind(b"\n") + 1])
-        self.fh = path.open("a", newline="")
-        self.writer = csv.writer(self.fh, lineterminator="\n")
-        if new:
-            self.writer.writerow(COLUMNS)
-            self._flush()
-
-    def write(self, rows: list[dict]) -> None:
-        """Append rows, then flush and fsync once (a task's rows land together)."""
-        for row in rows:
-            self.writer.writerow([_format(row.get(c, "")) for c in COLUMNS])
-        self._flush()
-
-    def _flush(self):
-        self.fh.flush()
-        os.fsync(self.fh.fileno())
-
-    def close(self):
-        self.fh.close()
-
-
 # -- execution ---------------------------------------------------------------------------
 
 
@@ -435,6 +479,7 @@ def run_sweep(
     progress: bool = True,
     max_runs: int | None = None,
     batch_size: int | None = None,
+    save_runs: bool = False,
 ) -> list[dict]:
     """Run every pending run of ``spec``; return all rows of ``out_dir``, in run order.
 
@@ -450,6 +495,8 @@ def run_sweep(
         batch_size: Runs simulated together in one task (sampled runs with one
             plant step per period; :mod:`sliding_force.sim.batch`); default: enough
             tasks for four per worker, at most 64 runs each.
+        save_runs: Also save every run (recipe, trajectory, metrics; no figures)
+            to ``out_dir/runs/RUN_ID/`` (:func:`sliding_force.io.save_run`).
 
     Raises:
         ValueError: If ``out_dir`` holds a different sweep.
@@ -470,7 +517,7 @@ def run_sweep(
     pending = [(i, p) for i, p in enumerate(runs) if ids[i] not in done]
     if max_runs is not None:
         pending = pending[:max_runs]
-    writer = _RowWriter(out / ROWS_FILE)
+    writer = RowWriter(out / ROWS_FILE, spec.columns())
     bar = None
     if progress and pending:
         from tqdm.auto import tqdm
@@ -479,7 +526,8 @@ def run_sweep(
                    unit="run", desc=spec.name, file=sys.stderr)
     failures = 0
     try:
-        for task_rows in _execute(pending, workers=workers, scheduler=scheduler, batch_size=batch_size):
+        for task_rows in _execute(pending, workers=workers, scheduler=scheduler, batch_size=batch_size,
+                                  save_dir=out / RUNS_DIR if save_runs else None):
             for index, row in task_rows:
                 row["index"] = index
             rows = [row for _, row in task_rows]
@@ -495,8 +543,8 @@ def run_sweep(
     return read_rows(out)
 
 
-def _indexed_batch(items):
-    rows = run_batch([p for _, p in items])
+def _indexed_batch(items, save_dir=None):
+    rows = run_batch([p for _, p in items], save_dir)
     return [(index, row) for (index, _), row in zip(items, rows)]
 
 
@@ -510,7 +558,8 @@ def _chunks(pending: list, workers: int, batch_size: int | None) -> list[list]:
     return [items[i : i + size] for items in groups.values() for i in range(0, len(items), size)]
 
 
-def _execute(pending: list, *, workers: int | None, scheduler: str | None, batch_size: int | None = None) -> Iterable:
+def _execute(pending: list, *, workers: int | None, scheduler: str | None, batch_size: int | None = None,
+             save_dir: Path | None = None) -> Iterable:
     if not pending:
         return
     workers = workers or os.cpu_count() or 1
@@ -519,17 +568,17 @@ def _execute(pending: list, *, workers: int | None, scheduler: str | None, batch
         from distributed import Client, as_completed
 
         with Client(scheduler) as client:
-            futures = client.map(_indexed_batch, chunks, pure=False)
+            futures = client.map(functools.partial(_indexed_batch, save_dir=save_dir), chunks, pure=False)
             for fut in as_completed(futures):
                 yield fut.result()
         return
     if workers == 1:
         for chunk in chunks:
-            yield _indexed_batch(chunk)
+            yield _indexed_batch(chunk, save_dir)
         return
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
     with ProcessPoolExecutor(max_workers=workers) as pool:
-        futures = [pool.submit(_indexed_batch, chunk) for chunk in chunks]
+        futures = [pool.submit(_indexed_batch, chunk, save_dir) for chunk in chunks]
         for fut in as_completed(futures):
             yield fut.result()

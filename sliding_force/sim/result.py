@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -37,6 +38,7 @@ class SimulationResult:
         status: ``"ok"`` or the cause that stopped the run.
         wall_time_s: Wall-clock time of the run [s].
         info: Settings of the run (control mode, steps, controller parameters).
+        recipe: The :class:`~sliding_force.recipe.Recipe` that ran, when the run was made from one.
     """
 
     t: np.ndarray
@@ -57,6 +59,7 @@ class SimulationResult:
     status: str = "ok"
     wall_time_s: float = 0.0
     info: dict = field(default_factory=dict)
+    recipe: Any = None
 
     @property
     def ok(self) -> bool:
@@ -75,21 +78,37 @@ class SimulationResult:
         return dX - np.einsum("nrm,nr->nm", self.normal, normal_part)
 
     def csv_columns(self) -> list[str]:
-        n = self.v.shape[1]
-        nq = self.q.shape[1]
-        r = self.lam.shape[1]
+        """Column names of :meth:`save_csv`, in order (their units: :meth:`csv_units`)."""
+        return list(self.csv_units())
+
+    def csv_units(self) -> dict[str, str]:
+        """``{column: unit}`` of :meth:`save_csv` (``rad`` or ``m`` for joints: revolute or prismatic)."""
+        n, nq, r, p = self.v.shape[1], self.q.shape[1], self.lam.shape[1], self.z.shape[1]
         sfx = (lambda i: "") if r == 1 else (lambda i: str(i + 1))
-        return (
-            ["t"] + [f"q{i + 1}" for i in range(nq)] + [f"dq{i + 1}" for i in range(n)]
-            + list(self.axes) + [f"{a}_d" for a in self.axes]
-            + [f"lambda{sfx(i)}" for i in range(r)] + [f"lambda_d{sfx(i)}" for i in range(r)]
-            + [f"tau{i + 1}" for i in range(n)] + [f"phi{sfx(i)}" for i in range(r)]
-        )
+        cols: dict[str, str] = {"t": "s"}
+        cols.update({f"q{i + 1}": "rad or m" for i in range(nq)})
+        cols.update({f"dq{i + 1}": "rad/s or m/s" for i in range(n)})
+        cols.update({a: "m" for a in self.axes})
+        cols.update({f"{a}_d": "m" for a in self.axes})
+        cols.update({f"lambda{sfx(i)}": "N" for i in range(r)})
+        cols.update({f"lambda_d{sfx(i)}": "N" for i in range(r)})
+        cols.update({f"tau{i + 1}": "N·m or N" for i in range(n)})
+        cols.update({f"phi{sfx(i)}": "m" for i in range(r)})
+        cols.update({f"{a}dot": "m/s" for a in self.axes})
+        cols.update({f"{a}dot_d": "m/s" for a in self.axes})
+        cols.update({f"n{sfx(i)}_{a}": "1" for i in range(r) for a in self.axes})
+        cols.update({f"state{i + 1}": "controller's (see its docstring)" for i in range(p)})
+        return cols
 
     def save_csv(self, path: str | Path) -> Path:
-        """Write ``t, q1..qn, dq1..dqn, <axes>, <axes>_d, lambda, lambda_d, tau1..taun, phi``."""
+        """Write ``t, q, dq, <axes>, <axes>_d, lambda, lambda_d, tau, phi, <axes>dot, <axes>dot_d, normal, states``.
+
+        Floats are written at full (``repr``) precision; :meth:`csv_units` names the units.
+        """
         path = Path(path)
-        data = np.column_stack([self.t, self.q, self.v, self.X, self.X_d, self.lam, self.lam_d, self.tau, self.phi])
+        N = len(self.t)
+        data = np.column_stack([self.t, self.q, self.v, self.X, self.X_d, self.lam, self.lam_d, self.tau, self.phi,
+                                self.Xdot, self.Xdot_d, self.normal.reshape(N, -1), self.z.reshape(N, -1)])
         with path.open("w", newline="") as fh:
             writer = csv.writer(fh)
             writer.writerow(self.csv_columns())

@@ -68,6 +68,7 @@ __all__ = [
     "build_surface",
     "build_path",
     "build_robot",
+    "build_scenario",
     "shipped_scenario",
     "SURFACE_TYPES",
     "PATH_TYPES",
@@ -80,7 +81,8 @@ PATH_TYPES = {
 }
 _SURFACE_OPTIONAL = {"plane": (), "sphere": ("side",), "cylinder": ("side",)}
 _PATH_OPTIONAL = {"line": ("phase",), "circle": ("phase", "sweep")}
-_TOP_KEYS = {"name", "description", "duration", "robot", "surface", "path", "force", "start", "estimate", "controller"}
+_TOP_KEYS = {"name", "description", "duration", "robot", "surface", "path", "force", "start", "estimate", "controller",
+             "sim"}
 
 
 class ScenarioFileError(ModelError):
@@ -89,14 +91,15 @@ class ScenarioFileError(ModelError):
 
 @dataclass(frozen=True)
 class ScenarioSpec:
-    """A scenario read from a file, with the model behind ``Ĵ`` and controller options.
+    """A scenario read from a file, with the model behind ``Ĵ`` and the file's recipe.
 
     Attributes:
         scenario: The :class:`~sliding_force.task.scenario.Scenario`.
         estimate: The controller's model (its Jacobian is ``Ĵ``).
-        controller: Keyword arguments for ``CartesianSlidingPD``.
+        controller: The file's ``[controller]`` options (gains, ``Kd_inertia_rate``).
         source: The file it was read from (``None`` for a dict).
         raw: The parsed tables.
+        recipe: The :class:`~sliding_force.recipe.Recipe` of the file.
     """
 
     scenario: Scenario
@@ -104,33 +107,26 @@ class ScenarioSpec:
     controller: dict = field(default_factory=dict)
     source: Path | None = None
     raw: dict = field(default_factory=dict)
+    recipe: object = None
 
     def make_controller(self, *, estimate: RobotModel | None = None, **overrides):
-        """``CartesianSlidingPD(estimate, surface, reference, **controller, **overrides)``.
+        """The file's controller (``[controller]``, through its recipe), with ``overrides`` of its gains.
 
         A ``Kd_inertia_rate = c`` option [1/s] sets ``K_d = c · diag(Ĥ(q₀))``
-        (the estimate's joint inertias at the start): every joint then gets the
-        same damping time constant ``1/c``, whatever its inertia.
+        (see :class:`~sliding_force.recipe.ControllerRecipe`); an explicit
+        ``Kd`` override replaces it.
 
         Args:
             estimate: Model behind ``Ĵ`` (default: the file's).
             **overrides: Controller options that replace the file's.
         """
-        from ..controllers import CartesianSlidingPD
-
-        sc = self.scenario
-        est = self.estimate if estimate is None else estimate
-        options = {**self.controller, **overrides}
-        rate = options.pop("Kd_inertia_rate", None)
-        if rate is not None and "Kd" in overrides and "Kd_inertia_rate" not in overrides:
-            rate = None  # an explicit Kd override replaces the file's inertia rate
-        if rate is not None:
-            if options.get("Kd") is not None:
-                raise ScenarioFileError("give Kd or Kd_inertia_rate, not both")
-            if not float(rate) > 0:
-                raise ScenarioFileError(f"Kd_inertia_rate must be positive [1/s]; got {rate}")
-            options["Kd"] = float(rate) * np.diag(np.diag(est.mass_matrix(sc.q0)))
-        return CartesianSlidingPD(est, sc.surface, sc.reference, **options)
+        try:
+            recipe = self.recipe.with_overrides({f"controller.{k}": v for k, v in overrides.items()})
+        except ScenarioFileError:
+            raise
+        except ValueError as exc:
+            raise ScenarioFileError(str(exc)) from exc
+        return recipe.build_controller(self.scenario, self.estimate if estimate is None else estimate)
 
 
 def shipped_scenario(name: str) -> Path:
@@ -273,26 +269,9 @@ def build_robot(table: dict, base_dir: Path | None = None, where: str = "[robot]
     return RobotModel.from_urdf(_urdf_file(table["urdf"], base_dir), table["frame"], axes, lock=lock, q_lock=q_lock)
 
 
-def _build_estimate(robot: RobotModel, table: dict, base_dir: Path | None) -> RobotModel:
-    from ..model.uncertainty import exact, scaled_link_lengths
-
-    unknown = [k for k in table if k not in ("link_scale", "urdf")]
-    if unknown:
-        raise ScenarioFileError(f"[estimate] has unknown key(s) {', '.join(unknown)}; allowed: link_scale, urdf")
-    if "urdf" in table:
-        if "link_scale" in table:
-            raise ScenarioFileError("[estimate] takes link_scale or urdf, not both")
-        from ..model.arms import estimate_from_urdf
-
-        return estimate_from_urdf(robot, _urdf_file(table["urdf"], base_dir))
-    scale = table.get("link_scale", 1.0)
-    return exact(robot) if np.all(np.asarray(scale) == 1.0) else scaled_link_lengths(robot, scale)
-
-
-def scenario_from_dict(
-    data: dict, *, base_dir: str | Path | None = None, source: Path | None = None, check_path: bool = True
-) -> ScenarioSpec:
-    """Build a :class:`ScenarioSpec` from parsed TOML tables (see the module docstring).
+def build_scenario(data: dict, *, base_dir: str | Path | None = None, source: Path | None = None,
+                   check_path: bool = True) -> Scenario:
+    """The :class:`~sliding_force.task.scenario.Scenario` of a file's scenario tables (``[robot]`` ... ``[start]``).
 
     Raises:
         ScenarioFileError: For unknown or missing keys.
@@ -323,7 +302,7 @@ def scenario_from_dict(
     if bad:
         raise ScenarioFileError(f"[start] has unknown key(s) {', '.join(bad)}; allowed: initial_error")
     q_guess = data["robot"].get("q_guess")
-    scenario = surface_scenario(
+    return surface_scenario(
         robot,
         surface,
         path,
@@ -335,8 +314,37 @@ def scenario_from_dict(
         description=str(data.get("description", "")),
         check_path=check_path,
     )
-    estimate = _build_estimate(robot, data.get("estimate", {}), base_dir)
-    return ScenarioSpec(scenario, estimate, dict(data.get("controller", {})), source, data)
+
+
+def scenario_from_dict(
+    data: dict, *, base_dir: str | Path | None = None, source: Path | None = None, check_path: bool = True
+) -> ScenarioSpec:
+    """Build a :class:`ScenarioSpec` from parsed TOML tables (see the module docstring).
+
+    The tables are read as a :class:`~sliding_force.recipe.Recipe`; its
+    scenario and estimate are built.
+
+    Raises:
+        ScenarioFileError: For unknown or missing keys.
+        ValueError: If the path is not on the surface.
+        UnreachableTarget, SingularConfiguration: If the start cannot be put on the surface.
+    """
+    from ..recipe import Recipe
+
+    data = dict(data)
+    if source is not None and "name" not in data:
+        data["name"] = source.stem
+    try:
+        recipe = Recipe.from_dict(data, base_dir=base_dir)
+    except ScenarioFileError:
+        raise
+    except ValueError as exc:
+        raise ScenarioFileError(str(exc)) from exc
+    tables = recipe.scenario.tables()
+    tables["duration"] = recipe.sim.duration
+    scenario = build_scenario(tables, base_dir=base_dir, source=source, check_path=check_path)
+    estimate = recipe.build_estimate(scenario)
+    return ScenarioSpec(scenario, estimate, dict(data.get("controller", {})), source, data, recipe)
 
 
 def parse_spec(text: str, what: str = "spec") -> dict:

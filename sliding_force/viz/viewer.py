@@ -459,7 +459,10 @@ def load_saved_run(directory: str | Path, *, urdf: str | Path | None = None, fra
                    axes: str | None = None):
     """The robot, surface and :class:`Frames` of a folder written by :func:`sliding_force.io.save_run`.
 
-    The robot and surface come from ``metrics.json``'s settings: the paper's
+    A folder with ``recipe.toml`` is replayed from its recipe alone: the arm
+    (a URDF, or an example-robot-data arm by name) and the surface (any type)
+    are rebuilt from it, the frames are the saved result's.  For older folders
+    the robot and surface come from ``metrics.json``'s settings: the paper's
     scenario by name, a shipped URDF by the robot's name, a plane from its
     ``repr``.  ``urdf``, ``frame`` and ``axes`` override the robot.
 
@@ -470,11 +473,18 @@ def load_saved_run(directory: str | Path, *, urdf: str | Path | None = None, fra
         FileNotFoundError: If the folder has no ``trajectory.csv``.
         ValueError: If the robot cannot be told from the settings and ``urdf`` is not given.
     """
+    directory = Path(directory)
+    if urdf is None and frame is None and axes is None and (directory / "recipe.toml").is_file() and (
+            directory / "result.npz").is_file():
+        from ..io import load_run
+
+        result = load_run(directory)
+        scenario = result.recipe.build_scenario(check_path=False)
+        return scenario.robot, scenario.surface, Frames.from_result(result)
     from ..io import load_trajectory
     from ..task.scenario import PAPER, paper_wall, urdf_path
     from ..task.surfaces import Plane
 
-    directory = Path(directory)
     columns = load_trajectory(directory)
     meta = directory / "metrics.json" if directory.is_dir() else directory.parent / "metrics.json"
     settings = json.loads(meta.read_text()).get("settings", {}) if meta.is_file() else {}

@@ -1,0 +1,183 @@
+"""What ``paper`` and ``run`` share: the options that override a recipe, and running it.
+
+Every option defaults to ``None`` ("keep the recipe's value"); the help text
+names the value the recipe gives, so the defaults it shows are the ones that run.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+__all__ = ["SWITCHING_CHOICES", "positive", "add_recipe_options", "overrides_from_args", "run_recipe",
+           "print_summary", "parse_assignment"]
+
+SWITCHING_CHOICES = {"sign": "sign", "smooth": "tanh", "tanh": "tanh", "sat": "sat"}
+
+
+def positive(text: str) -> float:
+    value = float(text)
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"must be positive; got {text}")
+    return value
+
+
+def parse_assignment(text: str) -> tuple[str, str]:
+    key, eq, value = text.partition("=")
+    if not eq or not key.strip():
+        raise argparse.ArgumentTypeError(f"expected KEY=VALUE, e.g. controller.alpha=30; got {text!r}")
+    return key.strip(), value.strip()
+
+
+def add_recipe_options(p: argparse.ArgumentParser, base=None, *, where: str = "the scenario's") -> None:
+    """Options that override a recipe; ``base`` is the recipe whose values the help names.
+
+    Args:
+        p: The sub-command's parser.
+        base: The recipe the command starts from (``None``: it depends on ``--scenario``;
+            the help then names the values of a recipe with no tables, ``Recipe()``).
+        where: How the help refers to the base ("the paper's", "the scenario's").
+    """
+    from ..controllers import registry
+    from ..recipe import MAX_STEP, Recipe
+
+    shown = base if base is not None else Recipe()
+    g = shown.controller.resolved_gains()
+    known = where if base is not None else f"{where}; without a scenario file"
+
+    def default(value) -> str:
+        return f"(default: {known} {value})" if base is None else f"(default: {where}, {value})"
+
+    u = shown.estimate
+    u_text = "exact" if u.model == "exact" else (f"{u.scale - 1:g}" if u.model == "scale" and isinstance(
+        u.scale, float) else u.label())
+    p.add_argument("--out", type=Path, required=True, help="output folder (created)")
+    p.add_argument("--uncertainty", type=float, default=None,
+                   help=f"Jacobian error: link lengths in J-hat scaled by 1 + u (negative allowed) {default(u_text)}")
+    p.add_argument("--estimate-urdf", help="second URDF as the model behind J-hat (instead of --uncertainty)")
+    p.add_argument("--controller", choices=registry.names(), default=None,
+                   help=f"registered controller {default(shown.controller.name)}")
+    p.add_argument("--control", choices=("continuous", "sampled"), default=None,
+                   help=f"control mode {default(shown.sim.control)}")
+    p.add_argument("--period", type=positive, default=None,
+                   help=f"control period T_s in seconds, sampled mode {default(f'{shown.sim.period:g}')}")
+    p.add_argument("--dt", type=positive, default=None,
+                   help=f"integration step in seconds (default: the recipe's, else {MAX_STEP:g}; sampled: the largest step "
+                        f"<= {MAX_STEP:g} that divides the period)")
+    p.add_argument("--duration", type=positive, default=None,
+                   help=f"simulated time in seconds {default(f'{shown.sim.duration:g}')}")
+    p.add_argument("--integrator", default=None,
+                   help=f"rk4, midpoint, or a scipy method: Radau, BDF, LSODA, ... {default(shown.sim.integrator)}")
+    p.add_argument("--switching", choices=tuple(SWITCHING_CHOICES), default=None,
+                   help=f"sign (the paper) or smooth (= tanh boundary layer), sat {default(g.get('switching'))}")
+    p.add_argument("--reading", choices=("joint", "task"), default=None,
+                   help="reading of eq. 15 (docs/theory.md, 'Readings of eq. 15'): joint (a) or task (b) "
+                        + default(g.get("reading")))
+    p.add_argument("--no-tangent-projection", action="store_true",
+                   help="the paper's plain form, without the tangent projection (docs/theory.md, 'Tangent projection')")
+    p.add_argument("--eps-p", type=positive, default=None,
+                   help=f"boundary-layer width for S_qp in m/s, smooth switching {default(g.get('eps_p'))}")
+    p.add_argument("--eps-f", type=positive, default=None,
+                   help=f"boundary-layer width for S_qf in N·s, smooth switching {default(g.get('eps_f'))}")
+    p.add_argument("--Kd", type=float, help=f"K_d gain (scalar) in N·m·s/rad {default(g.get('Kd'))}")
+    p.add_argument("--Kd-inertia-rate", type=float,
+                   help="K_d = rate * diag(H-hat(q0)), rate in 1/s (light or 7-DOF arms) "
+                        + default(shown.controller.Kd_inertia_rate or "unset"))
+    p.add_argument("--posture-gain", type=float,
+                   help=f"null-space posture gain k_n in 1/s, redundant arms {default(g.get('posture_gain'))}")
+    p.add_argument("--null-damping", type=float,
+                   help=f"null-space damping in N·m·s/rad, redundant arms {default(g.get('null_damping'))}")
+    p.add_argument("--set", type=parse_assignment, action="append", default=[], metavar="KEY=VALUE",
+                   help="any recipe key, e.g. controller.mu=2 or sim.output_period=0.002 (repeatable)")
+    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
+    p.add_argument("--view", action="store_true",
+                   help="show the run live in Meshcat (URL printed; needs pip install 'sliding-force[viewer]')")
+
+
+def overrides_from_args(args) -> dict:
+    """The dotted recipe overrides the options of :func:`add_recipe_options` give."""
+    o: dict = {}
+    if getattr(args, "estimate_urdf", None):
+        o["estimate.model"] = "urdf"
+        o["estimate.urdf"] = str(Path(args.estimate_urdf).resolve())
+    elif args.uncertainty is not None:
+        o["estimate.model"] = "scale"
+        o["estimate.scale"] = 1.0 + args.uncertainty
+    if args.controller is not None:
+        o["controller.name"] = args.controller
+    for key in ("control", "period", "dt", "duration", "integrator"):
+        if getattr(args, key) is not None:
+            o[f"sim.{key}"] = getattr(args, key)
+    if args.switching is not None:
+        o["controller.switching"] = SWITCHING_CHOICES[args.switching]
+    for key in ("reading", "eps_p", "eps_f", "Kd", "posture_gain", "null_damping"):
+        if getattr(args, key, None) is not None:
+            o[f"controller.{key}"] = getattr(args, key)
+    if args.no_tangent_projection:
+        o["controller.tangent_projection"] = False
+    if getattr(args, "Kd_inertia_rate", None) is not None:
+        o["controller.Kd_inertia_rate"] = args.Kd_inertia_rate
+    for key, value in args.set:
+        o[key] = value
+    return o
+
+
+def run_recipe(recipe, args, *, extra: dict | None = None) -> int:
+    """Build and run ``recipe`` (live view with ``--view``), save it to ``--out``, print the summary.
+
+    Returns:
+        The exit code: 0 if the run reached its end, 1 if it stopped early.
+    """
+    from ..io import save_run
+
+    built = recipe.build()
+    controller = built.controller
+    if args.view:
+        from ..viz.live import live_controller
+
+        controller = live_controller(built.scenario, controller, duration=built.duration, wait=True)
+    result = recipe.run(built=built, controller=controller, progress=not args.quiet)
+    sim = recipe.sim
+    mode = sim.control + (f" {sim.period * 1e3:g} ms" if sim.control == "sampled" else "")
+    switching = recipe.controller.resolved_gains().get("switching", "")
+    title = f"{built.scenario.name}: Ĵ {recipe.estimate.label()}, {mode}" + (f", {switching}" if switching else "")
+    summary = save_run(result, args.out, recipe=recipe, title=title, figures=not args.no_figures,
+                       extra={"scenario": built.scenario.name, "robot": built.scenario.robot.name,
+                              "frame": built.scenario.robot.frame, **(extra or {})})
+    if not args.quiet:
+        print_summary(summary, args.out, recipe=recipe)
+    return 0 if result.ok else 1
+
+
+def _controller_label(recipe) -> str:
+    c = recipe.controller
+    g = c.resolved_gains()
+    parts = [str(g[k]) + (" reading" if k == "reading" else "") for k in ("switching", "reading") if k in g]
+    return c.name + (f" ({', '.join(parts)})" if parts else "")
+
+
+def print_summary(summary: dict, out: Path, *, recipe=None) -> None:
+    rows = []
+    if recipe is not None:
+        sim = recipe.sim
+        rows += [
+            ("J-hat (estimate)", recipe.estimate.label()),
+            ("controller", _controller_label(recipe)),
+            ("control, dt", f"{sim.control}" + (f" {sim.period:g} s" if sim.control == "sampled" else "")
+             + f", {sim.integrator} dt = {sim.step:g} s"),
+        ]
+    rows += [
+        ("status", summary["status"]),
+        ("tangential RMS [1 s, T]", f"{summary['tangential_rms_m']:.3g} m"),
+        ("tangential peak [1 s, T]", f"{summary['tangential_peak_m']:.3g} m"),
+        ("time to 1 mm / 0.1 mm", f"{summary['time_to_1mm_s']:.3g} s / {summary['time_to_0_1mm_s']:.3g} s"),
+        ("force error RMS / peak", f"{summary['force_rms_N']:.3g} N / {summary['force_peak_N']:.3g} N"),
+        ("max |phi|, min lambda", f"{summary['max_abs_phi_m']:.3g} m, {summary['min_lambda_N']:.4g} N"),
+        ("torque TV", f"{summary['torque_tv_per_s']:.4g} N·m/s"),
+        ("wall time", f"{summary['wall_time_s']:.3g} s ({summary['wall_time_per_sim_s']:.3g} s per simulated s)"),
+    ]
+    width = max(len(k) for k, _ in rows)
+    for k, v in rows:
+        print(f"{k:<{width}}  {v}")
+    print(f"wrote {out}/")

@@ -1,0 +1,143 @@
+"""Controllers by name: what a recipe, a scenario file, ``run``, ``compare`` and a sweep can build.
+
+A controller class is constructed as ``cls(model, surface, reference, **gains)``:
+``model`` is the controller's own robot model (its Jacobian is ``Ĵ``; the
+model-based baselines also take ``H``, ``C``, ``g`` from it), and the gains are
+keyword arguments with defaults.  The registry reads everything else from the
+class, so that nothing is written twice:
+
+* the name, ``needs_model`` and ``needs_ik`` are class attributes;
+* the gain names and their defaults are the keyword-only parameters of
+  ``__init__`` (:func:`inspect.signature`);
+* the units are the first ``[...]`` of each gain's line in the class
+  docstring's ``Args:`` section.
+
+Adding a controller is its own file plus one :func:`register` line at the end
+of this one.
+"""
+
+from __future__ import annotations
+
+import inspect
+import re
+from dataclasses import dataclass
+
+from .base import Controller
+from .computed_torque import ConstrainedComputedTorque
+from .first_order_smc import FirstOrderSlidingMode
+from .hybrid import HybridPositionForce
+from .impedance import ImpedanceControl
+from .joint_sliding_pid import JointSlidingPID
+from .sliding_pd import CartesianSlidingPD
+
+__all__ = ["ControllerInfo", "register", "unregister", "get", "names", "REGISTRY"]
+
+
+@dataclass(frozen=True)
+class ControllerInfo:
+    """A registered controller.
+
+    Attributes:
+        name: Registry name (``"sliding_pd"``).
+        cls: The class, built as ``cls(model, surface, reference, **gains)``.
+        defaults: Every gain with its default (from the constructor's signature).
+        units: Unit of each gain, as the docstring gives it (``""`` when it gives none).
+        needs_model: The controller uses ``H``, ``C`` or ``g`` of its model.
+        needs_ik: The controller solves inverse kinematics.
+        description: First line of the class docstring.
+    """
+
+    name: str
+    cls: type
+    defaults: dict
+    units: dict
+    needs_model: bool
+    needs_ik: bool
+    description: str
+
+    def check_gains(self, gains) -> None:
+        """Raise ``ValueError`` naming the first gain this controller does not take."""
+        for key in gains:
+            if key not in self.defaults:
+                raise ValueError(f"controller {self.name!r} has no gain {key!r}; its gains are: "
+                                 f"{', '.join(self.defaults)}")
+
+    def build(self, model, surface, reference, **gains) -> Controller:
+        """``cls(model, surface, reference, **gains)``.
+
+        Raises:
+            ValueError: For a gain the controller does not take.
+        """
+        self.check_gains(gains)
+        return self.cls(model, surface, reference, **gains)
+
+
+#: Registered controllers by name.
+REGISTRY: dict[str, ControllerInfo] = {}
+
+
+def _units(cls) -> dict:
+    doc = inspect.getdoc(cls) or ""
+    args = doc.split("Args:", 1)[1] if "Args:" in doc else ""
+    out = {}
+    for m in re.finditer(r"^\s{4}(\w+):(.*)$", args, flags=re.M):
+        unit = re.search(r"\[([^\]]+)\]", m.group(2))
+        out[m.group(1)] = unit.group(1) if unit else ""
+    return out
+
+
+def register(cls: type, *, name: str | None = None) -> ControllerInfo:
+    """Register ``cls`` under ``name`` (default: its ``name`` attribute); return its entry.
+
+    Raises:
+        ValueError: If the name is taken by another class, or the constructor
+            does not take ``(model, surface, reference, *, gains...)``.
+    """
+    name = name or getattr(cls, "name", None) or cls.__name__
+    params = list(inspect.signature(cls.__init__).parameters.values())[1:]
+    positional = [p for p in params if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)]
+    if len(positional) != 3:
+        raise ValueError(f"controller {name!r}: __init__ must take (model, surface, reference, *, gains...); "
+                         f"it takes {[p.name for p in positional]}")
+    defaults = {p.name: p.default for p in params if p.kind == p.KEYWORD_ONLY}
+    missing = [k for k, v in defaults.items() if v is inspect.Parameter.empty]
+    if missing:
+        raise ValueError(f"controller {name!r}: every gain needs a default; {', '.join(missing)} has none")
+    if name in REGISTRY and REGISTRY[name].cls is not cls:
+        raise ValueError(f"a controller named {name!r} is already registered ({REGISTRY[name].cls.__name__})")
+    units = _units(cls)
+    doc = (inspect.getdoc(cls) or "").split("\n", 1)[0]
+    info = ControllerInfo(name, cls, defaults, {k: units.get(k, "") for k in defaults},
+                          bool(getattr(cls, "needs_model", False)), bool(getattr(cls, "needs_ik", False)), doc)
+    REGISTRY[name] = info
+    return info
+
+
+def unregister(name: str) -> None:
+    """Remove ``name`` from the registry (tests that register their own controller)."""
+    REGISTRY.pop(name, None)
+
+
+def get(name: str) -> ControllerInfo:
+    """The entry of ``name``.
+
+    Raises:
+        ValueError: If no controller has that name (the message lists those that do).
+    """
+    try:
+        return REGISTRY[name]
+    except KeyError:
+        raise ValueError(f"unknown controller {name!r}; registered: {', '.join(REGISTRY)}") from None
+
+
+def names() -> list[str]:
+    """Registered names, in registration order."""
+    return list(REGISTRY)
+
+
+register(CartesianSlidingPD)
+register(ConstrainedComputedTorque)
+register(JointSlidingPID)
+register(HybridPositionForce)
+register(FirstOrderSlidingMode)
+register(ImpedanceControl)

@@ -1,0 +1,654 @@
+"""One frozen description of a run, and the only copy of every default.
+
+A :class:`Recipe` says what to run, in sections:
+
+* ``scenario`` (:class:`ScenarioRecipe`): the arm, the surface, the desired
+  path and force, the start;
+* ``estimate`` (:class:`EstimateRecipe`): how the controller's ``Ĵ`` differs
+  from the true ``J``;
+* ``controller`` (:class:`ControllerRecipe`): a registered controller's name
+  and its gains (:mod:`sliding_force.controllers.registry`);
+* ``sim`` (:class:`SimOptions`): control mode, control period, integration
+  step, integrator, duration, output period, drift correction.
+
+Every entry point builds its run from a recipe: ``sliding-force paper``,
+``run``, ``compare``, ``sweep``, ``sweep-replay`` and ``view``.  A recipe comes
+from a scenario file (:meth:`Recipe.from_file`; the shipped ones are in
+``sliding_force/urdf/``), from a dict (:meth:`Recipe.from_dict`), and is
+changed by dotted overrides (:meth:`Recipe.with_overrides`, which sweeps and
+the command line use).  :meth:`Recipe.to_toml` writes it back in the same
+format, with every default filled in, so a saved run can be rerun bit for bit.
+
+The TOML layout is the scenario file's, plus ``[sim]``::
+
+    name = "ur5_table"
+    description = "..."
+    [robot]      urdf = PATH | robot = NAME, frame, axes, lock, q_lock, q_guess
+    [surface]    type = plane | sphere | cylinder, and its fields
+    [path]       type = line | circle, and its fields; project = true
+    [force]      mean, amplitude, omega              [N, N, rad/s]
+    [start]      initial_error                       [m]
+    [estimate]   model = exact | scale | per_link | multiplicative | urdf,
+                 scale, delta, seed, urdf            (link_scale = s is model = "scale")
+    [controller] name = "sliding_pd", Kd_inertia_rate [1/s], and the gains
+    [sim]        control, period [s], dt [s], integrator, duration [s],
+                 output_period [s], baumgarte [rad/s]
+
+A top-level ``duration`` (the scenario files' older spelling) is
+``sim.duration``.  A new section is a new frozen dataclass and one line in
+:data:`SECTIONS`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import inspect
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .controllers import registry
+from .model.uncertainty import MODELS
+from .sim.simulator import Simulator
+
+__all__ = [
+    "Recipe", "ScenarioRecipe", "EstimateRecipe", "ControllerRecipe", "SimOptions", "Built", "SECTIONS",
+    "MAX_STEP", "integration_step", "shipped_recipe", "paper_controller",
+]
+
+#: Largest integration step the default rule gives [s] (RK4 on the paper's arm).
+MAX_STEP = 1e-4
+
+
+def integration_step(control: str, period: float, dt: float | None = None) -> float:
+    """The one rule for the integration step ``dt`` [s].
+
+    An explicit ``dt`` wins.  Otherwise: :data:`MAX_STEP` in continuous mode;
+    in sampled mode the largest step not above :data:`MAX_STEP` that divides
+    the period, ``T_s / ceil(T_s / MAX_STEP)`` (``T_s = 1 ms`` gives 0.1 ms,
+    ``T_s = 0.05 ms`` gives one step per sample).
+    """
+    if dt is not None:
+        return float(dt)
+    if control != "sampled":
+        return MAX_STEP
+    k = max(1, math.ceil(period / MAX_STEP - 1e-9))
+    return period / k
+
+
+def _sim_default(name: str):
+    return inspect.signature(Simulator.__init__).parameters[name].default
+
+
+# -- sections -----------------------------------------------------------------------------
+
+
+_SCENARIO_TABLES = ("robot", "surface", "path", "force", "start")
+
+
+@dataclass(frozen=True)
+class ScenarioRecipe:
+    """The task: tables of a scenario file (see :mod:`sliding_force.task.scenario_file`).
+
+    Attributes:
+        name: Short label.
+        description: One line for reports.
+        robot: ``urdf`` (path, absolute once read, or a shipped name) or ``robot``
+            (example-robot-data name); ``frame``, ``axes``, ``lock``, ``q_lock``, ``q_guess``.
+        surface: ``type`` and its fields.
+        path: ``type`` and its fields.
+        force: ``mean``, ``amplitude``, ``omega`` [N, N, rad/s].
+        start: ``initial_error`` [m].
+    """
+
+    name: str = "scenario"
+    description: str = ""
+    robot: Mapping = field(default_factory=dict)
+    surface: Mapping = field(default_factory=dict)
+    path: Mapping = field(default_factory=dict)
+    force: Mapping = field(default_factory=dict)
+    start: Mapping = field(default_factory=dict)
+
+    def tables(self) -> dict:
+        """The scenario-file dict of this section."""
+        out = {"name": self.name, "description": self.description}
+        out.update({k: dict(getattr(self, k)) for k in _SCENARIO_TABLES if getattr(self, k)})
+        return out
+
+
+@dataclass(frozen=True)
+class EstimateRecipe:
+    """How the controller's model (its Jacobian ``Ĵ``) differs from the true robot.
+
+    Attributes:
+        model: One of ``exact``, ``scale`` (all links × ``scale``), ``per_link``
+            (link ``k`` × ``s_k ~ U[1 − δ, 1 + δ]``, seeded), ``multiplicative``
+            (``Ĵ = (I + Δ) J``, ``‖Δ‖₂ = δ``, seeded), ``urdf`` (another URDF).
+        scale: Link-length factor (``scale``), one value or one per joint.
+        delta: ``δ`` (``per_link``, ``multiplicative``).
+        seed: Seed of the draw (``per_link``, ``multiplicative``).
+        urdf: Path of the estimate's URDF (``urdf``).
+    """
+
+    model: str = "exact"
+    scale: Any = 1.0
+    delta: float = 0.0
+    seed: int = 0
+    urdf: str = ""
+
+    def __post_init__(self):
+        if self.model not in MODELS:
+            raise ValueError(f"estimate.model is {self.model!r}; choose one of {', '.join(MODELS)}")
+        if self.model == "scale" and not np.all(np.asarray(self.scale, dtype=float) > 0):
+            raise ValueError(f"estimate.scale {self.scale} makes a link length non-positive (an uncertainty "
+                             "u <= -1 does); give scales > 0")
+
+    def label(self) -> str:
+        """``"exact"``, ``"links x1.25"``, ``"per-link delta 0.1 (seed 3)"``, ... for summaries."""
+        if self.model == "exact":
+            return "exact"
+        if self.model == "scale":
+            return f"links x{self.scale:g}" if np.ndim(self.scale) == 0 else f"links x{list(self.scale)}"
+        if self.model == "urdf":
+            return f"URDF {self.urdf}"
+        return f"{self.model.replace('_', '-')} delta {self.delta:g} (seed {self.seed})"
+
+
+@dataclass(frozen=True)
+class ControllerRecipe:
+    """A registered controller and its gains.
+
+    Attributes:
+        name: Registry name (:func:`sliding_force.controllers.registry.names`).
+        gains: Keyword arguments of the controller that differ from its
+            defaults (the defaults are its constructor's, read by the registry).
+        Kd_inertia_rate: If set, ``K_d = c · diag(Ĥ(q₀))`` [1/s]: the
+            estimate's joint inertias at the start, so every joint gets the
+            damping time constant ``1/c`` whatever its inertia (light wrists,
+            7-DOF arms).  Replaces the gain ``Kd``.
+    """
+
+    name: str = "sliding_pd"
+    gains: Mapping = field(default_factory=dict)
+    Kd_inertia_rate: float | None = None
+
+    def __post_init__(self):
+        info = registry.get(self.name)
+        info.check_gains(self.gains)
+        if self.Kd_inertia_rate is not None:
+            if "Kd" not in info.defaults:
+                raise ValueError(f"controller {self.name!r} has no gain Kd, so Kd_inertia_rate does not apply")
+            if "Kd" in self.gains:
+                raise ValueError("give controller.Kd or controller.Kd_inertia_rate, not both")
+            if not float(self.Kd_inertia_rate) > 0:
+                raise ValueError(f"controller.Kd_inertia_rate must be positive [1/s]; got {self.Kd_inertia_rate}")
+
+    def resolved_gains(self) -> dict:
+        """Every gain: the constructor's defaults, then this recipe's."""
+        return {**registry.get(self.name).defaults, **self.gains}
+
+
+@dataclass(frozen=True)
+class SimOptions:
+    """How the run is simulated (:class:`~sliding_force.sim.simulator.Simulator`).
+
+    Attributes:
+        control: ``"continuous"`` or ``"sampled"``.
+        period: Control period ``T_s`` [s] (sampled mode).
+        dt: Integration step [s]; ``None``: the rule of :func:`integration_step`.
+        integrator: ``"rk4"``, ``"midpoint"`` or a ``scipy.integrate.solve_ivp`` method.
+        duration: Simulated time [s].
+        output_period: Period of the logged time series [s].
+        baumgarte: Natural frequency of the drift correction [rad/s].
+    """
+
+    control: str = _sim_default("control")
+    period: float = _sim_default("period")
+    dt: float | None = None
+    integrator: str = _sim_default("integrator")
+    duration: float = 5.0
+    output_period: float = _sim_default("output_period")
+    baumgarte: float = _sim_default("baumgarte")
+
+    @property
+    def step(self) -> float:
+        """The integration step that runs [s]."""
+        return integration_step(self.control, self.period, self.dt)
+
+    def simulator_options(self) -> dict:
+        """Keyword arguments of :class:`~sliding_force.sim.simulator.Simulator`."""
+        return {"control": self.control, "period": self.period, "dt": self.step, "integrator": self.integrator,
+                "output_period": self.output_period, "baumgarte": self.baumgarte}
+
+
+#: The sections of a recipe, in order.  A new section: a frozen dataclass and one line here.
+SECTIONS: dict[str, type] = {
+    "scenario": ScenarioRecipe,
+    "estimate": EstimateRecipe,
+    "controller": ControllerRecipe,
+    "sim": SimOptions,
+}
+
+
+@dataclass(frozen=True)
+class Built:
+    """The objects a recipe builds.
+
+    Attributes:
+        scenario: The :class:`~sliding_force.task.scenario.Scenario` (true robot, surface, reference, start).
+        estimate_model: The controller's model (its Jacobian is ``Ĵ``).
+        controller: The controller.
+        simulator_options: Keyword arguments of :class:`~sliding_force.sim.simulator.Simulator`.
+        duration: Simulated time [s].
+    """
+
+    scenario: Any
+    estimate_model: Any
+    controller: Any
+    simulator_options: dict
+    duration: float
+
+
+# -- the recipe ---------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Recipe:
+    """One run: scenario, estimate, controller, simulation options (see the module docstring)."""
+
+    scenario: ScenarioRecipe = field(default_factory=ScenarioRecipe)
+    estimate: EstimateRecipe = field(default_factory=EstimateRecipe)
+    controller: ControllerRecipe = field(default_factory=ControllerRecipe)
+    sim: SimOptions = field(default_factory=SimOptions)
+
+    # -- reading and writing ----------------------------------------------------------
+
+    @classmethod
+    def from_dict(cls, data: Mapping, *, base_dir: str | Path | None = None) -> Recipe:
+        """A recipe from the tables of a scenario file or of a saved ``recipe.toml``.
+
+        Relative ``urdf`` paths are resolved against ``base_dir`` (and stored absolute).
+
+        Raises:
+            ValueError: For an unknown key (the message names it and the allowed ones).
+        """
+        data = dict(data)
+        scenario_keys = {"name", "description", *_SCENARIO_TABLES}
+        allowed = scenario_keys | {"duration"} | (set(SECTIONS) - {"scenario"})
+        _check(data, allowed, "top-level")
+        base = None if base_dir is None else Path(base_dir)
+        scen = {k: data[k] for k in scenario_keys if k in data}
+        if "robot" in scen and "urdf" in scen["robot"]:
+            scen["robot"] = {**scen["robot"], "urdf": _absolute_urdf(scen["robot"]["urdf"], base)}
+        for k in _SCENARIO_TABLES:
+            if k in scen and not isinstance(scen[k], Mapping):
+                raise ValueError(f"[{k}] must be a table; got {scen[k]!r}")
+        scenario = ScenarioRecipe(**{k: (dict(v) if isinstance(v, Mapping) else str(v)) for k, v in scen.items()})
+        estimate = _estimate_from_table(dict(data.get("estimate", {})), base)
+        controller = _controller_from_table(dict(data.get("controller", {})))
+        sim_table = dict(data.get("sim", {}))
+        _check(sim_table, _field_names(SimOptions), "[sim]")
+        if "duration" in data:
+            sim_table.setdefault("duration", data["duration"])
+        sim = SimOptions(**_coerce_fields(SimOptions, sim_table))
+        extra = {}
+        for name, section in SECTIONS.items():  # sections added after these four
+            if name not in ("scenario", "estimate", "controller", "sim"):
+                table = dict(data.get(name, {}))
+                _check(table, _field_names(section), f"[{name}]")
+                extra[name] = section(**table)
+        return cls(scenario, estimate, controller, sim, **extra)
+
+    @classmethod
+    def from_toml(cls, path: str | Path) -> Recipe:
+        """Read a recipe (a scenario file or a saved ``recipe.toml``).
+
+        Raises:
+            FileNotFoundError: If there is no such file.
+            ValueError: For invalid TOML or unknown keys.
+        """
+        from .io import read_toml
+
+        path = Path(path)
+        return cls.from_dict(read_toml(path, "recipe"), base_dir=path.parent)
+
+    @classmethod
+    def from_file(cls, name: str | Path) -> Recipe:
+        """A scenario file by path, or a shipped one by name (``"paper"``, ``"ur5_table"``, ...).
+
+        ``"paper_wall"`` is the shipped ``paper``.
+
+        Raises:
+            FileNotFoundError: If neither a file nor a shipped scenario has that name.
+        """
+        return cls.from_toml(_scenario_path(name))
+
+    def to_dict(self) -> dict:
+        """The recipe as TOML-ready tables, every default filled in (gains and ``dt`` resolved)."""
+        out = self.scenario.tables()
+        e = self.estimate
+        est = {"model": e.model}
+        if e.model == "scale":
+            est["scale"] = _plain(e.scale)
+        elif e.model in ("per_link", "multiplicative"):
+            est.update(delta=e.delta, seed=e.seed)
+        elif e.model == "urdf":
+            est["urdf"] = e.urdf
+        out["estimate"] = est
+        c = self.controller
+        ctrl = {"name": c.name}
+        if c.Kd_inertia_rate is not None:
+            ctrl["Kd_inertia_rate"] = float(c.Kd_inertia_rate)
+        gains = c.resolved_gains()
+        if c.Kd_inertia_rate is not None:
+            gains.pop("Kd", None)
+        ctrl.update({k: _plain(v) for k, v in gains.items() if v is not None})
+        out["controller"] = ctrl
+        sim = dataclasses.asdict(self.sim)
+        sim["dt"] = self.sim.step
+        out["sim"] = sim
+        for name in SECTIONS:
+            if name not in ("scenario", "estimate", "controller", "sim"):
+                out[name] = {k: _plain(v) for k, v in dataclasses.asdict(getattr(self, name)).items()
+                             if v is not None}
+        return out
+
+    def to_toml(self, path: str | Path | None = None) -> str:
+        """The recipe as TOML text (written to ``path`` when given)."""
+        from .io import write_toml
+
+        return write_toml(self.to_dict(), path)
+
+    # -- changing it ------------------------------------------------------------------
+
+    def with_overrides(self, overrides: Mapping[str, Any]) -> Recipe:
+        """A copy with dotted keys replaced: ``{"controller.alpha": 30, "sim.period": 1e-3}``.
+
+        Keys: ``scenario.<table>.<key>`` (or ``scenario.name``), ``estimate.<field>``,
+        ``controller.name``, ``controller.Kd_inertia_rate``, ``controller.<gain>``
+        (or ``controller.gains.<gain>``), ``sim.<field>``.  Strings (from CSV or
+        the command line) are converted to the type of the value they replace.
+        Setting ``controller.Kd`` drops ``Kd_inertia_rate`` and the other way
+        round; ``None`` removes a gain override.
+
+        Raises:
+            ValueError: For an unknown key (the message names it and the allowed ones).
+        """
+        d = self.scenario.tables()
+        d["estimate"] = dataclasses.asdict(self.estimate)
+        d["controller"] = self._controller_table()
+        d["sim"] = dataclasses.asdict(self.sim)
+        for name in SECTIONS:
+            if name not in ("scenario", "estimate", "controller", "sim"):
+                d[name] = dataclasses.asdict(getattr(self, name))
+        touched_kd = {k for k in overrides if k in ("controller.Kd", "controller.gains.Kd")}
+        touched_rate = "controller.Kd_inertia_rate" in overrides
+        for key, value in overrides.items():
+            parts = key.split(".")
+            section = parts[0]
+            if section not in SECTIONS:
+                raise ValueError(f"unknown recipe key {key!r}: it must start with one of {', '.join(SECTIONS)}")
+            if section == "scenario":
+                self._set_scenario(d, parts[1:], value, key)
+            elif section == "controller":
+                rest = parts[1:]
+                if rest[:1] == ["gains"]:
+                    rest = rest[1:]
+                if len(rest) != 1:
+                    raise ValueError(f"recipe key {key!r}: give controller.<gain>, controller.name or "
+                                     "controller.Kd_inertia_rate")
+                name = rest[0]
+                if name == "name":
+                    if value != d["controller"]["name"]:
+                        d["controller"] = {"name": str(value)}  # another controller: its own defaults
+                    continue
+                if name != "Kd_inertia_rate":
+                    ctrl = d["controller"].get("name", "sliding_pd")
+                    defaults = registry.get(ctrl).defaults
+                    if name not in defaults:
+                        raise ValueError(f"unknown recipe key {key!r}: controller {ctrl!r} has the gains "
+                                         f"{', '.join(defaults)}")
+                    value = _like(value, d["controller"].get(name, defaults[name]), key)
+                else:
+                    value = None if value is None or value == "" else float(value)
+                if value is None:
+                    d["controller"].pop(name, None)
+                else:
+                    d["controller"][name] = value
+            else:
+                if len(parts) != 2:
+                    raise ValueError(f"recipe key {key!r} must be {section}.<field>")
+                allowed = _field_names(SECTIONS[section])
+                if parts[1] not in allowed:
+                    raise ValueError(f"unknown recipe key {key!r}; [{section}] has: {', '.join(allowed)}")
+                table = d.setdefault(section, {})
+                current = getattr(getattr(self, section), parts[1])
+                table[parts[1]] = _like(value, current, key)
+        if touched_kd and not touched_rate:
+            d["controller"].pop("Kd_inertia_rate", None)
+        if touched_rate and not touched_kd:
+            d["controller"].pop("Kd", None)
+        return Recipe.from_dict(d)
+
+    def _controller_table(self) -> dict:
+        c = self.controller
+        out = {"name": c.name, **dict(c.gains)}
+        if c.Kd_inertia_rate is not None:
+            out["Kd_inertia_rate"] = c.Kd_inertia_rate
+        return out
+
+    @staticmethod
+    def _set_scenario(d: dict, parts: list, value, key: str) -> None:
+        if len(parts) == 1 and parts[0] in ("name", "description"):
+            d[parts[0]] = str(value)
+            return
+        if len(parts) == 1 and parts[0] in _SCENARIO_TABLES and isinstance(value, Mapping):
+            d[parts[0]] = dict(value)
+            return
+        if len(parts) != 2 or parts[0] not in _SCENARIO_TABLES:
+            raise ValueError(f"unknown recipe key {key!r}; scenario keys are scenario.name, scenario.description "
+                             f"and scenario.<table>.<key> with <table> one of {', '.join(_SCENARIO_TABLES)}")
+        table = dict(d.get(parts[0], {}))
+        table[parts[1]] = _like(value, table.get(parts[1]), key) if parts[1] in table else value
+        d[parts[0]] = table
+
+    # -- building and running ---------------------------------------------------------
+
+    def build_scenario(self, *, check_path: bool = True):
+        """The :class:`~sliding_force.task.scenario.Scenario` (robot loaded, start on the surface).
+
+        Raises:
+            ScenarioFileError: For missing or malformed scenario tables.
+            UnreachableTarget, SingularConfiguration: If the start cannot be put on the surface.
+        """
+        from .task.scenario_file import build_scenario
+
+        tables = self.scenario.tables()
+        tables["duration"] = self.sim.duration
+        return build_scenario(tables, check_path=check_path)
+
+    def build_estimate(self, scenario):
+        """The controller's model for ``scenario``'s robot."""
+        from .model.uncertainty import make_estimate
+
+        e = self.estimate
+        if e.model == "scale" and np.all(np.asarray(e.scale) == 1.0):
+            return make_estimate(scenario.robot, "exact")
+        return make_estimate(scenario.robot, e.model, scale=e.scale, delta=e.delta, seed=e.seed,
+                             path=e.urdf or None)
+
+    def build_controller(self, scenario, estimate_model):
+        """The controller on ``scenario`` with the model ``estimate_model``."""
+        c = self.controller
+        gains = dict(c.gains)
+        if c.Kd_inertia_rate is not None:
+            gains["Kd"] = float(c.Kd_inertia_rate) * np.diag(np.diag(estimate_model.mass_matrix(scenario.q0)))
+        return registry.get(c.name).build(estimate_model, scenario.surface, scenario.reference, **gains)
+
+    def build(self, scenario=None) -> Built:
+        """Build every object of the run (``scenario`` reuses one already built from this recipe)."""
+        scenario = self.build_scenario() if scenario is None else scenario
+        estimate_model = self.build_estimate(scenario)
+        controller = self.build_controller(scenario, estimate_model)
+        return Built(scenario, estimate_model, controller, self.sim.simulator_options(), float(self.sim.duration))
+
+    def run(self, *, built: Built | None = None, controller=None, on_failure: str = "return",
+            progress: bool = False, observer=None):
+        """Build and simulate; the result carries this recipe.
+
+        Args:
+            built: Objects already built from this recipe.
+            controller: Replaces the built controller (e.g. one watched by a live viewer).
+            on_failure: ``"return"`` (default) or ``"raise"`` (see :meth:`Simulator.run`).
+            progress: Show a progress bar.
+            observer: Called at every output instant (see :class:`Simulator`).
+
+        Returns:
+            The :class:`~sliding_force.sim.result.SimulationResult`, with ``recipe`` set.
+        """
+        b = self.build() if built is None else built
+        sc = b.scenario
+        sim = Simulator(sc.robot, sc.surface, b.controller if controller is None else controller, sc.reference,
+                        observer=observer, **b.simulator_options)
+        result = sim.run(sc.q0, sc.v0, b.duration, on_failure=on_failure, progress=progress)
+        return dataclasses.replace(result, recipe=self)
+
+
+# -- helpers ------------------------------------------------------------------------------
+
+
+def shipped_recipe(name: str) -> Recipe:
+    """The recipe of a shipped scenario file (``"paper"``, ``"ur5_sphere"``, ...)."""
+    return Recipe.from_file(name)
+
+
+def _scenario_path(name: str | Path) -> Path:
+    from .task.scenario_file import shipped_scenario
+
+    p = Path(name)
+    if p.is_dir() and (p / "recipe.toml").is_file():
+        return p / "recipe.toml"
+    if p.is_file():
+        return p
+    if p.suffix == "" and "/" not in str(name):
+        return shipped_scenario("paper" if str(name) == "paper_wall" else str(name))
+    raise FileNotFoundError(f"scenario file {str(name)!r} does not exist; give a .toml file or a shipped name")
+
+
+def _absolute_urdf(text: str, base: Path | None) -> str:
+    text = str(text)
+    if not text.endswith(".urdf") and "/" not in text:
+        return text  # a shipped URDF by name
+    p = Path(text)
+    if not p.is_absolute() and base is not None:
+        p = base / p
+    return str(p.resolve()) if p.exists() else str(p)
+
+
+def _estimate_from_table(table: dict, base: Path | None) -> EstimateRecipe:
+    _check(table, {"model", "scale", "delta", "seed", "urdf", "link_scale"}, "[estimate]")
+    if "link_scale" in table:
+        if "scale" in table or table.get("model", "scale") != "scale":
+            raise ValueError("[estimate] takes link_scale (the older spelling of model = 'scale', scale = s) "
+                             "or model/scale, not both")
+        s = table.pop("link_scale")
+        table["model"] = "exact" if np.all(np.asarray(s) == 1.0) else "scale"
+        table["scale"] = s
+    if "urdf" in table:
+        table["urdf"] = _absolute_urdf(table["urdf"], base)
+        table.setdefault("model", "urdf")
+    if "model" not in table and "scale" in table:
+        table["model"] = "scale"
+    if isinstance(table.get("scale"), list):
+        table["scale"] = tuple(float(x) for x in table["scale"])
+    return EstimateRecipe(**_coerce_fields(EstimateRecipe, table))
+
+
+def _controller_from_table(table: dict) -> ControllerRecipe:
+    name = str(table.pop("name", "sliding_pd"))
+    rate = table.pop("Kd_inertia_rate", None)
+    if isinstance(table.get("gains"), Mapping):
+        table = {**table.pop("gains"), **table}
+    info = registry.get(name)
+    info.check_gains(table)
+    return ControllerRecipe(name=name, gains=table, Kd_inertia_rate=None if rate is None else float(rate))
+
+
+def _field_names(cls) -> list[str]:
+    return [f.name for f in dataclasses.fields(cls)]
+
+
+def _check(table: Mapping, allowed, where: str) -> None:
+    for key in table:
+        if key not in allowed:
+            place = "unknown top-level key" if where == "top-level" else f"unknown key in {where}:"
+            raise ValueError(f"{place} {key!r}; allowed: {', '.join(sorted(allowed))}")
+
+
+def _coerce_fields(cls, table: dict) -> dict:
+    defaults = {f.name: f.default for f in dataclasses.fields(cls)}
+    return {k: _like(v, defaults[k], f"{cls.__name__}.{k}") for k, v in table.items()}
+
+
+def _like(value, like, key: str):
+    """``value`` converted to the type of ``like`` when it is a string (CSV, command line) or an int for a float."""
+    if value is None:
+        return None
+    if isinstance(like, bool):
+        if isinstance(value, str):
+            if value.lower() not in ("true", "false", "1", "0", "yes", "no"):
+                raise ValueError(f"{key} takes true or false; got {value!r}")
+            return value.lower() in ("true", "1", "yes")
+        return bool(value)
+    if isinstance(like, int) and not isinstance(like, bool):
+        return int(float(value)) if isinstance(value, str) else int(value)
+    if isinstance(like, float) or (like is None and isinstance(value, str) and _is_number(value)):
+        if isinstance(value, (list, tuple, np.ndarray)):
+            return value
+        try:
+            return float(value)
+        except (TypeError, ValueError):
+            raise ValueError(f"{key} takes a number; got {value!r}") from None
+    if isinstance(like, str) and not isinstance(value, str):
+        return str(value)
+    return value
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def _plain(v):
+    """TOML-ready value: arrays and tuples become lists, numpy scalars Python ones."""
+    if isinstance(v, np.ndarray):
+        return v.tolist()
+    if isinstance(v, tuple):
+        return [_plain(x) for x in v]
+    if isinstance(v, np.generic):
+        return v.item()
+    return v
+
+
+def paper_controller(scenario, *, uncertainty: float = 0.25, **gains):
+    """The controller of the shipped ``paper`` recipe on ``scenario``, ``Ĵ`` links scaled by ``1 + uncertainty``.
+
+    A shorthand for scripts and tests: the gains are the recipe's (the paper's),
+    with ``gains`` overriding them.
+
+    Raises:
+        ValueError: If ``1 + uncertainty`` is not positive, or for an unknown gain.
+    """
+    if not 1.0 + uncertainty > 0:
+        raise ValueError(f"uncertainty {uncertainty} makes the link scale 1 + u non-positive; use u > -1")
+    overrides = {"estimate.model": "scale", "estimate.scale": 1.0 + uncertainty}
+    overrides.update({f"controller.{k}": v for k, v in gains.items()})
+    recipe = Recipe.from_file("paper").with_overrides(overrides)
+    return recipe.build_controller(scenario, recipe.build_estimate(scenario))

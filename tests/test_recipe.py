@@ -1,0 +1,243 @@
+"""One recipe for every entry point: scenario files, the CLI, sweeps, replays and saved runs."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+import sliding_force as sf
+from sliding_force.cli import main
+from sliding_force.controllers import Controller, registry
+from sliding_force.experiments.sweep import SweepSpec, read_rows, recipe_for, run_sweep
+from sliding_force.io import load_run, save_run, to_jsonable
+from sliding_force.recipe import MAX_STEP, ControllerRecipe, EstimateRecipe, Recipe, SimOptions, integration_step
+
+SHIPPED = ["paper", "planar_incline", "ur5_table", "panda_table", "ur5_sphere", "ur5_cylinder"]
+SHORT = 0.05  # [s]: long enough for the transient to move every signal, short enough for the suite
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_run_sweep_and_replay_give_the_same_trajectory(name, tmp_path, capsys):
+    """``run --scenario X``, a one-row sweep of X with an empty grid and its replay: identical files; ``view``."""
+    assert main(["run", "--scenario", name, "--duration", str(SHORT), "--out", str(tmp_path / "run"),
+                 "--no-figures", "--quiet"]) == 0
+    spec = SweepSpec(name="one", base={"scenario": name, "duration": SHORT})
+    rows = run_sweep(spec, tmp_path / "sweep", workers=1, progress=False, save_runs=True)
+    assert len(rows) == 1 and rows[0]["status"] == "ok"
+    run_id = rows[0]["run_id"]
+    assert main(["sweep-replay", str(tmp_path / "sweep"), run_id, "--out", str(tmp_path / "replay"),
+                 "--no-figures"]) == 0
+    ran = (tmp_path / "run" / "trajectory.csv").read_bytes()
+    assert (tmp_path / "sweep" / "runs" / run_id / "trajectory.csv").read_bytes() == ran
+    assert (tmp_path / "replay" / "trajectory.csv").read_bytes() == ran
+    assert (tmp_path / "replay" / "recipe.toml").read_text() == (tmp_path / "run" / "recipe.toml").read_text()
+    # The saved run replays in the viewer from its recipe alone.
+    pytest.importorskip("meshcat")
+    assert main(["view", str(tmp_path / "run"), "--html", str(tmp_path / "view.html")]) == 0
+    html = (tmp_path / "view.html").read_text()
+    assert html.startswith("<!DOCTYPE html>") and len(html) > 100_000
+
+
+def test_a_scenario_file_is_the_base_of_a_sweep():
+    """The sweep keeps the file's controller tables (panda_table: Kd_inertia_rate and the task reading)."""
+    spec = SweepSpec(base={"scenario": "panda_table"}, grid={"gain_alpha": [20.0, 30.0]})
+    runs = spec.runs()
+    for params, alpha in zip(runs, (20.0, 30.0)):
+        r = recipe_for(params)
+        assert r.controller.Kd_inertia_rate == 100.0 and r.controller.resolved_gains()["reading"] == "task"
+        assert r.controller.resolved_gains()["alpha"] == alpha and r.sim.control == "continuous"
+        assert r.estimate == EstimateRecipe(model="scale", scale=1.25)
+    grid = SweepSpec(base={"scenario": "ur5_table"},
+                     grid={"Kd_inertia_rate": [50.0], "posture_gain": [2.0], "null_damping": [3.0],
+                           "sim.output_period": [2e-3]}).runs()
+    r = recipe_for(grid[0])
+    assert (r.controller.Kd_inertia_rate, r.controller.gains["posture_gain"], r.controller.gains["null_damping"],
+            r.sim.output_period) == (50.0, 2.0, 3.0, 2e-3)
+    assert "Kd" not in r.controller.gains
+
+
+def test_integration_step_has_one_rule():
+    assert integration_step("continuous", 1e-3) == MAX_STEP
+    assert integration_step("sampled", 1e-3) == pytest.approx(1e-4)
+    assert integration_step("sampled", 1.5e-4) == pytest.approx(7.5e-5)
+    assert integration_step("sampled", 5e-5) == 5e-5
+    assert integration_step("sampled", 1e-3, 1e-3) == 1e-3
+    assert SimOptions(control="sampled", period=2e-4).step == pytest.approx(1e-4)
+    for period in (1e-4, 2e-4, 5e-4, 1e-3, 2e-3, 1.5e-4, 3.3e-4):
+        k = period / integration_step("sampled", period)
+        assert abs(k - round(k)) < 1e-9
+
+
+def test_overrides_and_round_trip(tmp_path):
+    r = Recipe.from_file("paper")
+    s = r.with_overrides({"controller.gains.alpha": 30, "sim.period": "0.002", "sim.control": "sampled",
+                          "estimate.model": "per_link", "estimate.delta": 0.1, "scenario.force.mean": 25})
+    assert s.controller.gains["alpha"] == 30.0 and s.sim.period == 0.002 and s.sim.control == "sampled"
+    assert s.estimate.delta == 0.1 and s.scenario.force["mean"] == 25.0
+    assert r.controller.gains.get("alpha") == 20.0  # frozen: the original is unchanged
+    s.to_toml(tmp_path / "r.toml")
+    back = Recipe.from_toml(tmp_path / "r.toml")
+    assert back.to_dict() == s.to_dict()
+    assert back.with_overrides({}).to_dict() == s.to_dict()
+    kd = Recipe.from_file("panda_table").with_overrides({"controller.Kd": 150.0})
+    assert kd.controller.Kd_inertia_rate is None and kd.controller.gains["Kd"] == 150.0
+    other = r.with_overrides({"controller.name": "impedance", "controller.stiffness": 4000.0})
+    assert other.controller.name == "impedance" and other.controller.resolved_gains()["stiffness"] == 4000.0
+
+
+@pytest.mark.parametrize("overrides, message", [
+    ({"controller.alpah": 1.0}, r"unknown recipe key 'controller.alpah'.*alpha"),
+    ({"sim.step": 1e-4}, r"unknown recipe key 'sim.step'.*control, period, dt"),
+    ({"plant.friction": 1.0}, r"must start with one of scenario, estimate, controller, sim"),
+    ({"scenario.colour": 1}, r"scenario keys are"),
+    ({"estimate.model": "gaussian"}, r"estimate.model is 'gaussian'; choose one of exact, scale"),
+    ({"estimate.scale": -0.5}, r"non-positive"),
+    ({"controller.name": "pid"}, r"unknown controller 'pid'; registered: sliding_pd"),
+    ({"controller.Kd_inertia_rate": -1.0}, r"must be positive \[1/s\]"),
+    ({"sim.period": "fast"}, r"takes a number"),
+    ({"controller.tangent_projection": "maybe"}, r"takes true or false"),
+])
+def test_bad_overrides_are_refused(overrides, message):
+    with pytest.raises(ValueError, match=message):
+        Recipe.from_file("paper").with_overrides(overrides)
+
+
+def test_bad_tables_are_refused():
+    with pytest.raises(ValueError, match=r"unknown top-level key 'gains'; allowed: controller"):
+        Recipe.from_dict({"gains": {}})
+    with pytest.raises(ValueError, match=r"unknown key in \[sim\]: 'steps'; allowed: baumgarte"):
+        Recipe.from_dict({"sim": {"steps": 3}})
+    with pytest.raises(ValueError, match=r"controller 'sliding_pd' has no gain 'Kp'"):
+        Recipe.from_dict({"controller": {"Kp": 3.0}})
+    with pytest.raises(ValueError, match="not both"):
+        ControllerRecipe(gains={"Kd": 1.0}, Kd_inertia_rate=2.0)
+    with pytest.raises(ValueError, match="has no gain Kd"):
+        ControllerRecipe(name="impedance", Kd_inertia_rate=2.0)
+    with pytest.raises(ValueError, match="link_scale"):
+        Recipe.from_dict({"estimate": {"link_scale": 1.2, "scale": 1.3}})
+    with pytest.raises(FileNotFoundError, match="shipped scenarios: panda_table, paper"):
+        Recipe.from_file("nowhere")
+
+
+def test_defaults_come_from_the_constructors():
+    info = registry.get("sliding_pd")
+    assert ControllerRecipe().resolved_gains() == info.defaults
+    assert info.defaults["alpha"] == 20.0 and info.units["alpha"] == "1/s" and info.units["Kd"] == "N·m·s/rad"
+    assert not info.needs_model and registry.get("computed_torque").needs_model
+    assert registry.get("joint_sliding_pid").needs_ik
+    assert SimOptions().baumgarte == 50.0 and SimOptions().output_period == 1e-3
+
+
+def test_save_then_load_gives_the_result_back(tmp_path):
+    recipe = Recipe.from_file("planar_incline").with_overrides({"sim.duration": 0.03})
+    result = recipe.run()
+    save_run(result, tmp_path, figures=False)
+    back = load_run(tmp_path)
+    for f in dataclasses.fields(result):
+        a, b = getattr(result, f.name), getattr(back, f.name)
+        if isinstance(a, np.ndarray):
+            assert a.dtype == b.dtype and a.shape == b.shape and np.array_equal(a, b), f.name
+        elif f.name == "info":
+            assert to_jsonable(a) == b
+        elif f.name == "recipe":
+            assert a.to_dict() == b.to_dict()
+        else:
+            assert a == b, f.name
+    # The recipe alone reruns it bit for bit.
+    again = back.recipe.run()
+    assert np.array_equal(again.q, result.q) and np.array_equal(again.lam, result.lam)
+    units = json.loads((tmp_path / "trajectory.units.json").read_text())
+    assert units["xdot"] == "m/s" and units["lambda"] == "N" and "state1" in units
+
+
+def test_load_run_refuses_a_folder_without_a_result(tmp_path):
+    with pytest.raises(FileNotFoundError, match="no result.npz"):
+        load_run(tmp_path)
+
+
+class TinyController(Controller):
+    """Joint damping plus the desired force along the estimated normal (a test controller).
+
+    Args:
+        model: The controller's model.
+        surface: The surface.
+        reference: Desired path and force.
+        damping: Joint damping [N·m·s/rad].
+    """
+
+    name = "tiny"
+    needs_model = False
+    needs_ik = False
+
+    def __init__(self, model, surface, reference, *, damping: float = 5.0):
+        self.model, self.surface, self.reference = model, surface, reference
+        self.damping = float(damping)
+        self.n_states = 0
+
+    def reset(self, t0, y0):
+        return np.zeros(0)
+
+    def torque(self, t, z, y):
+        Jphi = self.surface.normal_jacobian(y.X) @ self.model.jacobian(y.q)
+        return -self.damping * y.v - Jphi.T @ self.reference.sample(t).force
+
+    def state_derivative(self, t, z, y):
+        return np.zeros(0)
+
+    def parameters(self):
+        return {"damping": self.damping}
+
+
+@pytest.fixture
+def tiny():
+    info = registry.register(TinyController)
+    yield info
+    registry.unregister("tiny")
+
+
+def test_a_registered_controller_runs_everywhere(tiny, tmp_path):
+    """A new controller: its class (here, this file) plus one register() line; then recipes, run, sweeps."""
+    assert tiny.defaults == {"damping": 5.0} and tiny.units == {"damping": "N·m·s/rad"}
+    recipe = Recipe.from_file("paper").with_overrides({"controller.name": "tiny", "controller.damping": 8.0,
+                                                       "sim.duration": 0.02})
+    result = recipe.run()
+    assert result.ok and result.info["controller"] == "tiny" and result.info["controller_parameters"] == {
+        "damping": 8.0}
+    assert main(["run", "--scenario", "paper", "--controller", "tiny", "--set", "controller.damping=8",
+                 "--duration", "0.02", "--out", str(tmp_path / "run"), "--no-figures", "--quiet"]) == 0
+    assert np.array_equal(load_run(tmp_path / "run").tau, result.tau)
+    rows = run_sweep(SweepSpec(base={"scenario": "paper", "controller": "tiny", "duration": 0.02},
+                               grid={"controller.damping": [4.0, 8.0]}), tmp_path / "sw", workers=1, progress=False)
+    assert [r["controller.damping"] for r in read_rows(tmp_path / "sw")] == [4.0, 8.0]
+    assert all(r["status"] == "ok" and r["gain_alpha"] is None for r in rows)
+    with pytest.raises(ValueError, match="already registered"):
+        registry.register(type("Other", (TinyController,), {}), name="tiny")
+
+
+def test_paper_recipe_gives_the_paper_controller():
+    spec = sf.load_scenario_file("paper")
+    ctrl = spec.make_controller()
+    assert isinstance(ctrl, sf.CartesianSlidingPD) and ctrl.switching == "sign" and ctrl.alpha == 20.0
+    np.testing.assert_allclose(spec.estimate.jacobian(spec.scenario.q0),
+                               sf.load_scenario_file("paper").estimate.jacobian(spec.scenario.q0))
+
+
+def test_cli_is_honest(capsys, tmp_path):
+    with pytest.raises(SystemExit):
+        main(["--version"])
+    assert capsys.readouterr().out.strip() == f"sliding-force {sf.__version__}"
+    with pytest.raises(SystemExit):
+        main(["paper", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "(default: the paper's, 0.25)" in text and "(default: the paper's, sign)" in text
+    with pytest.raises(SystemExit):
+        main(["run", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "without a scenario file exact" in text and "NOTES" not in text
+    assert main(["run", "--scenario", "paper", "--duration", "0.01", "--uncertainty", "-0.25",
+                 "--out", str(tmp_path), "--no-figures"]) == 0
+    out = capsys.readouterr().out
+    assert "J-hat (estimate)          links x0.75" in out and "sliding_pd (sign, joint reading)" in out
