@@ -1,4 +1,4 @@
-"""Issue 3's shipped examples, each with 0 % and 25 % Jacobian error.
+"""The shipped scenario examples, each with 0 % and 25 % Jacobian error.
 
 Scenarios (TOML files shipped with the package, ``sliding_force/urdf/*.toml``):
 
@@ -10,7 +10,7 @@ Scenarios (TOML files shipped with the package, ``sliding_force/urdf/*.toml``):
 
 The same controller (``CartesianSlidingPD`` with the paper's gains and
 ``switching="tanh"``) runs all of them; only the scenario file changes.
-"25 %" is the link lengths in ``Ĵ`` scaled by 1.25 (NOTES.md).
+"25 %" is the link lengths in ``Ĵ`` scaled by 1.25.
 
 Usage::
 

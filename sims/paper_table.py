@@ -1,4 +1,4 @@
-"""The measured table of the paper reproduction (issue 2's report).
+"""The measured table of the paper reproduction (the README's table).
 
 Runs the paper scenario for each case (Jacobian error, reading of eq. 15,
 switching, control mode) and prints one Markdown row per case:

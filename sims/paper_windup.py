@@ -1,4 +1,4 @@
-"""Wind-up check (NOTES item 1): a 20 s run must end with errors no larger than at 5 s.
+"""Wind-up check (docs/theory.md, "Tangent projection"): a 20 s run must end with errors no larger than at 5 s.
 
 Prints, for the default reading and both switchings at ±25 % Jacobian error,
 the tangential and force RMS errors over [1, 5] s and over [16, 20] s (4 s

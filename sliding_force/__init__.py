@@ -2,6 +2,7 @@
 
 from .analysis import metrics
 from .controllers import CartesianSlidingPD, Controller, Measurement
+from .controllers.registry import ControllerInfo
 from .errors import (
     FrameNotFound,
     InconsistentInitialState,
@@ -11,8 +12,10 @@ from .errors import (
     SlidingForceError,
     UnreachableTarget,
 )
+from .io import load_run, save_run
 from .model.arms import load_arm
 from .model.robot import Kinematics, RobotModel
+from .recipe import Built, ControllerRecipe, EstimateRecipe, Recipe, ScenarioRecipe, SimOptions
 from .sim import SimulationResult, Simulator, simulate
 from .task.contact import contact_configuration, surface_scenario
 from .task.paths import CirclePath, ProjectedPath
@@ -32,4 +35,6 @@ __all__ = [
     "Plane", "Surface", "Sphere", "Cylinder", "ImplicitSurface",
     "load_arm", "contact_configuration", "surface_scenario", "CirclePath", "ProjectedPath", "load_scenario_file",
     "metrics",
+    "Recipe", "ScenarioRecipe", "EstimateRecipe", "ControllerRecipe", "SimOptions", "Built", "ControllerInfo",
+    "load_run", "save_run",
 ]

@@ -1,4 +1,4 @@
-"""Baseline controllers (issue 4): each works in its own ideal conditions, and the comparison plumbing.
+"""Baseline controllers: each works in its own ideal conditions, and the comparison plumbing.
 
 Short runs only (a few tenths of a simulated second); the comparison itself is
 ``sliding-force compare`` / ``sims/compare_baselines.py``.

@@ -1,4 +1,4 @@
-"""The paper's closed loop converges as issue 2 requires (2 s runs; the 5 s and
+"""The paper's closed loop converges as the README reports (2 s runs; the 5 s and
 20 s figures come from ``sims/paper_table.py``)."""
 
 import numpy as np

@@ -1,4 +1,4 @@
-"""Metrics the field reports (NOTES.md, "Metrics the field reports").
+"""Metrics of a run: tracking and force errors, convergence time, constraint, torque smoothness, cost.
 
 All functions take a :class:`~sliding_force.sim.simulator.SimulationResult`.
 Windows are ``[t_from, end]``; the default ``t_from = 1 s`` skips the transient.

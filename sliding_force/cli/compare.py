@@ -1,4 +1,4 @@
-"""``sliding-force compare``: the paper's law against the baselines (issue 4).
+"""``sliding-force compare``: the paper's law against the baselines.
 
 Writes ``comparison.csv``, ``comparison.md`` and ``overlay_<case>.png``; the
 experiment itself is :func:`sliding_force.experiments.compare.run_comparison`.
@@ -31,7 +31,8 @@ def register(sub) -> None:
     p.add_argument("--duration", type=positive, default=5.0, help="simulated seconds per run (default 5)")
     p.add_argument("--dt", type=positive, default=1e-4, help="integration step in seconds (default 1e-4)")
     p.add_argument("--controllers", type=_names, default=None,
-                   help="comma-separated subset of: " + ", ".join(CONTROLLERS))
+                   help="comma-separated subset of: " + ", ".join(CONTROLLERS)
+                        + "; or any registered controller (sliding-force run --help lists them)")
     p.add_argument("--cases", type=_names, default=None,
                    help="comma-separated subset of: " + ", ".join(c.name for c in CASES))
     p.add_argument("--no-figures", action="store_true", help="skip the overlay figures")

@@ -40,7 +40,7 @@ class JointSlidingPID(Controller):
         τ   = −K_d Ŝ + Ĵ_φᵀ(−λ_d + η ΔF) + γ_F Ĵ_φᵀ(tanh(μ S_qf) + η ∫ sw(S_qf))
 
     ``S_p`` is projected with ``Q`` (the joint analogue of the tangent
-    projection of NOTES item 1).  ``X``, ``Ẋ`` are measured but the position
+    projection of ``docs/theory.md``, "Tangent projection").  ``X``, ``Ẋ`` are measured but the position
     loop closes on ``q``: with an inexact kinematic model, ``f(q_d) ≠ X_d`` and
     the arm tracks the wrong point, however good the loop is.  The cost of the
     inverse kinematics is counted: :attr:`ik_solves`, :attr:`ik_iterations`

@@ -1,7 +1,8 @@
 """The paper's Cartesian sliding PD force-position controller (eqs. 9-19).
 
 Parra-Vega et al., "Cartesian sliding PD force-position control for constrained
-robots under Jacobian uncertainty", IFAC 2005, read as ``NOTES.md`` fixes it.
+robots under Jacobian uncertainty", IFAC 2005, in the reading of ``docs/theory.md``
+("The law as implemented").
 """
 
 from __future__ import annotations
@@ -38,7 +39,7 @@ class CartesianSlidingPD(Controller):
         S_qf = ΔF − ΔF(t₀) e^{−κ_f (t − t₀)}
         S_vf = S_qf + γ_F ∫ sw(S_qf)
 
-    Nominal reference (eq. 15), in one of two readings (NOTES item 4)::
+    Nominal reference (eq. 15), in one of two readings (``docs/theory.md``, "Readings of eq. 15")::
 
         "joint" (a, literal):  q̇_r = Q Ĵ⁻¹ v_p + β Ĵ_φᵀ S_vf,  Q = I − Ĵ_φᵀ(Ĵ_φ Ĵ_φᵀ)⁻¹ Ĵ_φ
         "task"  (b):           q̇_r = Ĵ⁻¹ (v_p + β J_φXᵀ S_vf)
@@ -49,13 +50,13 @@ class CartesianSlidingPD(Controller):
         τ = −K_d Ŝ + Ĵ_φᵀ(−λ_d + η ΔF) + γ_F Ĵ_φᵀ (tanh(μ S_qf) + η ∫ sw(S_qf))
 
     ``sw`` is ``sign`` in the paper; a boundary layer (``tanh`` or ``sat``) is
-    offered (NOTES item 3).  The controller knows the surface and an estimate
+    offered (``docs/theory.md``, "Boundary layers").  The controller knows the surface and an estimate
     ``Ĵ`` of the Jacobian only, so every joint-space constraint Jacobian in the
     law is the estimate ``Ĵ_φ = J_φX Ĵ`` (the paper writes ``J_φ``; it does not
     say which one a controller without ``J`` would use).  ``X`` and ``Ẋ`` are
     measured.  No ``H``, ``C``, ``g`` and no inverse kinematics are used.
 
-    Tangent projection (NOTES item 1, on by default): on the surface the normal
+    Tangent projection (``docs/theory.md``, "Tangent projection"; on by default): on the surface the normal
     parts of ``ΔX`` and ``ΔẊ`` are solver residue, and ``∫ sgn(S_qp)`` winds up
     along the normal.  With ``tangent_projection=True``, ``S_p`` and ``v_p`` are
     projected with ``Q_X``, so the position channel acts only in the tangent

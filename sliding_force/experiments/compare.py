@@ -23,8 +23,8 @@ import csv
 import dataclasses
 import math
 import time
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -32,19 +32,12 @@ import pinocchio as pin
 
 from ..analysis import metrics as _metrics
 from ..controllers import (
-    CartesianSlidingPD,
-    ConstrainedComputedTorque,
     Controller,
-    FirstOrderSlidingMode,
-    HybridPositionForce,
-    ImpedanceControl,
-    JointSlidingPID,
     Measurement,
 )
 from ..model.robot import RobotModel
-from ..model.uncertainty import scaled_link_lengths
-from ..sim.simulator import SimulationResult, simulate
-from ..task.scenario import Scenario, paper_wall
+from ..sim.simulator import SimulationResult
+from ..task.scenario import Scenario
 
 __all__ = [
     "Case",
@@ -106,7 +99,7 @@ def _cases() -> tuple[Case, ...]:
     return tuple(out)
 
 
-#: The issue's cases: Ĵ error 0 %, +25 %, −25 %, a 1 kg unknown payload; continuous and 1 ms.
+#: The cases: Ĵ error 0 %, +25 %, −25 %, a 1 kg unknown payload; continuous and 1 ms.
 CASES: tuple[Case, ...] = _cases()
 
 
@@ -141,46 +134,57 @@ def with_payload(robot: RobotModel, mass: float) -> RobotModel:
 
 @dataclass(frozen=True)
 class ControllerSpec:
-    """How to build one controller of the comparison.
+    """One controller of the comparison: a registered controller and the gains that differ from the paper recipe's.
 
     Attributes:
         name: Row label.
-        build: ``(scenario, estimate) -> Controller``; ``estimate`` is the
-            controller's own model (uncertain kinematics, no payload).
+        controller: Registry name (:mod:`sliding_force.controllers.registry`).
+        gains: Gains over the base recipe's (for ``sliding_pd``: the paper's;
+            for another controller: its own defaults).
         description: One line for the report.
     """
 
     name: str
-    build: Callable[[Scenario, RobotModel], Controller]
-    description: str
+    controller: str
+    gains: Mapping = field(default_factory=dict)
+    description: str = ""
+
+    def recipe(self, case: Case, *, duration: float, dt: float, base=None):
+        """The :class:`~sliding_force.recipe.Recipe` of this controller in ``case`` (over the paper recipe)."""
+        from ..recipe import Recipe
+
+        base = Recipe.from_file("paper") if base is None else base
+        overrides = {"estimate.model": "scale", "estimate.scale": case.jacobian_scale, "sim.control": case.control,
+                     "sim.period": case.period, "sim.dt": dt, "sim.duration": duration}
+        if self.controller != base.controller.name:
+            overrides["controller.name"] = self.controller
+        overrides.update({f"controller.{k}": v for k, v in self.gains.items()})
+        return base.with_overrides(overrides)
+
+    def build(self, scenario: Scenario, estimate: RobotModel) -> Controller:
+        """The controller on ``scenario`` with the model ``estimate`` (the gains of :meth:`recipe`)."""
+        return self.recipe(CASES[0], duration=1.0, dt=1e-4).build_controller(scenario, estimate)
 
 
 CONTROLLERS: dict[str, ControllerSpec] = {
     spec.name: spec
     for spec in (
-        ControllerSpec("sliding_pd_task",
-                       lambda s, e: CartesianSlidingPD(e, s.surface, s.reference, reading="task"),
+        ControllerSpec("sliding_pd_task", "sliding_pd", {"reading": "task"},
                        "the paper's law, task reading (b) of eq. 15, sign switching"),
-        ControllerSpec("sliding_pd_joint",
-                       lambda s, e: CartesianSlidingPD(e, s.surface, s.reference, reading="joint"),
+        ControllerSpec("sliding_pd_joint", "sliding_pd", {"reading": "joint"},
                        "the paper's law, joint (literal) reading (a) of eq. 15 (package default), sign switching"),
-        ControllerSpec("sliding_pd_joint_tanh",
-                       lambda s, e: CartesianSlidingPD(e, s.surface, s.reference, reading="joint", switching="tanh"),
-                       "the paper's law, joint reading, tanh boundary layer (NOTES item 3)"),
-        ControllerSpec("computed_torque", lambda s, e: ConstrainedComputedTorque(e, s.surface, s.reference),
+        ControllerSpec("sliding_pd_joint_tanh", "sliding_pd", {"reading": "joint", "switching": "tanh"},
+                       "the paper's law, joint reading, tanh boundary layer (docs/theory.md, 'Boundary layers')"),
+        ControllerSpec("computed_torque", "computed_torque", {},
                        "constrained computed torque (McClamroch & Wang 1988), model = estimate"),
-        ControllerSpec("joint_sliding_pid", lambda s, e: JointSlidingPID(e, s.surface, s.reference),
+        ControllerSpec("joint_sliding_pid", "joint_sliding_pid", {},
                        "joint-space orthogonalized sliding PID (Parra-Vega & Arimoto 1996), q_d from IK"),
-        ControllerSpec("hybrid", lambda s, e: HybridPositionForce(e, s.surface, s.reference),
-                       "hybrid position/force (Raibert & Craig 1981), S = I - Q_X, no model"),
-        ControllerSpec("first_order_smc", lambda s, e: FirstOrderSlidingMode(e, s.surface, s.reference),
+        ControllerSpec("hybrid", "hybrid", {}, "hybrid position/force (Raibert & Craig 1981), S = I - Q_X, no model"),
+        ControllerSpec("first_order_smc", "first_order_smc", {},
                        "first-order sliding mode, K_s = 10 N tangential sgn, with model gravity"),
-        ControllerSpec("first_order_smc_model_free",
-                       lambda s, e: FirstOrderSlidingMode(e, s.surface, s.reference, Ks=70.0,
-                                                          gravity_compensation=False),
+        ControllerSpec("first_order_smc_model_free", "first_order_smc", {"Ks": 70.0, "gravity_compensation": False},
                        "first-order sliding mode, K_s = 70 N, no model (does not reach sliding)"),
-        ControllerSpec("impedance", lambda s, e: ImpedanceControl(e, s.surface, s.reference),
-                       "impedance (Hogan 1985), K = 5000 N/m, D = 300 N s/m, model gravity"),
+        ControllerSpec("impedance", "impedance", {}, "impedance (Hogan 1985), K = 5000 N/m, D = 300 N s/m, model gravity"),
     )
 }
 
@@ -277,21 +281,20 @@ def run_case(spec: ControllerSpec, case: Case, *, scenario: Scenario | None = No
     Args:
         spec: The controller (see :data:`CONTROLLERS`).
         case: The condition.
-        scenario: The task (default :func:`~sliding_force.task.scenario.paper_wall`).
+        scenario: The task, built from the paper recipe (default: built here).
         duration: Simulated time [s].
         dt: Integration step [s] (RK4); the control period must be a multiple of it.
 
     Returns:
         The run's result (``status`` says whether it reached the end) and its row.
     """
-    scenario = paper_wall() if scenario is None else scenario
-    estimate = scaled_link_lengths(scenario.robot, case.jacobian_scale)
-    plant = scenario if not case.payload_kg else dataclasses.replace(
-        scenario, robot=with_payload(scenario.robot, case.payload_kg))
-    inner = spec.build(scenario, estimate)
+    recipe = spec.recipe(case, duration=duration, dt=dt)
+    built = recipe.build(scenario)
+    plant = built.scenario if not case.payload_kg else dataclasses.replace(
+        built.scenario, robot=with_payload(built.scenario.robot, case.payload_kg))
+    inner = built.controller
     ctrl = TimedController(inner)
-    result = simulate(plant, ctrl, duration=duration, control=case.control, period=case.period, dt=dt,
-                      on_failure="return")
+    result = recipe.run(built=dataclasses.replace(built, scenario=plant), controller=ctrl)
     t_from = min(1.0, 0.5 * duration)
     m = _metrics.summary(result, t_from=t_from)
     ik = (inner.ik_iterations / inner.ik_solves) if getattr(inner, "ik_solves", 0) else math.nan
@@ -318,7 +321,8 @@ def run_comparison(out_dir: str | Path, *, duration: float = 5.0, controllers: S
     Args:
         out_dir: Output folder (created).
         duration: Simulated time of each run [s].
-        controllers: Names from :data:`CONTROLLERS` (default: all).
+        controllers: Names from :data:`CONTROLLERS`, or any registered controller
+            (with its default gains); default: every entry of :data:`CONTROLLERS`.
         cases: Names from :data:`CASES` (default: all).
         dt: Integration step [s].
         figures: Write one overlay figure per case.
@@ -328,11 +332,16 @@ def run_comparison(out_dir: str | Path, *, duration: float = 5.0, controllers: S
     Raises:
         ValueError: For an unknown controller or case name.
     """
-    specs = _select(controllers, CONTROLLERS, "controller")
+    from ..controllers import registry
+
+    extra = {n: ControllerSpec(n, n, {}, registry.get(n).description) for n in registry.names() if n not in CONTROLLERS}
+    specs = _select(controllers, CONTROLLERS if controllers is None else {**CONTROLLERS, **extra}, "controller")
     chosen = _select(cases, {c.name: c for c in CASES}, "case")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    scenario = paper_wall()
+    from ..recipe import Recipe
+
+    scenario = Recipe.from_file("paper").build_scenario()
     rows: list[ComparisonRow] = []
     for case in chosen:
         results = []

@@ -29,7 +29,7 @@ def scaled_link_lengths(robot: RobotModel, scale) -> RobotModel:
     "Link ``k``" is everything rigidly attached to joint ``k``: the placements of
     its child joints and of the frames it carries (the task frame among them).
     The placement of the first joint on the world is left alone (``J`` does not
-    depend on it).  NOTES.md: "25 % error" is ``scale = 1.25`` (and ``0.75``).
+    depend on it).  "25 % error" is ``scale = 1.25`` (and ``0.75``).
 
     Args:
         robot: The true model.

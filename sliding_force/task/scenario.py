@@ -84,7 +84,7 @@ class Scenario:
 
 @dataclass(frozen=True)
 class PaperSetup:
-    """The paper's wall task, with every choice the paper leaves open (NOTES.md).
+    """The paper's wall task, with every choice the paper leaves open (``docs/theory.md``, "Conventions").
 
     Lengths in [m], times in [s], forces in [N].  The paper gives the arm, the
     force profile, the 10 mm initial error and the gains; this project fixes:

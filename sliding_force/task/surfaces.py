@@ -1,6 +1,6 @@
 """Rigid surfaces ``φ(X) = 0`` in task coordinates.
 
-Convention (``NOTES.md``): ``φ > 0`` in free space, so ``∇φ`` points out of the
+Convention (``docs/theory.md``, "Conventions"): ``φ > 0`` in free space, so ``∇φ`` points out of the
 environment.  For ``r`` scalar constraints (the paper: ``r = 1``):
 
 * ``J_φX = (∂φ/∂X) / ‖∂φ/∂X‖ ∈ R^{r×m}``: the unit outward normal (row-normalised);

@@ -1,6 +1,6 @@
 <?xml version="1.0"?>
 <!--
-  A 3-DOF planar arm for sliding-force (issue 3): redundant for a 2-D task (x, z).
+  A 3-DOF planar arm for sliding-force: redundant for a 2-D task (x, z).
 
   It moves in the vertical x-z plane; gravity is -z.  All joints turn about -y,
   as in paper_2dof.urdf, so that the tip is
