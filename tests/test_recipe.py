@@ -241,3 +241,33 @@ def test_cli_is_honest(capsys, tmp_path):
                  "--out", str(tmp_path), "--no-figures"]) == 0
     out = capsys.readouterr().out
     assert "J-hat (estimate)          links x0.75" in out and "sliding_pd (sign, joint reading)" in out
+
+
+def _readme_commands() -> list[list[str]]:
+    """The ``sliding-force ...`` command blocks of the README (indented code, continuations joined)."""
+    import re
+    import shlex
+    from pathlib import Path
+
+    text = (Path(__file__).parent.parent / "README.md").read_text()
+    text = re.sub(r"\\\n\s*", " ", text)
+    out = []
+    for line in text.splitlines():
+        m = re.match(r"^\s{4}(?:\.venv/bin/)?sliding-force (.*)$", line)
+        if m:
+            out.append(shlex.split(m.group(1), comments=True))
+    for m in re.finditer(r"`sliding-force ([^`]*)`", text):
+        out.append(shlex.split(m.group(1).replace("[", "").replace("]", "")))  # [optional] parts too
+    return out
+
+
+def test_readme_commands_parse():
+    """Every command the README shows is accepted by the parser (options exist, values have their types)."""
+    from sliding_force.cli import build_parser
+
+    commands = _readme_commands()
+    assert len(commands) >= 12
+    parser = build_parser()
+    for argv in commands:
+        args = parser.parse_args(argv)
+        assert callable(args.func), argv

@@ -69,8 +69,8 @@ def register(sub) -> None:
 def recipe_from_args(args):
     """The :class:`~sliding_force.recipe.Recipe` described by ``args``: the scenario file, then the options."""
     from ..io import read_toml
-    from ..recipe import Recipe, _scenario_path
-    from ..task.scenario_file import ScenarioFileError, parse_spec
+    from ..recipe import _scenario_path
+    from ..task.scenario_file import ScenarioFileError, parse_spec, recipe_from_tables
 
     if args.scenario:
         path = _scenario_path(args.scenario)
@@ -99,15 +99,7 @@ def recipe_from_args(args):
         data["start"] = {"initial_error": args.initial_error}
     if not path and "robot" not in data:
         raise ValueError("give --scenario FILE, or --urdf PATH / --robot NAME with --surface, --path and --force")
-    if path is not None and "name" not in data:
-        data["name"] = path.stem
-    try:
-        recipe = Recipe.from_dict(data, base_dir=base)
-    except ScenarioFileError:
-        raise
-    except ValueError as exc:
-        raise ScenarioFileError(str(exc)) from exc
-    return recipe.with_overrides(overrides_from_args(args))
+    return recipe_from_tables(data, base_dir=base, source=path).with_overrides(overrides_from_args(args))
 
 
 def run(args) -> int:

@@ -29,7 +29,7 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from ..viz.viewer import Viewer, load_saved_run, require_meshcat
+    from ..viz import Viewer, load_saved_run, require_meshcat
 
     require_meshcat()  # a clear message naming the extra before any work
     robot, surface, frames = load_saved_run(args.run_dir, urdf=args.urdf, frame=args.frame, axes=args.axes)

@@ -38,10 +38,10 @@ def read_rows(out_dir: str | Path, parse_parameters=None) -> list[dict]:
     Args:
         out_dir: The sweep folder.
         parse_parameters: ``{column: text} -> {column: value}`` for the parameter
-            columns (default: :func:`sliding_force.experiments.sweep.parse_parameters`).
+            columns (default: :func:`sliding_force.experiments.sweep_params.parse_parameters`).
     """
     if parse_parameters is None:
-        from .sweep import parse_parameters
+        from .sweep_params import parse_parameters
     path = Path(out_dir) / ROWS_FILE
     if not path.is_file():
         return []

@@ -13,7 +13,6 @@ so that no two users share a ``pin.Data`` behind each other's back.
 from __future__ import annotations
 
 import copy as _copy
-import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import NamedTuple
@@ -22,23 +21,12 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import FrameNotFound, ModelError, UnreachableTarget
+from .urdf_checks import check_joints, check_urdf_joints, reduced_model
 
 __all__ = ["RobotModel", "Kinematics", "parse_axes", "reduced_model"]
 
 _AXIS_INDEX = {"x": 0, "y": 1, "z": 2}
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-
-# Joint types the controller can drive: one velocity per configuration entry
-# (revolute, prismatic, helical) and the unbounded revolute joints, which
-# Pinocchio stores as (cos, sin).
-_SUPPORTED_JOINT_PREFIXES = (
-    "JointModelR",  # JointModelRX/RY/RZ, JointModelRevoluteUnaligned, JointModelRUB*
-    "JointModelP",  # JointModelPX/PY/PZ, JointModelPrismaticUnaligned
-    "JointModelRevolute",
-    "JointModelPrismatic",
-    "JointModelH",  # helical
-)
-
 
 def parse_axes(axes: str | Sequence[str]) -> tuple[int, ...]:
     """Turn ``"xz"`` (or ``["x", "z"]``) into world-axis indices ``(0, 2)``.
@@ -99,7 +87,7 @@ class RobotModel:
             raise FrameNotFound(frame, [f.name for f in model.frames])
         self.frame = frame
         self.frame_id = _frame_id(model, frame)
-        _check_joints(model)
+        check_joints(model)
         self._zero_v = np.zeros(model.nv)
         # Row selection of the task axes: a slice when the axes are evenly spaced
         # (x, z -> 0:3:2), which numpy takes without copying; else an index array.
@@ -149,7 +137,7 @@ class RobotModel:
         path = Path(path)
         if not path.is_file():
             raise ModelError(f"URDF file {str(path)!r} does not exist; give the path of a .urdf file")
-        _check_urdf_joints(path, lock)
+        check_urdf_joints(path, lock)
         try:
             model = pin.buildModelFromUrdf(str(path))
         except (RuntimeError, ValueError) as exc:  # Pinocchio raises RuntimeError on parse errors
@@ -422,67 +410,6 @@ class RobotModel:
         return f"RobotModel({self.name!r}, frame={self.frame!r}, axes={self.axes_names!r}, n={self.nv})"
 
 
-def reduced_model(model: pin.Model, joints: Sequence[str], q_lock: dict | None = None) -> pin.Model:
-    """``model`` with ``joints`` locked, by ``pin.buildReducedModel``.
-
-    Args:
-        model: The full model.
-        joints: Names of joints to lock.
-        q_lock: Positions of locked one-DOF joints (name -> value [rad or m]);
-            the others stay at their neutral position.
-
-    Raises:
-        ModelError: If a name is not a joint of ``model`` (the message lists
-            its joints) or if no joint would be left.
-    """
-    names = list(model.names)
-    q_ref = pin.neutral(model)
-    ids = []
-    for joint in joints:
-        if joint not in names:
-            raise ModelError(f"cannot lock joint {joint!r}: the model has the joints {', '.join(names[1:])}")
-        ids.append(model.getJointId(joint))
-    for joint, value in (q_lock or {}).items():
-        if joint not in joints:
-            raise ModelError(f"q_lock gives a position for {joint!r}, which is not locked; add it to lock or drop it")
-        jid = model.getJointId(joint)
-        if model.joints[jid].nq != 1:
-            raise ModelError(f"q_lock for joint {joint!r} with nq = {model.joints[jid].nq}: only one-DOF joints can be set")
-        q_ref[model.joints[jid].idx_q] = float(value)
-    if len(set(ids)) >= model.njoints - 1:
-        raise ModelError("every joint would be locked; leave at least one joint free")
-    return pin.buildReducedModel(model, sorted(set(ids)), q_ref)
-
-
-def _check_urdf_joints(path: Path, lock: Sequence[str]) -> None:
-    """Refuse floating/planar joints and mimic joints that are not locked, from the URDF text."""
-    import xml.etree.ElementTree as ET
-
-    try:
-        root = ET.parse(path).getroot()
-    except ET.ParseError as exc:
-        raise ModelError(f"URDF {str(path)!r} is not valid XML: {exc}") from exc
-    joints = {j.get("name"): j for j in root.iter("joint")}
-    for name in lock:
-        if name not in joints:
-            raise ModelError(f"cannot lock joint {name!r}: URDF {path.name!r} has the joints {', '.join(joints)}")
-    for name, joint in joints.items():
-        kind = joint.get("type")
-        if kind in ("floating", "planar"):
-            raise ModelError(
-                f"joint {name!r} of URDF {path.name!r} is a {kind} joint: floating bases are not supported; "
-                "sliding-force controls fixed-base arms (revolute, continuous or prismatic joints). "
-                "Fix the base to the world with a fixed joint."
-            )
-        mimic = joint.find("mimic")
-        if mimic is not None and name not in lock:
-            raise ModelError(
-                f"joint {name!r} of URDF {path.name!r} mimics joint {mimic.get('joint')!r}; sliding-force drives "
-                f"independent joints only. Lock it (lock=[{name!r}, {mimic.get('joint')!r}], CLI --lock) "
-                "or remove the <mimic> tag."
-            )
-
-
 def _frame_id(model: pin.Model, frame: str) -> int:
     """Id of ``frame``; when a joint and a link share the name, the link (BODY) frame."""
     ids = [i for i, f in enumerate(model.frames) if f.name == frame]
@@ -499,24 +426,3 @@ def _row_selector(axes: tuple[int, ...]):
     if step > 0 and all(b - a == step for a, b in zip(axes, axes[1:])):
         return slice(axes[0], axes[-1] + 1, step)
     return np.array(axes)
-
-
-def _check_joints(model: pin.Model) -> None:
-    for jid in range(1, model.njoints):
-        joint = model.joints[jid]
-        kind = joint.shortname()
-        name = model.names[jid]
-        if "Mimic" in kind:
-            raise ModelError(
-                f"joint {name!r} is a mimic joint ({kind}); sliding-force drives independent joints only. "
-                "Remove the <mimic> tag or lock the joint."
-            )
-        if kind in ("JointModelFreeFlyer", "JointModelPlanar", "JointModelSpherical", "JointModelSphericalZYX") or (
-            kind == "JointModelComposite"
-        ):
-            raise ModelError(
-                f"joint {name!r} is a {kind}: floating or multi-axis joints are not supported; "
-                "sliding-force controls fixed-base arms with revolute, continuous or prismatic joints."
-            )
-        if not kind.startswith(_SUPPORTED_JOINT_PREFIXES):
-            warnings.warn(f"joint {name!r} has type {kind}, which sliding-force has not been tested with", stacklevel=3)

@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["SimulationResult"]
+__all__ = ["SimulationResult", "ResultLog"]
 
 
 @dataclass(frozen=True)
@@ -114,3 +114,51 @@ class SimulationResult:
             writer.writerow(self.csv_columns())
             writer.writerows(data.tolist())
         return path
+
+
+class ResultLog:
+    """Preallocated output buffers of a run; :meth:`result` makes the :class:`SimulationResult`."""
+
+    def __init__(self, n, robot, surface, nz: int):
+        m, r, nv = robot.m, surface.r, robot.nv
+        self.n = 0
+        self.t = np.empty(n)
+        self.q = np.empty((n, robot.nq))
+        self.v = np.empty((n, nv))
+        self.X = np.empty((n, m))
+        self.Xdot = np.empty((n, m))
+        self.X_d = np.empty((n, m))
+        self.Xdot_d = np.empty((n, m))
+        self.lam = np.empty((n, r))
+        self.lam_d = np.empty((n, r))
+        self.tau = np.empty((n, nv))
+        self.phi = np.empty((n, r))
+        self.z = np.empty((n, nz))
+        self.normal = np.empty((n, r, m))
+        self.surface = surface
+
+    def record(self, t, q, v, z, first, desired):
+        i = self.n
+        _, _, tau, lam, kin, dist, _ = first
+        self.t[i] = t
+        self.q[i] = q
+        self.v[i] = v
+        self.X[i] = kin.X
+        self.Xdot[i] = kin.Xdot
+        self.X_d[i] = desired.X
+        self.Xdot_d[i] = desired.Xdot
+        self.lam[i] = lam
+        self.lam_d[i] = desired.force
+        self.tau[i] = tau
+        self.phi[i] = dist
+        self.z[i] = z
+        self.normal[i] = self.surface.normal_jacobian(kin.X)
+        self.n = i + 1
+
+    def result(self, **meta) -> SimulationResult:
+        n = self.n
+        arrays = {k: getattr(self, k)[:n].copy() for k in
+                  ("t", "q", "v", "X", "Xdot", "X_d", "Xdot_d", "lam", "lam_d", "tau", "phi", "z", "normal")}
+        for a in arrays.values():
+            a.setflags(write=False)
+        return SimulationResult(**arrays, **meta)

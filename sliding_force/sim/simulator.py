@@ -40,7 +40,7 @@ from ..errors import InconsistentInitialState, SimulationDiverged
 from ..model.robot import RobotModel
 from ..task.reference import Reference
 from ..task.surfaces import Surface
-from .result import SimulationResult
+from .result import ResultLog, SimulationResult
 
 __all__ = ["Simulator", "SimulationResult", "constrained_forward_dynamics", "CONTROL_MODES", "simulate"]
 
@@ -273,7 +273,7 @@ class Simulator:
         sampled = self.control == "sampled"
 
         n_out = n_steps // self.steps_per_output + 1
-        log = _Log(n_out, robot, self.surface, z.size)
+        log = ResultLog(n_out, robot, self.surface, z.size)
         status = "ok"
         tau_hold = None
         zdot_hold = None
@@ -466,51 +466,3 @@ def _progress_bar(n_steps: int, enabled: bool):
     from tqdm.auto import tqdm
 
     return tqdm(total=n_steps, unit="step", delay=2.0, mininterval=0.5, desc="simulating", leave=False)
-
-
-class _Log:
-    """Preallocated output buffers."""
-
-    def __init__(self, n, robot: RobotModel, surface: Surface, nz: int):
-        m, r, nv = robot.m, surface.r, robot.nv
-        self.n = 0
-        self.t = np.empty(n)
-        self.q = np.empty((n, robot.nq))
-        self.v = np.empty((n, nv))
-        self.X = np.empty((n, m))
-        self.Xdot = np.empty((n, m))
-        self.X_d = np.empty((n, m))
-        self.Xdot_d = np.empty((n, m))
-        self.lam = np.empty((n, r))
-        self.lam_d = np.empty((n, r))
-        self.tau = np.empty((n, nv))
-        self.phi = np.empty((n, r))
-        self.z = np.empty((n, nz))
-        self.normal = np.empty((n, r, m))
-        self.surface = surface
-
-    def record(self, t, q, v, z, first, desired):
-        i = self.n
-        _, _, tau, lam, kin, dist, _ = first
-        self.t[i] = t
-        self.q[i] = q
-        self.v[i] = v
-        self.X[i] = kin.X
-        self.Xdot[i] = kin.Xdot
-        self.X_d[i] = desired.X
-        self.Xdot_d[i] = desired.Xdot
-        self.lam[i] = lam
-        self.lam_d[i] = desired.force
-        self.tau[i] = tau
-        self.phi[i] = dist
-        self.z[i] = z
-        self.normal[i] = self.surface.normal_jacobian(kin.X)
-        self.n = i + 1
-
-    def result(self, **meta) -> SimulationResult:
-        n = self.n
-        arrays = {k: getattr(self, k)[:n].copy() for k in
-                  ("t", "q", "v", "X", "Xdot", "X_d", "Xdot_d", "lam", "lam_d", "tau", "phi", "z", "normal")}
-        for a in arrays.values():
-            a.setflags(write=False)
-        return SimulationResult(**arrays, **meta)

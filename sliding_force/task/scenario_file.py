@@ -33,11 +33,18 @@ start, the model behind ``Ĵ`` and the controller's options::
     [start]
     initial_error = [0.005, 0.00866]    # offset from X_d(0), projected on the surface [m]
 
-    [estimate]                 # J-hat: link_scale = 1.25, or urdf = "other.urdf"
+    [estimate]                 # J-hat: link_scale = 1.25, or urdf = "other.urdf", or model = "per_link", ...
     link_scale = 1.25
 
-    [controller]               # any keyword of CartesianSlidingPD
+    [controller]               # name = a registered controller (default sliding_pd), then its gains
     switching = "tanh"
+
+    [sim]                      # control, period, dt, integrator, duration, output_period, baumgarte
+    control = "continuous"
+
+A scenario file is a :class:`~sliding_force.recipe.Recipe` (see there for
+``[estimate]``, ``[controller]`` and ``[sim]``); this module builds its
+scenario tables.
 
 Relative paths are relative to the file; a bare name without ``.urdf`` is a
 URDF shipped with the package.  The same tables, written inline as
@@ -69,6 +76,7 @@ __all__ = [
     "build_path",
     "build_robot",
     "build_scenario",
+    "recipe_from_tables",
     "shipped_scenario",
     "SURFACE_TYPES",
     "PATH_TYPES",
@@ -316,6 +324,25 @@ def build_scenario(data: dict, *, base_dir: str | Path | None = None, source: Pa
     )
 
 
+def recipe_from_tables(data: dict, *, base_dir: str | Path | None = None, source: Path | None = None):
+    """The :class:`~sliding_force.recipe.Recipe` of a scenario file's tables (named after ``source`` if unnamed).
+
+    Raises:
+        ScenarioFileError: For unknown keys or values the recipe refuses.
+    """
+    from ..recipe import Recipe
+
+    data = dict(data)
+    if source is not None and "name" not in data:
+        data["name"] = Path(source).stem
+    try:
+        return Recipe.from_dict(data, base_dir=base_dir)
+    except ScenarioFileError:
+        raise
+    except ValueError as exc:
+        raise ScenarioFileError(str(exc)) from exc
+
+
 def scenario_from_dict(
     data: dict, *, base_dir: str | Path | None = None, source: Path | None = None, check_path: bool = True
 ) -> ScenarioSpec:
@@ -329,17 +356,7 @@ def scenario_from_dict(
         ValueError: If the path is not on the surface.
         UnreachableTarget, SingularConfiguration: If the start cannot be put on the surface.
     """
-    from ..recipe import Recipe
-
-    data = dict(data)
-    if source is not None and "name" not in data:
-        data["name"] = source.stem
-    try:
-        recipe = Recipe.from_dict(data, base_dir=base_dir)
-    except ScenarioFileError:
-        raise
-    except ValueError as exc:
-        raise ScenarioFileError(str(exc)) from exc
+    recipe = recipe_from_tables(data, base_dir=base_dir, source=source)
     tables = recipe.scenario.tables()
     tables["duration"] = recipe.sim.duration
     scenario = build_scenario(tables, base_dir=base_dir, source=source, check_path=check_path)

@@ -9,7 +9,8 @@ viewer is made.
 from .frames import Frames
 from .live import LiveView, live_controller, watch
 from .offline import OfflineWindow, notebook_html
-from .viewer import ARM_COLOR_FALLBACK, INSTALL_HINT, Viewer, ViewerUnavailable, load_saved_run, require_meshcat
+from .replay import load_saved_run
+from .viewer import ARM_COLOR_FALLBACK, INSTALL_HINT, Viewer, ViewerUnavailable, require_meshcat
 
 __all__ = [
     "Frames", "LiveView", "live_controller", "watch", "OfflineWindow", "notebook_html",

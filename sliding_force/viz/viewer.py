@@ -34,10 +34,7 @@ Three ways to use it:
 
 from __future__ import annotations
 
-import json
-import re
 import time
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -46,9 +43,10 @@ import pinocchio as pin
 from ..errors import SlidingForceError
 from ..model.robot import RobotModel
 from .frames import Frames
+from .geometry import _frame_y_along, _hex, _meshcat_geometry, _rgb, _safe, _stick_pose, _translation, _visual_model
 from .offline import OfflineWindow
 
-__all__ = ["ViewerUnavailable", "Viewer", "require_meshcat", "load_saved_run", "ARM_COLOR_FALLBACK", "INSTALL_HINT"]
+__all__ = ["ViewerUnavailable", "Viewer", "require_meshcat", "ARM_COLOR_FALLBACK", "INSTALL_HINT"]
 
 INSTALL_HINT = "pip install 'sliding-force[viewer]'"
 #: Colour of the arm when the URDF gives none (RGB in [0, 1]).
@@ -58,8 +56,6 @@ _TRACE_COLOR = 0x2166ac
 _FORCE_COLOR = 0xd7191c
 _SURFACE_COLOR = 0x8c96a0
 _AXIS = {"x": 0, "y": 1, "z": 2}
-# three.js cylinders are along y; URDF/coal cylinders are along z.
-_Y_TO_Z = np.array([[1.0, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 0], [0, 0, 0, 1]])
 
 
 class ViewerUnavailable(SlidingForceError, ImportError):
@@ -450,155 +446,3 @@ class Viewer:
                 time.sleep(delay)
             self.show(fr.q[i], lam=fr.lam[i], normal=None if fr.normal is None else fr.normal[i], axes=fr.axes)
             self.add_trace_point(self.end_effector(fr.q[i]))
-
-
-# -- a saved run -----------------------------------------------------------------------------------
-
-
-def load_saved_run(directory: str | Path, *, urdf: str | Path | None = None, frame: str | None = None,
-                   axes: str | None = None):
-    """The robot, surface and :class:`Frames` of a folder written by :func:`sliding_force.io.save_run`.
-
-    A folder with ``recipe.toml`` is replayed from its recipe alone: the arm
-    (a URDF, or an example-robot-data arm by name) and the surface (any type)
-    are rebuilt from it, the frames are the saved result's.  For older folders
-    the robot and surface come from ``metrics.json``'s settings: the paper's
-    scenario by name, a shipped URDF by the robot's name, a plane from its
-    ``repr``.  ``urdf``, ``frame`` and ``axes`` override the robot.
-
-    Returns:
-        ``(robot, surface or None, frames)``.
-
-    Raises:
-        FileNotFoundError: If the folder has no ``trajectory.csv``.
-        ValueError: If the robot cannot be told from the settings and ``urdf`` is not given.
-    """
-    directory = Path(directory)
-    if urdf is None and frame is None and axes is None and (directory / "recipe.toml").is_file() and (
-            directory / "result.npz").is_file():
-        from ..io import load_run
-
-        result = load_run(directory)
-        scenario = result.recipe.build_scenario(check_path=False)
-        return scenario.robot, scenario.surface, Frames.from_result(result)
-    from ..io import load_trajectory
-    from ..task.scenario import PAPER, paper_wall, urdf_path
-    from ..task.surfaces import Plane
-
-    columns = load_trajectory(directory)
-    meta = directory / "metrics.json" if directory.is_dir() else directory.parent / "metrics.json"
-    settings = json.loads(meta.read_text()).get("settings", {}) if meta.is_file() else {}
-    robot = surface = None
-    if urdf is None and settings.get("scenario") == "paper_wall":
-        scenario = paper_wall()
-        robot, surface = scenario.robot, scenario.surface
-    if urdf is None and robot is None and settings.get("robot"):
-        try:
-            urdf = urdf_path(str(settings["robot"]).split(" ")[0])
-        except FileNotFoundError:
-            urdf = None
-    if robot is None or frame is not None or axes is not None:
-        if urdf is None and robot is None:
-            raise ValueError(f"cannot tell the robot of the run in {str(directory)!r} from its metrics.json; "
-                             "give its URDF (--urdf, with --frame and --axes)")
-        path = urdf if urdf is not None else robot.urdf_path
-        robot = RobotModel.from_urdf(path, frame or (robot.frame if robot else PAPER.frame),
-                                     axes or (robot.axes_names if robot else PAPER.axes))
-    if "".join(a for a in "xyz" if a in columns) != robot.axes_names:
-        raise ValueError(f"the run's task axes are {''.join(a for a in 'xyz' if a in columns)!r} but the robot's "
-                         f"are {robot.axes_names!r}; give --axes to match the run")
-    if surface is None:
-        m = re.fullmatch(r"Plane\(point=\[([^\]]*)\], normal=\[([^\]]*)\]\)", str(settings.get("surface", "")))
-        if m:
-            surface = Plane([float(x) for x in m.group(1).split(",")], [float(x) for x in m.group(2).split(",")])
-    frames = Frames.from_trajectory(columns, robot.axes_names, surface)
-    if frames.q.shape[1] != robot.nq:
-        raise ValueError(f"the run has {frames.q.shape[1]} joint columns but the robot {robot.name!r} has nq = "
-                         f"{robot.nq}; give the run's URDF")
-    return robot, surface, frames
-
-
-# -- helpers ------------------------------------------------------------------------------------
-
-
-def _visual_model(robot: RobotModel, package_dirs=()):
-    """Pinocchio's visual GeometryModel of the robot's URDF, or ``None`` (no URDF or no visuals).
-
-    ``package://NAME/...`` mesh paths are looked up in ``package_dirs``, then in
-    the URDF's folder and its five parents (``share/PKG/robots/NAME/urdf/x.urdf``
-    finds ``package://PKG/robots/NAME/meshes/...``).  When the meshes cannot be
-    found, a warning says so and the arm is drawn as sticks.
-    """
-    path = getattr(robot, "urdf_path", None)
-    if path is None:
-        return None
-    folder = Path(path).resolve().parent
-    dirs = [str(d) for d in package_dirs] + [str(d) for d in [folder, *folder.parents][:6]]
-    try:
-        gm = pin.buildGeomFromUrdf(robot.model, str(path), pin.GeometryType.VISUAL, package_dirs=dirs)
-    except (RuntimeError, ValueError) as exc:
-        warnings.warn(f"could not load the visuals of {str(path)!r} ({exc}); drawing the arm as sticks. "
-                      "Pass package_dirs=[folder holding the mesh package] to Viewer", stacklevel=3)
-        return None
-    return gm if gm.ngeoms > 0 else None
-
-
-def _meshcat_geometry(obj, g):
-    """(meshcat geometry, local 4×4 transform) of a Pinocchio GeometryObject, or ``(None, None)``."""
-    shape = obj.geometry
-    kind = type(shape).__name__
-    scale = np.diag([*np.asarray(obj.meshScale, float), 1.0])
-    mesh_path = str(getattr(obj, "meshPath", ""))
-    suffix = Path(mesh_path).suffix.lower()
-    if suffix in (".stl", ".dae", ".obj") and Path(mesh_path).is_file():
-        reader = {".stl": g.StlMeshGeometry, ".dae": g.DaeMeshGeometry, ".obj": g.ObjMeshGeometry}[suffix]
-        return reader.from_file(mesh_path), scale
-    if kind == "Cylinder":
-        return g.Cylinder(2 * shape.halfLength, float(shape.radius)), _Y_TO_Z
-    if kind == "Capsule":
-        return g.Cylinder(2 * shape.halfLength + 2 * shape.radius, float(shape.radius)), _Y_TO_Z
-    if kind == "Box":
-        return g.Box(list(2 * np.asarray(shape.halfSide, float))), np.eye(4)
-    if kind == "Sphere":
-        return g.Sphere(float(shape.radius)), np.eye(4)
-    return None, None
-
-
-def _stick_pose(a, b):
-    """Placement and scale of a unit cylinder (along y) drawn from ``a`` to ``b``."""
-    d = b - a
-    L = float(np.linalg.norm(d))
-    M = _frame_y_along(0.5 * (a + b), d / L if L > 0 else np.array([0, 1.0, 0]))
-    return M @ np.diag([1.0, max(L, 1e-6), 1.0, 1.0])
-
-
-def _frame_y_along(origin, direction):
-    """4×4 rigid transform at ``origin`` whose y axis is the unit ``direction``."""
-    y = np.asarray(direction, float)
-    helper = np.array([0, 0, 1.0]) if abs(y[2]) < 0.9 else np.array([1.0, 0, 0])
-    x = np.cross(y, helper)
-    x /= np.linalg.norm(x)
-    z = np.cross(x, y)
-    M = np.eye(4)
-    M[:3, 0], M[:3, 1], M[:3, 2], M[:3, 3] = x, y, z, origin
-    return M
-
-
-def _translation(p):
-    M = np.eye(4)
-    M[:3, 3] = p
-    return M
-
-
-def _hex(rgb) -> int:
-    r, g, b = (int(round(255 * float(np.clip(c, 0, 1)))) for c in rgb[:3])
-    return (r << 16) | (g << 8) | b
-
-
-def _rgb(color: int) -> np.ndarray:
-    return np.array([(color >> 16) & 255, (color >> 8) & 255, color & 255], dtype=np.float32) / 255.0
-
-
-def _safe(name: str) -> str:
-    return re.sub(r"[^A-Za-z0-9_.-]", "_", name)
-
