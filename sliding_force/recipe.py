@@ -35,8 +35,8 @@ The TOML layout is the scenario file's, plus ``[sim]``::
                  output_period [s], baumgarte [rad/s]
 
 A top-level ``duration`` (the scenario files' older spelling) is
-``sim.duration``.  A new section is a new frozen dataclass and one line in
-:data:`SECTIONS`.
+``sim.duration``.  A new section (``[plant]``, ``[orientation]``, ...) is a new
+frozen dataclass and one field of :class:`Recipe` (:data:`SECTIONS`).
 """
 
 from __future__ import annotations
@@ -57,7 +57,7 @@ from .sim.simulator import Simulator
 
 __all__ = [
     "Recipe", "ScenarioRecipe", "EstimateRecipe", "ControllerRecipe", "SimOptions", "Built", "SECTIONS",
-    "MAX_STEP", "integration_step", "shipped_recipe", "paper_controller",
+    "sections", "MAX_STEP", "integration_step", "shipped_recipe", "paper_controller",
 ]
 
 #: Largest integration step the default rule gives [s] (RK4 on the paper's arm).
@@ -225,15 +225,6 @@ class SimOptions:
                 "output_period": self.output_period, "baumgarte": self.baumgarte}
 
 
-#: The sections of a recipe, in order.  A new section: a frozen dataclass and one line here.
-SECTIONS: dict[str, type] = {
-    "scenario": ScenarioRecipe,
-    "estimate": EstimateRecipe,
-    "controller": ControllerRecipe,
-    "sim": SimOptions,
-}
-
-
 @dataclass(frozen=True)
 class Built:
     """The objects a recipe builds.
@@ -278,7 +269,8 @@ class Recipe:
         """
         data = dict(data)
         scenario_keys = {"name", "description", *_SCENARIO_TABLES}
-        allowed = scenario_keys | {"duration"} | (set(SECTIONS) - {"scenario"})
+        secs = sections(cls)
+        allowed = scenario_keys | {"duration"} | (set(secs) - {"scenario"})
         _check(data, allowed, "top-level")
         base = None if base_dir is None else Path(base_dir)
         scen = {k: data[k] for k in scenario_keys if k in data}
@@ -296,7 +288,7 @@ class Recipe:
             sim_table.setdefault("duration", data["duration"])
         sim = SimOptions(**_coerce_fields(SimOptions, sim_table))
         extra = {}
-        for name, section in SECTIONS.items():  # sections added after these four
+        for name, section in secs.items():  # sections added after these four
             if name not in ("scenario", "estimate", "controller", "sim"):
                 table = dict(data.get(name, {}))
                 _check(table, _field_names(section), f"[{name}]")
@@ -351,7 +343,7 @@ class Recipe:
         sim = dataclasses.asdict(self.sim)
         sim["dt"] = self.sim.step
         out["sim"] = sim
-        for name in SECTIONS:
+        for name in sections(type(self)):
             if name not in ("scenario", "estimate", "controller", "sim"):
                 out[name] = {k: _plain(v) for k, v in dataclasses.asdict(getattr(self, name)).items()
                              if v is not None}
@@ -382,7 +374,8 @@ class Recipe:
         d["estimate"] = dataclasses.asdict(self.estimate)
         d["controller"] = self._controller_table()
         d["sim"] = dataclasses.asdict(self.sim)
-        for name in SECTIONS:
+        secs = sections(type(self))
+        for name in secs:
             if name not in ("scenario", "estimate", "controller", "sim"):
                 d[name] = dataclasses.asdict(getattr(self, name))
         touched_kd = {k for k in overrides if k in ("controller.Kd", "controller.gains.Kd")}
@@ -390,8 +383,8 @@ class Recipe:
         for key, value in overrides.items():
             parts = key.split(".")
             section = parts[0]
-            if section not in SECTIONS:
-                raise ValueError(f"unknown recipe key {key!r}: it must start with one of {', '.join(SECTIONS)}")
+            if section not in secs:
+                raise ValueError(f"unknown recipe key {key!r}: it must start with one of {', '.join(secs)}")
             if section == "scenario":
                 self._set_scenario(d, parts[1:], value, key)
             elif section == "controller":
@@ -422,7 +415,7 @@ class Recipe:
             else:
                 if len(parts) != 2:
                     raise ValueError(f"recipe key {key!r} must be {section}.<field>")
-                allowed = _field_names(SECTIONS[section])
+                allowed = _field_names(secs[section])
                 if parts[1] not in allowed:
                     raise ValueError(f"unknown recipe key {key!r}; [{section}] has: {', '.join(allowed)}")
                 table = d.setdefault(section, {})
@@ -432,7 +425,7 @@ class Recipe:
             d["controller"].pop("Kd_inertia_rate", None)
         if touched_rate and not touched_kd:
             d["controller"].pop("Kd", None)
-        return Recipe.from_dict(d)
+        return type(self).from_dict(d)
 
     def _controller_table(self) -> dict:
         c = self.controller
@@ -517,6 +510,19 @@ class Recipe:
         result = sim.run(sc.q0, sc.v0, b.duration, on_failure=on_failure, progress=progress)
         return dataclasses.replace(result, recipe=self)
 
+
+#: The sections of a :class:`Recipe`, in order: its fields and their dataclasses.  A new section
+#: (plant realism, tool orientation, ...) is a frozen dataclass and one field of :class:`Recipe`
+#: (or of a subclass); TOML tables, dotted overrides and ``to_dict`` then handle it.
+SECTIONS: dict[str, type] = {}
+
+
+def sections(recipe_cls: type | None = None) -> dict[str, type]:
+    """``{name: dataclass}`` of the sections of ``recipe_cls`` (default :class:`Recipe`)."""
+    return {f.name: f.default_factory for f in dataclasses.fields(recipe_cls or Recipe)}
+
+
+SECTIONS.update(sections(Recipe))
 
 # -- helpers ------------------------------------------------------------------------------
 

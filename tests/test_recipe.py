@@ -271,3 +271,26 @@ def test_readme_commands_parse():
     for argv in commands:
         args = parser.parse_args(argv)
         assert callable(args.func), argv
+
+
+def test_a_new_section_is_a_dataclass_and_one_field(tmp_path):
+    """Room for [plant], [orientation], ...: a frozen dataclass and one field; tables and overrides follow."""
+
+    @dataclasses.dataclass(frozen=True)
+    class PlantRecipe:
+        friction: float = 0.0
+        delay: int = 0
+
+    @dataclasses.dataclass(frozen=True)
+    class RecipeWithPlant(Recipe):
+        plant: PlantRecipe = dataclasses.field(default_factory=PlantRecipe)
+
+    r = RecipeWithPlant.from_file("paper").with_overrides({"plant.friction": "0.5", "sim.duration": 0.01})
+    assert r.plant == PlantRecipe(friction=0.5) and isinstance(r, RecipeWithPlant)
+    r.to_toml(tmp_path / "r.toml")
+    assert "[plant]\nfriction = 0.5\ndelay = 0\n" in (tmp_path / "r.toml").read_text()
+    assert RecipeWithPlant.from_toml(tmp_path / "r.toml").to_dict() == r.to_dict()
+    with pytest.raises(ValueError, match=r"unknown recipe key 'plant.mass'; \[plant\] has: friction, delay"):
+        r.with_overrides({"plant.mass": 1.0})
+    with pytest.raises(ValueError, match="must start with one of scenario, estimate, controller, sim$"):
+        Recipe.from_file("paper").with_overrides({"plant.friction": 0.5})
