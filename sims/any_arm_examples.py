@@ -27,23 +27,21 @@ import argparse
 import json
 from pathlib import Path
 
-from sliding_force import Simulator
 from sliding_force.io import save_run, to_jsonable
-from sliding_force.model.uncertainty import exact, scaled_link_lengths
-from sliding_force.task.scenario_file import load_scenario_file
+from sliding_force.recipe import Recipe
 
 SCENARIOS = ("planar_incline", "ur5_table", "panda_table", "ur5_sphere", "ur5_cylinder")
 ERRORS = (0.0, 0.25)
 
 
 def run_case(name: str, error: float, duration: float, out: Path, *, overrides=None, tag: str = "") -> dict:
-    spec = load_scenario_file(name)
-    sc = spec.scenario
-    estimate = exact(sc.robot) if error == 0 else scaled_link_lengths(sc.robot, 1.0 + error)
+    estimate = {"estimate.model": "exact"} if error == 0 else {"estimate.model": "scale", "estimate.scale": 1.0 + error}
+    recipe = Recipe.from_file(name).with_overrides(
+        {**estimate, "sim.duration": duration, **{f"controller.{k}": v for k, v in (overrides or {}).items()}})
     label = f"{name}_{int(round(error * 100))}pct{tag}"
-    controller = spec.make_controller(estimate=estimate, **(overrides or {}))
-    sim = Simulator(sc.robot, sc.surface, controller, sc.reference)
-    result = sim.run(sc.q0, sc.v0, duration, on_failure="return")
+    built = recipe.build()
+    result = recipe.run(built=built)
+    sc = built.scenario
     summary = save_run(result, out / label, title=f"{name}, J-hat links x{1 + error:g}", extra={"scenario": name})
     row = {"case": label, "n": sc.robot.nv, "m": sc.robot.m, **summary}
     print(

@@ -9,7 +9,7 @@ from __future__ import annotations
 import shlex
 from pathlib import Path
 
-from .paper import positive
+from .common import positive
 
 __all__ = ["register", "run"]
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .paper import positive
+from .common import positive
 
 __all__ = ["register", "run"]
 
@@ -13,16 +13,18 @@ def register(sub) -> None:
     """Add ``sliding-force view`` to the sub-command parsers."""
     p = sub.add_parser(
         "view", help="replay a saved run in Meshcat (or export it as HTML)",
-        description="Replay a run folder written by 'sliding-force paper' (its trajectory.csv) in the Meshcat "
-                    "viewer, whose URL is printed, or write a self-contained HTML animation with --html. "
+        description="Replay a run folder written by 'sliding-force paper', 'run' or 'sweep-replay' in the Meshcat "
+                    "viewer, whose URL is printed, or write a self-contained HTML animation with --html. The arm "
+                    "and the surface are rebuilt from the folder's recipe.toml. "
                     "Needs the extra: pip install 'sliding-force[viewer]'.")
-    p.add_argument("run_dir", type=Path, help="folder of a saved run (with trajectory.csv and metrics.json)")
+    p.add_argument("run_dir", type=Path, help="folder of a saved run (recipe.toml, result.npz, trajectory.csv)")
     p.add_argument("--html", type=Path, default=None, help="write the animation to this HTML file (no server)")
     p.add_argument("--speed", type=positive, default=1.0, help="playback speed, 1 = real time, 0.5 = half (default 1)")
     p.add_argument("--fps", type=positive, default=30.0, help="frames per second of the playback (default 30)")
     p.add_argument("--no-wait", action="store_true", help="play at once instead of waiting for a browser")
     p.add_argument("--zmq-url", default=None, help="join a running meshcat-server instead of starting one")
-    p.add_argument("--urdf", type=Path, default=None, help="URDF of the run's robot (when metrics.json cannot tell)")
+    p.add_argument("--urdf", type=Path, default=None,
+                   help="URDF of the run's robot, for folders written before recipe.toml existed")
     p.add_argument("--frame", default=None, help="task frame of that robot")
     p.add_argument("--axes", default=None, help="task axes of that robot, e.g. xz")
     p.set_defaults(func=run)
