@@ -60,8 +60,6 @@ __all__ = [
     "sections", "MAX_STEP", "integration_step", "shipped_recipe", "paper_controller",
 ]
 
-#: Largest integration step the default rule gives [s] (RK4 on the paper's arm).
-MAX_STEP = 1e-4
 
 
 def integration_step(control: str, period: float, dt: float | None = None) -> float:
@@ -82,6 +80,10 @@ def integration_step(control: str, period: float, dt: float | None = None) -> fl
 
 def _sim_default(name: str):
     return inspect.signature(Simulator.__init__).parameters[name].default
+
+
+#: Largest integration step the default rule gives [s]: the simulator's default step (RK4 on the paper's arm).
+MAX_STEP: float = _sim_default("dt")
 
 
 # -- sections -----------------------------------------------------------------------------

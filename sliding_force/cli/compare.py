@@ -29,7 +29,8 @@ def register(sub) -> None:
                     "Writes comparison.csv, comparison.md and one overlay figure per case.")
     p.add_argument("--out", type=Path, required=True, help="output folder (created)")
     p.add_argument("--duration", type=positive, default=5.0, help="simulated seconds per run (default 5)")
-    p.add_argument("--dt", type=positive, default=1e-4, help="integration step in seconds (default 1e-4)")
+    p.add_argument("--dt", type=positive, default=None,
+                   help="integration step in seconds (default: the recipe's rule, 1e-4 here)")
     p.add_argument("--controllers", type=_names, default=None,
                    help="comma-separated subset of: " + ", ".join(CONTROLLERS)
                         + "; or any registered controller (sliding-force run --help lists them)")
@@ -43,7 +44,7 @@ def register(sub) -> None:
 def _command(args) -> str:
     """The command line that reproduces ``args`` (recorded in ``comparison.md``)."""
     parts = ["sliding-force", "compare", "--out", str(args.out), "--duration", f"{args.duration:g}"]
-    if args.dt != 1e-4:
+    if args.dt is not None:
         parts += ["--dt", f"{args.dt:g}"]
     if args.controllers:
         parts += ["--controllers", ",".join(args.controllers)]

@@ -10,7 +10,9 @@ __all__ = ["register"]
 
 def register(sub) -> None:
     p = sub.add_parser("sweep", help="run a batch of runs from a TOML spec (local cores or a Dask cluster)",
-                       description="Run every pending run of SPEC into DIR/rows.csv; a restart skips finished runs.")
+                       description="Run every pending run of SPEC into DIR/rows.csv; a restart skips finished runs. "
+                                   "Every run starts from the recipe of the spec's scenario file ([base] scenario, "
+                                   "default paper_wall) and changes only the recipe keys the spec names.")
     p.add_argument("spec", type=Path, help="sweep spec (TOML)")
     p.add_argument("--out", type=Path, required=True, help="output folder")
     p.add_argument("--workers", type=int, default=None, help="local worker processes (default: all cores)")

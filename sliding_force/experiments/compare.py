@@ -149,7 +149,7 @@ class ControllerSpec:
     gains: Mapping = field(default_factory=dict)
     description: str = ""
 
-    def recipe(self, case: Case, *, duration: float, dt: float, base=None):
+    def recipe(self, case: Case, *, duration: float, dt: float | None = None, base=None):
         """The :class:`~sliding_force.recipe.Recipe` of this controller in ``case`` (over the paper recipe)."""
         from ..recipe import Recipe
 
@@ -163,7 +163,7 @@ class ControllerSpec:
 
     def build(self, scenario: Scenario, estimate: RobotModel) -> Controller:
         """The controller on ``scenario`` with the model ``estimate`` (the gains of :meth:`recipe`)."""
-        return self.recipe(CASES[0], duration=1.0, dt=1e-4).build_controller(scenario, estimate)
+        return self.recipe(CASES[0], duration=1.0).build_controller(scenario, estimate)
 
 
 CONTROLLERS: dict[str, ControllerSpec] = {
@@ -238,7 +238,7 @@ class TimedController(Controller):
 
 
 def run_case(spec: ControllerSpec, case: Case, *, scenario: Scenario | None = None, duration: float = 5.0,
-             dt: float = 1e-4) -> tuple[SimulationResult, ComparisonRow]:
+             dt: float | None = None) -> tuple[SimulationResult, ComparisonRow]:
     """Run one controller in one case.
 
     Args:
@@ -246,7 +246,7 @@ def run_case(spec: ControllerSpec, case: Case, *, scenario: Scenario | None = No
         case: The condition.
         scenario: The task, built from the paper recipe (default: built here).
         duration: Simulated time [s].
-        dt: Integration step [s] (RK4); the control period must be a multiple of it.
+        dt: Integration step [s] (RK4; default: the recipe's rule); the control period must be a multiple of it.
 
     Returns:
         The run's result (``status`` says whether it reached the end) and its row.
@@ -277,7 +277,7 @@ def run_case(spec: ControllerSpec, case: Case, *, scenario: Scenario | None = No
 
 
 def run_comparison(out_dir: str | Path, *, duration: float = 5.0, controllers: Sequence[str] | None = None,
-                   cases: Sequence[str] | None = None, dt: float = 1e-4, figures: bool = True,
+                   cases: Sequence[str] | None = None, dt: float | None = None, figures: bool = True,
                    command: str = "", progress: Callable[[str], None] | None = None) -> list[ComparisonRow]:
     """Every controller in every case; writes ``comparison.csv``, ``comparison.md``, ``overlay_<case>.png``.
 
@@ -287,7 +287,7 @@ def run_comparison(out_dir: str | Path, *, duration: float = 5.0, controllers: S
         controllers: Names from :data:`CONTROLLERS`, or any registered controller
             (with its default gains); default: every entry of :data:`CONTROLLERS`.
         cases: Names from :data:`CASES` (default: all).
-        dt: Integration step [s].
+        dt: Integration step [s] (default: the recipe's rule).
         figures: Write one overlay figure per case.
         command: The command line, recorded in ``comparison.md``.
         progress: Called with one line per finished run.
