@@ -185,16 +185,22 @@ def _check_keys(table: dict, required, optional, where: str) -> None:
         )
 
 
+def _kind(table: dict, types: dict, optional: dict, where: str) -> str:
+    """The table's ``type``, checked against ``types``, and its keys against that type's."""
+    kind = table.get("type")
+    if kind not in types:
+        raise ScenarioFileError(f"{where}.type is {kind!r}; choose one of {', '.join(types)}")
+    _check_keys(table, types[kind], optional[kind], where)
+    return kind
+
+
 def build_surface(table: dict, where: str = "[surface]") -> Surface:
     """A surface from a ``[surface]`` table (``type`` = plane, sphere or cylinder).
 
     Raises:
         ScenarioFileError: For an unknown type, or missing or unknown keys.
     """
-    kind = table.get("type")
-    if kind not in SURFACE_TYPES:
-        raise ScenarioFileError(f"{where}.type is {kind!r}; choose one of {', '.join(SURFACE_TYPES)}")
-    _check_keys(table, SURFACE_TYPES[kind], _SURFACE_OPTIONAL[kind], where)
+    kind = _kind(table, SURFACE_TYPES, _SURFACE_OPTIONAL, where)
     side = table.get("side", "outside")
     if kind == "plane":
         return Plane(_vec(table, "point", where), _vec(table, "normal", where))
@@ -211,10 +217,7 @@ def build_path(table: dict, surface: Surface | None = None, where: str = "[path]
     """
     from .paths import CirclePath, ProjectedPath
 
-    kind = table.get("type")
-    if kind not in PATH_TYPES:
-        raise ScenarioFileError(f"{where}.type is {kind!r}; choose one of {', '.join(PATH_TYPES)}")
-    _check_keys(table, PATH_TYPES[kind], _PATH_OPTIONAL[kind], where)
+    kind = _kind(table, PATH_TYPES, _PATH_OPTIONAL, where)
     if kind == "line":
         path = SinusoidalPath(
             _vec(table, "center", where),
