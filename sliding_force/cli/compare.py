@@ -1,7 +1,7 @@
-"""``sliding-force compare``: the paper's law against the baselines (issue 4).
+"""``sliding-force compare``: the paper's law against the baselines.
 
 Writes ``comparison.csv``, ``comparison.md`` and ``overlay_<case>.png``; the
-experiment itself is :func:`sliding_force.compare.run_comparison`.
+experiment itself is :func:`sliding_force.experiments.compare.run_comparison`.
 """
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ from __future__ import annotations
 import shlex
 from pathlib import Path
 
-from .paper import positive
+from .common import positive
 
 __all__ = ["register", "run"]
 
@@ -20,7 +20,7 @@ def _names(text: str) -> list[str]:
 
 def register(sub) -> None:
     """Add ``sliding-force compare`` to the sub-command parsers."""
-    from ..compare import CASES, CONTROLLERS
+    from ..experiments.compare import CASES, CONTROLLERS
 
     p = sub.add_parser(
         "compare", help="every controller on the paper's task, in every case (table + overlays)",
@@ -29,9 +29,11 @@ def register(sub) -> None:
                     "Writes comparison.csv, comparison.md and one overlay figure per case.")
     p.add_argument("--out", type=Path, required=True, help="output folder (created)")
     p.add_argument("--duration", type=positive, default=5.0, help="simulated seconds per run (default 5)")
-    p.add_argument("--dt", type=positive, default=1e-4, help="integration step in seconds (default 1e-4)")
+    p.add_argument("--dt", type=positive, default=None,
+                   help="integration step in seconds (default: the recipe's rule, 1e-4 here)")
     p.add_argument("--controllers", type=_names, default=None,
-                   help="comma-separated subset of: " + ", ".join(CONTROLLERS))
+                   help="comma-separated subset of: " + ", ".join(CONTROLLERS)
+                        + "; or any registered controller (sliding-force run --help lists them)")
     p.add_argument("--cases", type=_names, default=None,
                    help="comma-separated subset of: " + ", ".join(c.name for c in CASES))
     p.add_argument("--no-figures", action="store_true", help="skip the overlay figures")
@@ -42,7 +44,7 @@ def register(sub) -> None:
 def _command(args) -> str:
     """The command line that reproduces ``args`` (recorded in ``comparison.md``)."""
     parts = ["sliding-force", "compare", "--out", str(args.out), "--duration", f"{args.duration:g}"]
-    if args.dt != 1e-4:
+    if args.dt is not None:
         parts += ["--dt", f"{args.dt:g}"]
     if args.controllers:
         parts += ["--controllers", ",".join(args.controllers)]
@@ -54,7 +56,7 @@ def _command(args) -> str:
 
 
 def run(args) -> int:
-    from ..compare import run_comparison
+    from ..experiments.compare import run_comparison
 
     command = _command(args)
     rows = run_comparison(args.out, duration=args.duration, controllers=args.controllers, cases=args.cases,

@@ -1,7 +1,8 @@
 """The paper's Cartesian sliding PD force-position controller (eqs. 9-19).
 
 Parra-Vega et al., "Cartesian sliding PD force-position control for constrained
-robots under Jacobian uncertainty", IFAC 2005, read as ``NOTES.md`` fixes it.
+robots under Jacobian uncertainty", IFAC 2005, in the reading of ``docs/theory.md``
+("The law as implemented").
 """
 
 from __future__ import annotations
@@ -12,9 +13,9 @@ import numpy as np
 import pinocchio as pin
 
 from .._linalg import solve
-from ..robot import RobotModel
-from ..scenarios import Reference
-from ..surfaces import Surface
+from ..model.robot import RobotModel
+from ..task.reference import Reference
+from ..task.surfaces import Surface
 from .base import SWITCHING, Controller, Measurement, switching_function
 
 __all__ = ["CartesianSlidingPD", "READINGS"]
@@ -38,7 +39,7 @@ class CartesianSlidingPD(Controller):
         S_qf = ΔF − ΔF(t₀) e^{−κ_f (t − t₀)}
         S_vf = S_qf + γ_F ∫ sw(S_qf)
 
-    Nominal reference (eq. 15), in one of two readings (NOTES item 4)::
+    Nominal reference (eq. 15), in one of two readings (``docs/theory.md``, "Readings of eq. 15")::
 
         "joint" (a, literal):  q̇_r = Q Ĵ⁻¹ v_p + β Ĵ_φᵀ S_vf,  Q = I − Ĵ_φᵀ(Ĵ_φ Ĵ_φᵀ)⁻¹ Ĵ_φ
         "task"  (b):           q̇_r = Ĵ⁻¹ (v_p + β J_φXᵀ S_vf)
@@ -49,13 +50,13 @@ class CartesianSlidingPD(Controller):
         τ = −K_d Ŝ + Ĵ_φᵀ(−λ_d + η ΔF) + γ_F Ĵ_φᵀ (tanh(μ S_qf) + η ∫ sw(S_qf))
 
     ``sw`` is ``sign`` in the paper; a boundary layer (``tanh`` or ``sat``) is
-    offered (NOTES item 3).  The controller knows the surface and an estimate
+    offered (``docs/theory.md``, "Boundary layers").  The controller knows the surface and an estimate
     ``Ĵ`` of the Jacobian only, so every joint-space constraint Jacobian in the
     law is the estimate ``Ĵ_φ = J_φX Ĵ`` (the paper writes ``J_φ``; it does not
     say which one a controller without ``J`` would use).  ``X`` and ``Ẋ`` are
     measured.  No ``H``, ``C``, ``g`` and no inverse kinematics are used.
 
-    Tangent projection (NOTES item 1, on by default): on the surface the normal
+    Tangent projection (``docs/theory.md``, "Tangent projection"; on by default): on the surface the normal
     parts of ``ΔX`` and ``ΔẊ`` are solver residue, and ``∫ sgn(S_qp)`` winds up
     along the normal.  With ``tangent_projection=True``, ``S_p`` and ``v_p`` are
     projected with ``Q_X``, so the position channel acts only in the tangent
@@ -76,7 +77,7 @@ class CartesianSlidingPD(Controller):
 
     Args:
         jacobian_model: The controller's model; its Jacobian is ``Ĵ``
-            (see :mod:`sliding_force.uncertainty`).  Used for nothing else.
+            (see :mod:`sliding_force.model.uncertainty`).  Used for nothing else.
         surface: The known surface.
         reference: Desired path and force.
         alpha: ``α`` [1/s] (paper: 20).
@@ -95,7 +96,7 @@ class CartesianSlidingPD(Controller):
             paper's task (``sims/paper_table.py``, README): with ``sign``
             switching, continuous control and 25 % error, "joint" leaves a
             force RMS error of 0.30-0.33 N and "task" 0.39-0.55 N; "task" has a
-            force-loop gain about 10x higher (:mod:`sliding_force.analysis`),
+            force-loop gain about 10x higher (:mod:`sliding_force.analysis.force_loop`),
             so it needs a control period 10x shorter when sampled.
         tangent_projection: Project the position channel on the tangent plane.
         damping: ``d`` of the damped pseudo-inverse [m]; 0 uses the exact inverse
@@ -193,7 +194,7 @@ class CartesianSlidingPD(Controller):
 
     @property
     def force_integral_index(self) -> int:
-        """Index of ``ΔF`` in the states ``z`` (see :mod:`sliding_force.analysis`)."""
+        """Index of ``ΔF`` in the states ``z`` (see :mod:`sliding_force.analysis.force_loop`)."""
         return self.m
 
     # -- pieces of the law (public so that tests can check each) ----------------------

@@ -1,0 +1,123 @@
+"""Metrics of a run: tracking and force errors, convergence time, constraint, torque smoothness, cost.
+
+All functions take a :class:`~sliding_force.sim.simulator.SimulationResult`.
+Windows are ``[t_from, end]``; the default ``t_from = 1 s`` skips the transient.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..sim.result import SimulationResult
+
+__all__ = [
+    "tangential_error_norm",
+    "time_to_stay_below",
+    "torque_total_variation_per_s",
+    "high_frequency_energy",
+    "summary",
+    "METRIC_KEYS",
+]
+
+METRIC_KEYS = (
+    "tangential_rms_m",
+    "tangential_peak_m",
+    "time_to_1mm_s",
+    "time_to_0_1mm_s",
+    "force_rms_N",
+    "force_peak_N",
+    "force_mean_N",
+    "max_abs_phi_m",
+    "min_lambda_N",
+    "peak_abs_tau_Nm",
+    "torque_tv_per_s",
+    "torque_hf_fraction",
+    "wall_time_s",
+    "wall_time_per_sim_s",
+    "simulated_s",
+    "status",
+)
+
+
+def tangential_error_norm(result: SimulationResult) -> np.ndarray:
+    """``‖Q_X ΔX‖`` at each output instant [m], shape ``(N,)``."""
+    return np.linalg.norm(result.tangential_error(), axis=1)
+
+
+def time_to_stay_below(t: np.ndarray, err: np.ndarray, bound: float) -> float:
+    """The time after which ``err`` stays below ``bound`` to the end of the run.
+
+    ``t[0]`` if it is below throughout, ``nan`` if it is above at the end.
+    """
+    above = np.nonzero(err >= bound)[0]
+    if above.size == 0:
+        return float(t[0])
+    last = above[-1]
+    if last == len(t) - 1:
+        return math.nan
+    return float(t[last + 1])
+
+
+def torque_total_variation_per_s(result: SimulationResult, t_from: float = 0.0) -> float:
+    """``Σ ‖τ_{k+1} − τ_k‖₁`` over the output samples, per simulated second [N·m/s]."""
+    mask = result.t >= t_from
+    tau, t = result.tau[mask], result.t[mask]
+    if len(t) < 2:
+        return math.nan
+    return float(np.sum(np.abs(np.diff(tau, axis=0))) / (t[-1] - t[0]))
+
+
+def high_frequency_energy(result: SimulationResult, cutoff_hz: float = 50.0, t_from: float = 1.0) -> float:
+    """Fraction of the torque's (mean-removed) spectral energy above ``cutoff_hz``."""
+    mask = result.t >= t_from
+    tau = result.tau[mask]
+    if len(tau) < 8:
+        return math.nan
+    tau = tau - tau.mean(axis=0)
+    dt = float(np.median(np.diff(result.t)))
+    spec = np.abs(np.fft.rfft(tau, axis=0)) ** 2
+    freqs = np.fft.rfftfreq(len(tau), dt)
+    total = float(spec.sum())
+    return float(spec[freqs > cutoff_hz].sum() / total) if total > 0 else 0.0
+
+
+def _rms(x: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(x**2))) if x.size else math.nan
+
+
+def summary(result: SimulationResult, t_from: float = 1.0) -> dict:
+    """Every metric of ``metrics.json`` as plain floats and strings.
+
+    Keys (``METRIC_KEYS``): tangential RMS and peak over ``[t_from, end]`` [m];
+    times after which the tangential error stays below 1 mm and 0.1 mm [s];
+    force error RMS, peak and mean over the window [N]; ``max |φ|`` [m] and
+    ``min λ`` [N] over the whole run; peak ``|τ|`` [N·m]; torque total
+    variation per second and spectral fraction above 50 Hz; wall time and
+    wall time per simulated second [s]; simulated time [s]; ``status``.
+    """
+    t = result.t
+    etan = tangential_error_norm(result)
+    window = t >= t_from
+    df = (result.lam - result.lam_d)[window]
+    sim_s = result.duration
+    out = {
+        "tangential_rms_m": _rms(etan[window]),
+        "tangential_peak_m": float(np.max(etan[window])) if window.any() else math.nan,
+        "time_to_1mm_s": time_to_stay_below(t, etan, 1e-3),
+        "time_to_0_1mm_s": time_to_stay_below(t, etan, 1e-4),
+        "force_rms_N": _rms(df),
+        "force_peak_N": float(np.max(np.abs(df))) if df.size else math.nan,
+        "force_mean_N": float(np.mean(df)) if df.size else math.nan,
+        "max_abs_phi_m": float(np.max(np.abs(result.phi))),
+        "min_lambda_N": float(np.min(result.lam)),
+        "peak_abs_tau_Nm": float(np.max(np.abs(result.tau))),
+        "torque_tv_per_s": torque_total_variation_per_s(result),
+        "torque_hf_fraction": high_frequency_energy(result, t_from=t_from),
+        "wall_time_s": float(result.wall_time_s),
+        "wall_time_per_sim_s": float(result.wall_time_s / sim_s) if sim_s > 0 else math.nan,
+        "simulated_s": sim_s,
+        "status": result.status,
+    }
+    return out

@@ -1,0 +1,342 @@
+"""The comparison the paper claims: its law against the baselines, case by case.
+
+Every controller runs the paper's wall task (:func:`~sliding_force.task.scenario.paper_wall`)
+in each :class:`Case`: a Jacobian error (link lengths of the controller's model
+scaled by ``jacobian_scale``), an optional payload at the tip that only the
+plant carries (unknown to every controller), and continuous or sampled control.
+Each controller gets its own estimate model: the scaled copy of the true robot,
+without the payload.  For the model-based baselines that estimate is also where
+``H``, ``C`` and ``g`` come from, so a Jacobian-error case is a wrong-kinematics
+case for them too.
+
+The data flow is the project's: scenario → simulator(robot, surface, controller)
+→ :class:`~sliding_force.sim.simulator.SimulationResult` → :func:`~sliding_force.analysis.metrics.summary`.
+The cost of a controller is measured inside the run by :class:`TimedController`,
+a transparent wrapper that times ``torque`` + ``state_derivative``.
+
+Used by ``sliding-force compare`` and ``sims/compare_baselines.py``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from ..analysis import metrics as _metrics
+from ..controllers import (
+    Controller,
+    Measurement,
+)
+from ..model.robot import RobotModel
+from ..sim.simulator import SimulationResult
+from ..task.scenario import Scenario
+from .compare_table import CSV_COLUMNS, ComparisonRow, read_csv, write_csv, write_markdown
+
+__all__ = [
+    "Case",
+    "CASES",
+    "ControllerSpec",
+    "CONTROLLERS",
+    "ComparisonRow",
+    "TimedController",
+    "with_payload",
+    "run_case",
+    "run_comparison",
+    "write_csv",
+    "write_markdown",
+    "read_csv",
+    "CSV_COLUMNS",
+]
+
+
+# -- cases ------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Case:
+    """One condition of the comparison.
+
+    Attributes:
+        name: Short label (file names, table rows).
+        jacobian_scale: Link lengths of every controller's model times this (1 = exact).
+        payload_kg: Point mass at the task frame carried by the plant only [kg].
+        control: ``"continuous"`` or ``"sampled"``.
+        period: Control period in sampled mode [s].
+    """
+
+    name: str
+    jacobian_scale: float = 1.0
+    payload_kg: float = 0.0
+    control: str = "continuous"
+    period: float = 1e-3
+
+    @property
+    def description(self) -> str:
+        parts = ["exact Ĵ" if self.jacobian_scale == 1.0 else f"Ĵ links x{self.jacobian_scale:g}"]
+        if self.payload_kg:
+            parts.append(f"{self.payload_kg:g} kg unknown payload")
+        parts.append("continuous" if self.control == "continuous" else f"sampled {self.period * 1e3:g} ms")
+        return ", ".join(parts)
+
+
+def _cases() -> tuple[Case, ...]:
+    out = []
+    for control in ("continuous", "sampled"):
+        tag = "cont" if control == "continuous" else "1ms"
+        out += [
+            Case(f"exact_{tag}", 1.0, 0.0, control),
+            Case(f"jhat1.25_{tag}", 1.25, 0.0, control),
+            Case(f"jhat0.75_{tag}", 0.75, 0.0, control),
+            Case(f"payload1kg_{tag}", 1.0, 1.0, control),
+        ]
+    return tuple(out)
+
+
+#: The cases: Ĵ error 0 %, +25 %, −25 %, a 1 kg unknown payload; continuous and 1 ms.
+CASES: tuple[Case, ...] = _cases()
+
+
+def with_payload(robot: RobotModel, mass: float) -> RobotModel:
+    """A copy of ``robot`` carrying a point mass at its task frame.
+
+    The mass is added to the inertia of the joint that carries the task frame,
+    at the frame's placement: ``I_j ← I_j + Inertia(m, p_frame, 0)``.
+
+    Args:
+        robot: The robot (not modified).
+        mass: Payload [kg].
+
+    Raises:
+        ValueError: If ``mass`` is negative.
+    """
+    if not mass >= 0:
+        raise ValueError(f"payload mass must be non-negative; got {mass} kg")
+    new = robot.copy()
+    model = new.model
+    frame = model.frames[new.frame_id]
+    joint = frame.parentJoint
+    model.inertias[joint] = model.inertias[joint] + pin.Inertia(float(mass), frame.placement.translation.copy(),
+                                                                np.zeros((3, 3)))
+    new.data = model.createData()
+    new.name = f"{robot.name} + {mass:g} kg at {robot.frame}"
+    return new
+
+
+# -- controllers ------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """One controller of the comparison: a registered controller and the gains that differ from the paper recipe's.
+
+    Attributes:
+        name: Row label.
+        controller: Registry name (:mod:`sliding_force.controllers.registry`).
+        gains: Gains over the base recipe's (for ``sliding_pd``: the paper's;
+            for another controller: its own defaults).
+        description: One line for the report.
+    """
+
+    name: str
+    controller: str
+    gains: Mapping = field(default_factory=dict)
+    description: str = ""
+
+    def recipe(self, case: Case, *, duration: float, dt: float | None = None, base=None):
+        """The :class:`~sliding_force.recipe.Recipe` of this controller in ``case`` (over the paper recipe)."""
+        from ..recipe import Recipe
+
+        base = Recipe.from_file("paper") if base is None else base
+        overrides = {"estimate.model": "scale", "estimate.scale": case.jacobian_scale, "sim.control": case.control,
+                     "sim.period": case.period, "sim.dt": dt, "sim.duration": duration}
+        if self.controller != base.controller.name:
+            overrides["controller.name"] = self.controller
+        overrides.update({f"controller.{k}": v for k, v in self.gains.items()})
+        return base.with_overrides(overrides)
+
+    def build(self, scenario: Scenario, estimate: RobotModel) -> Controller:
+        """The controller on ``scenario`` with the model ``estimate`` (the gains of :meth:`recipe`)."""
+        return self.recipe(CASES[0], duration=1.0).build_controller(scenario, estimate)
+
+
+CONTROLLERS: dict[str, ControllerSpec] = {
+    spec.name: spec
+    for spec in (
+        ControllerSpec("sliding_pd_task", "sliding_pd", {"reading": "task"},
+                       "the paper's law, task reading (b) of eq. 15, sign switching"),
+        ControllerSpec("sliding_pd_joint", "sliding_pd", {"reading": "joint"},
+                       "the paper's law, joint (literal) reading (a) of eq. 15 (package default), sign switching"),
+        ControllerSpec("sliding_pd_joint_tanh", "sliding_pd", {"reading": "joint", "switching": "tanh"},
+                       "the paper's law, joint reading, tanh boundary layer (docs/theory.md, 'Boundary layers')"),
+        ControllerSpec("computed_torque", "computed_torque", {},
+                       "constrained computed torque (McClamroch & Wang 1988), model = estimate"),
+        ControllerSpec("joint_sliding_pid", "joint_sliding_pid", {},
+                       "joint-space orthogonalized sliding PID (Parra-Vega & Arimoto 1996), q_d from IK"),
+        ControllerSpec("hybrid", "hybrid", {}, "hybrid position/force (Raibert & Craig 1981), S = I - Q_X, no model"),
+        ControllerSpec("first_order_smc", "first_order_smc", {},
+                       "first-order sliding mode, K_s = 10 N tangential sgn, with model gravity"),
+        ControllerSpec("first_order_smc_model_free", "first_order_smc", {"Ks": 70.0, "gravity_compensation": False},
+                       "first-order sliding mode, K_s = 70 N, no model (does not reach sliding)"),
+        ControllerSpec("impedance", "impedance", {}, "impedance (Hogan 1985), K = 5000 N/m, D = 300 N s/m, model gravity"),
+    )
+}
+
+
+class TimedController(Controller):
+    """A transparent wrapper that times ``torque`` and ``state_derivative`` of ``inner``.
+
+    Attributes:
+        calls: Number of ``torque`` calls since :meth:`reset`.
+        seconds: Wall time spent in ``torque`` + ``state_derivative`` [s].
+    """
+
+    def __init__(self, inner: Controller):
+        self.inner = inner
+        self.name = inner.name
+        self.needs_model = inner.needs_model
+        self.needs_ik = inner.needs_ik
+        self.n_states = inner.n_states
+        self.calls = 0
+        self.seconds = 0.0
+
+    def reset(self, t0: float, y0: Measurement) -> np.ndarray:
+        self.calls, self.seconds = 0, 0.0
+        return self.inner.reset(t0, y0)
+
+    def torque(self, t, z, y):
+        start = time.perf_counter()
+        tau = self.inner.torque(t, z, y)
+        self.seconds += time.perf_counter() - start
+        self.calls += 1
+        return tau
+
+    def state_derivative(self, t, z, y):
+        start = time.perf_counter()
+        zdot = self.inner.state_derivative(t, z, y)
+        self.seconds += time.perf_counter() - start
+        return zdot
+
+    def parameters(self) -> dict:
+        return self.inner.parameters()
+
+    @property
+    def us_per_call(self) -> float:
+        """Mean cost of one ``torque`` + ``state_derivative`` evaluation [µs]."""
+        return 1e6 * self.seconds / self.calls if self.calls else math.nan
+
+
+# -- one run ----------------------------------------------------------------------------
+
+
+
+
+def run_case(spec: ControllerSpec, case: Case, *, scenario: Scenario | None = None, duration: float = 5.0,
+             dt: float | None = None) -> tuple[SimulationResult, ComparisonRow]:
+    """Run one controller in one case.
+
+    Args:
+        spec: The controller (see :data:`CONTROLLERS`).
+        case: The condition.
+        scenario: The task, built from the paper recipe (default: built here).
+        duration: Simulated time [s].
+        dt: Integration step [s] (RK4; default: the recipe's rule); the control period must be a multiple of it.
+
+    Returns:
+        The run's result (``status`` says whether it reached the end) and its row.
+    """
+    recipe = spec.recipe(case, duration=duration, dt=dt)
+    built = recipe.build(scenario)
+    plant = built.scenario if not case.payload_kg else dataclasses.replace(
+        built.scenario, robot=with_payload(built.scenario.robot, case.payload_kg))
+    inner = built.controller
+    ctrl = TimedController(inner)
+    result = recipe.run(built=dataclasses.replace(built, scenario=plant), controller=ctrl)
+    t_from = min(1.0, 0.5 * duration)
+    m = _metrics.summary(result, t_from=t_from)
+    ik = (inner.ik_iterations / inner.ik_solves) if getattr(inner, "ik_solves", 0) else math.nan
+    row = ComparisonRow(
+        controller=spec.name, case=case.name, jacobian_scale=case.jacobian_scale, payload_kg=case.payload_kg,
+        control=case.control, period_s=case.period if case.control == "sampled" else math.nan,
+        duration_s=float(duration), t_from_s=t_from, status=result.status, simulated_s=result.duration,
+        tangential_rms_m=m["tangential_rms_m"], tangential_peak_m=m["tangential_peak_m"],
+        force_rms_N=m["force_rms_N"], force_peak_N=m["force_peak_N"], time_to_1mm_s=m["time_to_1mm_s"],
+        torque_tv_per_s=_metrics.torque_total_variation_per_s(result, t_from=t_from),
+        torque_hf_fraction=m["torque_hf_fraction"],
+        peak_abs_tau_Nm=m["peak_abs_tau_Nm"], min_lambda_N=m["min_lambda_N"], us_per_call=ctrl.us_per_call,
+        ik_iterations_per_solve=ik, needs_model=bool(inner.needs_model), needs_ik=bool(inner.needs_ik),
+        wall_time_s=float(result.wall_time_s),
+    )
+    return result, row
+
+
+def run_comparison(out_dir: str | Path, *, duration: float = 5.0, controllers: Sequence[str] | None = None,
+                   cases: Sequence[str] | None = None, dt: float | None = None, figures: bool = True,
+                   command: str = "", progress: Callable[[str], None] | None = None) -> list[ComparisonRow]:
+    """Every controller in every case; writes ``comparison.csv``, ``comparison.md``, ``overlay_<case>.png``.
+
+    Args:
+        out_dir: Output folder (created).
+        duration: Simulated time of each run [s].
+        controllers: Names from :data:`CONTROLLERS`, or any registered controller
+            (with its default gains); default: every entry of :data:`CONTROLLERS`.
+        cases: Names from :data:`CASES` (default: all).
+        dt: Integration step [s] (default: the recipe's rule).
+        figures: Write one overlay figure per case.
+        command: The command line, recorded in ``comparison.md``.
+        progress: Called with one line per finished run.
+
+    Raises:
+        ValueError: For an unknown controller or case name.
+    """
+    from ..controllers import registry
+
+    extra = {n: ControllerSpec(n, n, {}, registry.get(n).description) for n in registry.names() if n not in CONTROLLERS}
+    specs = _select(controllers, CONTROLLERS if controllers is None else {**CONTROLLERS, **extra}, "controller")
+    chosen = _select(cases, {c.name: c for c in CASES}, "case")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    from ..recipe import Recipe
+
+    scenario = Recipe.from_file("paper").build_scenario()
+    rows: list[ComparisonRow] = []
+    for case in chosen:
+        results = []
+        for spec in specs:
+            result, row = run_case(spec, case, scenario=scenario, duration=duration, dt=dt)
+            rows.append(row)
+            results.append(result)
+            if progress is not None:
+                progress(f"{case.name:18s} {spec.name:28s} {row.status[:40]:40s} "
+                         f"tan RMS {row.tangential_rms_m:.3g} m, force RMS {row.force_rms_N:.3g} N, "
+                         f"TV {row.torque_tv_per_s:.4g} N·m/s ({row.wall_time_s:.1f} s)")
+        write_csv(rows, out / "comparison.csv")
+        write_markdown(rows, out / "comparison.md", command=command)
+        if figures:
+            _overlay(results, [s.name for s in specs], case, out / f"overlay_{case.name}.png")
+    return rows
+
+
+def _select(names, available: dict, what: str) -> list:
+    if names is None:
+        return list(available.values())
+    unknown = [n for n in names if n not in available]
+    if unknown:
+        raise ValueError(f"unknown {what} {unknown[0]!r}; choose from {', '.join(available)}")
+    return [available[n] for n in names]
+
+
+def _overlay(results, labels, case: Case, path: Path) -> None:
+    import matplotlib.pyplot as plt
+
+    from ..viz.plots import overlay
+
+    fig = overlay(results, labels, title=f"{case.name}: {case.description}")
+    fig.savefig(path, dpi=100)
+    plt.close(fig)

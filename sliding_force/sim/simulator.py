@@ -1,0 +1,468 @@
+"""Constrained rigid-contact simulation of an arm pressing on a surface.
+
+Plant (``docs/theory.md``, "Conventions")::
+
+    H(q) q̈ + C(q, q̇) q̇ + g(q) = τ + J_φᵀ λ,      φ(X(q)) = 0
+
+solved at every evaluation by :func:`constrained_forward_dynamics` (Pinocchio's
+KKT solve) with the acceleration-level constraint plus Baumgarte drift
+correction of natural frequency ``ω`` (critically damped)::
+
+    J_φ q̈ = −(J̇_φ q̇ + 2 ω J_φ q̇ + ω² d),    d = φ/‖∇φ‖ [m]
+
+Two control modes:
+
+* ``"continuous"``: the controller's internal states are ODE states beside
+  ``(q, q̇)``, and the torque is evaluated at every integrator stage;
+* ``"sampled"``: the controller runs every ``period`` seconds (a whole
+  multiple of the integration step ``dt``), its states advance by forward
+  Euler, and the torque is held in between (zero-order hold).
+
+Integrators: fixed-step ``"rk4"`` or ``"midpoint"`` (explicit second order, two
+evaluations per step), both on the configuration manifold through
+``pin.integrate``; or any of scipy's ``solve_ivp`` methods (``"Radau"``,
+``"BDF"``, ``"LSODA"``, ``"RK45"``, ...) run over each step ``dt`` with
+tolerances ``rtol``/``atol``, for checking.
+
+The simulator never knows which controller it drives: it calls the
+:class:`~sliding_force.controllers.base.Controller` interface only.
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+
+import numpy as np
+
+from ..controllers.base import Controller, Measurement
+from ..errors import InconsistentInitialState, SimulationDiverged
+from ..model.robot import RobotModel
+from ..task.reference import Reference
+from ..task.surfaces import Surface
+from .result import ResultLog, SimulationResult
+
+__all__ = ["Simulator", "SimulationResult", "constrained_forward_dynamics", "CONTROL_MODES", "simulate"]
+
+CONTROL_MODES = ("continuous", "sampled")
+_SCIPY_METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
+_FIXED_STEP = ("rk4", "midpoint")
+
+
+def constrained_forward_dynamics(robot: RobotModel, q, v, tau, Jphi, gamma):
+    """Solve ``H q̈ = τ − (C q̇ + g) + J_φᵀ λ`` with ``J_φ q̈ = −γ`` at ``(q, q̇)``.
+
+    Convenience for one-off use; the simulator's hot path calls
+    :meth:`RobotModel.dynamics_terms` then :meth:`RobotModel.constrained_acceleration`
+    (which holds the package's one call of ``pin.forwardDynamics``).
+
+    Returns:
+        ``(q̈, λ)``: joint accelerations, shape ``(n,)``, and the contact force
+        along the unit normal [N], shape ``(r,)`` (``λ > 0`` pushes the arm out).
+    """
+    robot.dynamics_terms(q, v)
+    return robot.constrained_acceleration(np.asarray(tau, float), np.asarray(Jphi, float), np.asarray(gamma, float))
+
+
+class Simulator:
+    """Constrained dynamics of ``robot`` on ``surface`` driven by ``controller``.
+
+    Args:
+        robot: The true robot (the plant).  The simulator works on its own copy.
+        surface: The rigid surface (in the robot's task coordinates).
+        controller: Any :class:`~sliding_force.controllers.base.Controller`.
+        reference: The desired task, used for logging ``X_d`` and ``λ_d`` only.
+        control: ``"continuous"`` or ``"sampled"``.
+        period: Control period ``T_s`` [s] (sampled mode); a whole multiple of ``dt``.
+        dt: Integration step [s] (the fixed step of RK4, or the interval over
+            which a scipy method is called).
+        integrator: ``"rk4"``, ``"midpoint"`` or a ``scipy.integrate.solve_ivp`` method name.
+        output_period: Period of the logged time series [s]; a whole multiple of ``dt``.
+        baumgarte: Natural frequency ``ω`` of the drift correction [rad/s]
+            (``0`` disables it).  ``ω dt`` should stay well below 1.
+        rtol: Relative tolerance of scipy methods.
+        atol: Absolute tolerance of scipy methods.
+        max_velocity: A joint speed above this is a blow-up [rad/s].
+        max_constraint_error: A distance to the surface above this is a
+            constraint failure [m].
+        contact_tolerance: ``λ < −contact_tolerance`` is a loss of contact [N].
+        observer: Optional callable ``observer(t, q, λ, X)`` called at every
+            output instant (a live viewer, e.g.
+            :class:`sliding_force.viz.LiveView`); it must not keep
+            the simulation waiting.
+
+    Raises:
+        ValueError: For an unknown mode or integrator, non-positive steps, or a
+            period or output period that is not a whole multiple of ``dt``.
+    """
+
+    def __init__(
+        self,
+        robot: RobotModel,
+        surface: Surface,
+        controller: Controller,
+        reference: Reference,
+        *,
+        control: str = "continuous",
+        period: float = 1e-3,
+        dt: float = 1e-4,
+        integrator: str = "rk4",
+        output_period: float = 1e-3,
+        baumgarte: float = 50.0,
+        rtol: float = 1e-9,
+        atol: float = 1e-11,
+        max_velocity: float = 1e3,
+        max_constraint_error: float = 1e-3,
+        contact_tolerance: float = 0.0,
+        observer=None,
+    ):
+        if control not in CONTROL_MODES:
+            raise ValueError(f"unknown control mode {control!r}; choose 'continuous' or 'sampled'")
+        if integrator not in _FIXED_STEP and integrator not in _SCIPY_METHODS:
+            raise ValueError(
+                f"unknown integrator {integrator!r}; choose 'rk4', 'midpoint' or one of {', '.join(_SCIPY_METHODS)}"
+            )
+        if not dt > 0:
+            raise ValueError(f"integration step dt must be positive; got {dt}")
+        if surface.dim != robot.m:
+            raise ValueError(
+                f"the surface lives in {surface.dim}-D task space but the robot's task has {robot.m} axes "
+                f"({robot.axes_names}); give the surface in task coordinates"
+            )
+        if integrator not in _FIXED_STEP and robot.nq != robot.nv:
+            raise ValueError("scipy integrators need nq == nv (no continuous joints); use integrator='rk4'")
+        self.robot = robot.copy()
+        self.surface = surface
+        self.controller = controller
+        self.reference = reference
+        self.control = control
+        self.dt = float(dt)
+        self.integrator = integrator
+        self.output_period = float(output_period)
+        self.steps_per_output = _whole_multiple(output_period, dt, "output period")
+        self.period = float(period)
+        self.steps_per_sample = _whole_multiple(period, dt, "control period") if control == "sampled" else 1
+        self.baumgarte = float(baumgarte)
+        self.rtol, self.atol = float(rtol), float(atol)
+        self.max_velocity = float(max_velocity)
+        self.max_constraint_error = float(max_constraint_error)
+        self.contact_tolerance = float(contact_tolerance)
+        self.observer = observer
+
+    # -- one evaluation of the constrained dynamics -------------------------------------
+
+    def _terms(self, q, v):
+        """Plant terms at one state: ``(kinematics, d, J_φ, γ)``; leaves ``H``, ``C q̇ + g`` in the robot's data."""
+        kin = self.robot.dynamics_terms(q, v)
+        dist, Jphi, drift = self.surface.constraint_terms(kin.X, kin.Xdot, kin.J, kin.Jdot_qdot)
+        w = self.baumgarte
+        return kin, dist, Jphi, drift + (2.0 * w) * (Jphi @ v) + (w * w) * dist
+
+    def _evaluate(self, t, q, v, z, tau_hold, force_prev, terms=None):
+        """Everything at one state: ``(q̈, ż, τ, λ, kinematics, d, J_φ)``."""
+        kin, dist, Jphi, gamma = self._terms(q, v) if terms is None else terms
+        robot = self.robot
+        if tau_hold is None:
+            y = Measurement(t, q, v, kin.X, kin.Xdot, force_prev)
+            tau = self.controller.torque(t, z, y)
+            a, lam = robot.constrained_acceleration(tau, Jphi, gamma)
+            zdot = self.controller.state_derivative(t, z, Measurement(t, q, v, kin.X, kin.Xdot, lam))
+        else:
+            tau = tau_hold
+            a, lam = robot.constrained_acceleration(tau, Jphi, gamma)
+            zdot = None
+        return a, zdot, tau, lam, kin, dist, Jphi
+
+    # -- initial state ----------------------------------------------------------------
+
+    def consistent_state(self, q0, v0, *, tolerance: float = 1e-3):
+        """Project ``(q₀, q̇₀)`` onto ``φ = 0``, ``J_φ q̇ = 0``.
+
+        Newton steps ``q ← q ⊖ J_φᵀ(J_φ J_φᵀ)⁻¹ d`` remove the distance ``d``;
+        the normal part of ``q̇`` is removed by ``q̇ ← Q q̇``.
+
+        Args:
+            q0: Initial configuration.
+            v0: Initial joint velocity.
+            tolerance: Largest distance [m] and normal speed [m/s] that are
+                corrected; larger ones are rejected.
+
+        Raises:
+            InconsistentInitialState: If ``q₀`` is farther than ``tolerance``
+                from the surface, ``q̇₀`` has a normal speed above
+                ``tolerance``, or Newton cannot reach the surface.
+        """
+        robot, surface = self.robot, self.surface
+        q = np.array(q0, dtype=float)
+        v = np.zeros(robot.nv) if v0 is None else np.array(v0, dtype=float)
+        if q.shape != (robot.nq,) or v.shape != (robot.nv,):
+            raise InconsistentInitialState(
+                f"initial state has shapes q {q.shape}, v {v.shape}; the robot needs q ({robot.nq},) and v ({robot.nv},)"
+            )
+        X = robot.position(q)
+        d0 = surface.distance(X)
+        if np.max(np.abs(d0)) > tolerance:
+            raise InconsistentInitialState(
+                f"the initial end effector is {float(np.max(np.abs(d0))):.3g} m from the surface (tolerance {tolerance} m): "
+                "start the arm on the surface, e.g. q0 = robot.inverse_kinematics(X0, q_guess) with X0 on the surface"
+            )
+        for _ in range(50):
+            kin = robot.kinematics(q, v)
+            d = surface.distance(kin.X)
+            if np.max(np.abs(d)) < 1e-14:
+                break
+            Jphi = surface.normal_jacobian(kin.X) @ kin.J
+            q = robot.integrate(q, -Jphi.T @ np.linalg.solve(Jphi @ Jphi.T, d))
+        else:
+            raise InconsistentInitialState(
+                f"could not bring the end effector onto the surface (distance left {float(np.max(np.abs(d))):.3g} m): "
+                "the surface may be out of reach, or the start singular"
+            )
+        kin = robot.kinematics(q, v)
+        Jphi = surface.normal_jacobian(kin.X) @ kin.J
+        vn = Jphi @ v
+        if np.max(np.abs(vn)) > tolerance:
+            raise InconsistentInitialState(
+                f"the initial velocity moves the end effector off the surface at {float(np.max(np.abs(vn))):.3g} m/s "
+                f"(tolerance {tolerance} m/s); give a velocity tangent to the surface"
+            )
+        v = v - Jphi.T @ np.linalg.solve(Jphi @ Jphi.T, vn)
+        return q, v
+
+    # -- the run ------------------------------------------------------------------------
+
+    def run(
+        self,
+        q0,
+        v0=None,
+        duration: float = 5.0,
+        *,
+        t0: float = 0.0,
+        on_failure: str = "raise",
+        progress: bool = False,
+        consistency_tolerance: float = 1e-3,
+    ) -> SimulationResult:
+        """Simulate from ``(q₀, q̇₀)`` at ``t₀`` for ``duration`` seconds.
+
+        Args:
+            q0: Initial configuration (made consistent, see :meth:`consistent_state`).
+            v0: Initial joint velocity (default zero).
+            duration: Simulated time [s]; a whole multiple of ``dt``.
+            t0: Initial time [s].
+            on_failure: ``"raise"`` raises :class:`SimulationDiverged` (its
+                ``result`` holds what was computed); ``"return"`` returns that
+                result, whose ``status`` names the cause.
+            progress: Show a progress bar (after 2 s of wall time).
+            consistency_tolerance: See :meth:`consistent_state`.
+
+        Raises:
+            SimulationDiverged: On NaN, blow-up, constraint failure or loss of
+                contact, with ``on_failure="raise"``.
+            InconsistentInitialState: If the start cannot be made consistent.
+        """
+        if on_failure not in ("raise", "return"):
+            raise ValueError(f"on_failure must be 'raise' or 'return'; got {on_failure!r}")
+        n_steps = _whole_multiple(duration, self.dt, "duration")
+        wall0 = _time.perf_counter()
+        robot, ctrl = self.robot, self.controller
+        q, v = self.consistent_state(q0, v0, tolerance=consistency_tolerance)
+        kin = robot.kinematics(q, v)
+        # Force "sensed" before any torque is applied: the force with τ = 0.
+        _, _, _, force, _, _, _ = self._evaluate(t0, q, v, None, np.zeros(robot.nv), None)
+        z = np.asarray(ctrl.reset(t0, Measurement(t0, q, v, kin.X, kin.Xdot, force)), dtype=float).copy()
+        sampled = self.control == "sampled"
+
+        n_out = n_steps // self.steps_per_output + 1
+        log = ResultLog(n_out, robot, self.surface, z.size)
+        status = "ok"
+        tau_hold = None
+        zdot_hold = None
+        force_prev = force
+        dt = self.dt
+        bar = _progress_bar(n_steps, progress)
+        k = 0
+        try:
+            while True:
+                t = t0 + k * dt
+                if sampled and k % self.steps_per_sample == 0:
+                    if zdot_hold is not None:
+                        z = z + self.period * zdot_hold
+                    terms = self._terms(q, v)
+                    kin = terms[0]
+                    if tau_hold is not None:
+                        # The force sensor reads the force under the torque still held.
+                        force_prev = robot.constrained_acceleration(tau_hold, terms[2], terms[3])[1]
+                    y = Measurement(t, q, v, kin.X, kin.Xdot, force_prev)
+                    tau_hold = np.asarray(ctrl.torque(t, z, y), dtype=float)
+                    zdot_hold = np.asarray(ctrl.state_derivative(t, z, y), dtype=float)
+                    first = self._evaluate(t, q, v, z, tau_hold, force_prev, terms)
+                else:
+                    first = self._evaluate(t, q, v, z, tau_hold, force_prev)
+                force_prev = first[3]
+                if k % self.steps_per_output == 0:
+                    log.record(t, q, v, z, first, self.reference.sample(t))
+                    if self.observer is not None:
+                        self.observer(t, q, first[3], first[4].X)
+                cause = self._check(q, v, z, first)
+                if cause is not None:
+                    status = cause
+                    break
+                if k == n_steps:
+                    break
+                if self.integrator == "rk4":
+                    q, v, z, force_prev = self._rk4(t, q, v, z, tau_hold, first)
+                elif self.integrator == "midpoint":
+                    q, v, z, force_prev = self._midpoint(t, q, v, z, tau_hold, first)
+                else:
+                    q, v, z, force_prev = self._scipy(t, q, v, z, tau_hold, force_prev)
+                k += 1
+                if bar is not None and k % 1000 == 0:
+                    bar.update(1000)
+        except (np.linalg.LinAlgError, FloatingPointError, RuntimeError) as exc:
+            status = f"numerical failure ({type(exc).__name__}: {exc})"
+        finally:
+            if bar is not None:
+                bar.close()
+        result = log.result(
+            axes=robot.axes_names, joint_names=tuple(robot.joint_names), status=status,
+            wall_time_s=_time.perf_counter() - wall0,
+            info=self._info(ctrl, duration, t0),
+        )
+        if status != "ok" and on_failure == "raise":
+            raise SimulationDiverged(t0 + k * dt, status, result)
+        return result
+
+    def _check(self, q, v, z, first):
+        a, _, tau, lam, _, dist, _ = first
+        # One sum per array: it is finite iff every entry is (cheaper than np.isfinite(...).all()).
+        return divergence_cause(
+            math.isfinite(q.sum() + v.sum() + z.sum() + tau.sum() + a.sum()),
+            float(np.abs(v).max()), float(np.abs(dist).max()), float(lam.min()),
+            max_velocity=self.max_velocity, max_constraint_error=self.max_constraint_error,
+            contact_tolerance=self.contact_tolerance,
+        )
+
+    def _rk4(self, t, q, v, z, tau_hold, first):
+        dt, h2 = self.dt, 0.5 * self.dt
+        integ = self.robot.integrate
+        ev = self._evaluate
+        a1, zd1 = first[0], first[1]
+        f = first[3]
+        cont = tau_hold is None
+        q2, v2 = integ(q, h2 * v), v + h2 * a1
+        z2 = z + h2 * zd1 if cont else z
+        a2, zd2, _, f, *_ = ev(t + h2, q2, v2, z2, tau_hold, f)
+        q3, v3 = integ(q, h2 * v2), v + h2 * a2
+        z3 = z + h2 * zd2 if cont else z
+        a3, zd3, _, f, *_ = ev(t + h2, q3, v3, z3, tau_hold, f)
+        q4, v4 = integ(q, dt * v3), v + dt * a3
+        z4 = z + dt * zd3 if cont else z
+        a4, zd4, _, f, *_ = ev(t + dt, q4, v4, z4, tau_hold, f)
+        s = dt / 6.0
+        q_new = integ(q, s * (v + 2.0 * v2 + 2.0 * v3 + v4))
+        v_new = v + s * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        z_new = z + s * (zd1 + 2.0 * zd2 + 2.0 * zd3 + zd4) if cont else z
+        return q_new, v_new, z_new, f
+
+    def _midpoint(self, t, q, v, z, tau_hold, first):
+        """Explicit midpoint (second-order Runge-Kutta): two evaluations per step."""
+        dt, h2 = self.dt, 0.5 * self.dt
+        a1, zd1, f = first[0], first[1], first[3]
+        cont = tau_hold is None
+        q2, v2 = self.robot.integrate(q, h2 * v), v + h2 * a1
+        z2 = z + h2 * zd1 if cont else z
+        a2, zd2, _, f, *_ = self._evaluate(t + h2, q2, v2, z2, tau_hold, f)
+        return (self.robot.integrate(q, dt * v2), v + dt * a2, z + dt * zd2 if cont else z, f)
+
+    def _scipy(self, t, q, v, z, tau_hold, force_prev):
+        from scipy.integrate import solve_ivp
+
+        nq, nv = self.robot.nq, self.robot.nv
+        cont = tau_hold is None
+        state = {"f": force_prev}
+
+        def rhs(s, x):
+            qq, vv, zz = x[:nq], x[nq : nq + nv], x[nq + nv :]
+            a, zd, _, f, *_ = self._evaluate(s, qq, vv, zz, tau_hold, state["f"])
+            state["f"] = f
+            return np.concatenate((vv, a, zd if cont else np.zeros(zz.size)))
+
+        x0 = np.concatenate((q, v, z))
+        sol = solve_ivp(rhs, (t, t + self.dt), x0, method=self.integrator, rtol=self.rtol, atol=self.atol)
+        if not sol.success:
+            raise RuntimeError(f"scipy {self.integrator} failed: {sol.message}")
+        x = sol.y[:, -1]
+        return x[:nq], x[nq : nq + nv], x[nq + nv :], state["f"]
+
+    def _info(self, ctrl, duration, t0) -> dict:
+        return {
+            "controller": getattr(ctrl, "name", type(ctrl).__name__),
+            "controller_parameters": ctrl.parameters(),
+            "control": self.control,
+            "period_s": self.period if self.control == "sampled" else None,
+            "dt_s": self.dt,
+            "integrator": self.integrator,
+            "output_period_s": self.output_period,
+            "baumgarte_rad_s": self.baumgarte,
+            "duration_s": float(duration),
+            "t0_s": float(t0),
+            "robot": self.robot.name,
+            "surface": repr(self.surface),
+        }
+
+
+def simulate(scenario, controller: Controller, *, duration: float | None = None, **options) -> SimulationResult:
+    """Run ``controller`` on a :class:`~sliding_force.task.scenario.Scenario`.
+
+    ``options`` split between :class:`Simulator` (``control``, ``period``,
+    ``dt``, ...) and :meth:`Simulator.run` (``on_failure``, ``progress``, ...).
+    """
+    run_keys = {"on_failure", "progress", "consistency_tolerance", "t0"}
+    run_opts = {k: options.pop(k) for k in list(options) if k in run_keys}
+    sim = Simulator(scenario.robot, scenario.surface, controller, scenario.reference, **options)
+    return sim.run(scenario.q0, scenario.v0, scenario.duration if duration is None else duration, **run_opts)
+
+
+# -- helpers ----------------------------------------------------------------------------
+
+
+def divergence_cause(finite: bool, vmax: float, dmax: float, lmin: float, *, max_velocity: float,
+                     max_constraint_error: float, contact_tolerance: float) -> str | None:
+    """Why a state can no longer be trusted (``None`` if it can), checked in this order.
+
+    Args:
+        finite: Whether every entry of the state, torque and acceleration is finite.
+        vmax: Largest joint speed [rad/s].
+        dmax: Largest distance to the surface [m].
+        lmin: Smallest contact force [N].
+    """
+    if not finite:
+        return "nan or inf in the state"
+    if vmax > max_velocity:
+        return f"blow-up: joint speed {vmax:.3g} rad/s above {max_velocity:g}"
+    if dmax > max_constraint_error:
+        return f"constraint failure: {dmax:.3g} m from the surface"
+    if lmin < -contact_tolerance:
+        return f"contact lost: lambda = {lmin:.4g} N < 0"
+    return None
+
+
+def _whole_multiple(value: float, step: float, what: str) -> int:
+    if not value > 0:
+        raise ValueError(f"{what} must be positive; got {value}")
+    ratio = value / step
+    k = int(round(ratio))
+    if k < 1 or abs(ratio - k) > 1e-9 * max(1.0, ratio):
+        raise ValueError(
+            f"{what} {value:g} s is not a whole multiple of the integration step dt = {step:g} s; "
+            f"choose dt = {value:g}/k for a whole k, or a {what} of k*{step:g} s"
+        )
+    return k
+
+
+def _progress_bar(n_steps: int, enabled: bool):
+    if not enabled:
+        return None
+    from tqdm.auto import tqdm
+
+    return tqdm(total=n_steps, unit="step", delay=2.0, mininterval=0.5, desc="simulating", leave=False)

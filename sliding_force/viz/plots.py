@@ -1,0 +1,106 @@
+"""The paper's three figures (and overlays), drawn with matplotlib.
+
+Functions return the ``Figure``; nothing here opens a window (on a machine with
+no display matplotlib picks its ``Agg`` backend by itself).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from ..sim.simulator import SimulationResult
+
+__all__ = ["cartesian_errors", "joint_torques", "contact_force", "paper_figures", "overlay"]
+
+
+def cartesian_errors(result: SimulationResult, title: str | None = None):
+    """Fig. 1: Cartesian tracking errors ``ΔX`` per axis and the tangential error."""
+    fig, axes = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
+    dX = result.X - result.X_d
+    for i, a in enumerate(result.axes):
+        axes[0].plot(result.t, dX[:, i] * 1e3, label=f"Δ{a}")
+    axes[0].set_ylabel("error [mm]")
+    axes[0].legend(loc="upper right")
+    axes[0].grid(True, alpha=0.3)
+    etan = np.linalg.norm(result.tangential_error(), axis=1)
+    axes[1].semilogy(result.t, np.maximum(etan, 1e-12), color="C3")
+    axes[1].axhline(1e-3, color="k", lw=0.6, ls="--")
+    axes[1].set_ylabel("‖Q_X ΔX‖ [m]")
+    axes[1].set_xlabel("t [s]")
+    axes[1].grid(True, which="both", alpha=0.3)
+    fig.suptitle(title or "Cartesian tracking errors")
+    fig.tight_layout()
+    return fig
+
+
+def joint_torques(result: SimulationResult, title: str | None = None):
+    """Fig. 2: joint torques."""
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for i in range(result.tau.shape[1]):
+        ax.plot(result.t, result.tau[:, i], label=f"τ{i + 1}")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("torque [N·m]")
+    ax.legend(loc="upper right")
+    ax.grid(True, alpha=0.3)
+    ax.set_title(title or "Joint torques")
+    fig.tight_layout()
+    return fig
+
+
+def contact_force(result: SimulationResult, title: str | None = None):
+    """Fig. 3: real and desired contact force (top) and the force error (bottom)."""
+    fig, axes = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
+    axes[0].plot(result.t, result.lam[:, 0], label="λ")
+    axes[0].plot(result.t, result.lam_d[:, 0], "--", label="λ_d")
+    axes[0].set_ylabel("force [N]")
+    axes[0].legend(loc="upper right")
+    axes[0].grid(True, alpha=0.3)
+    axes[1].plot(result.t, result.lam[:, 0] - result.lam_d[:, 0], color="C3")
+    axes[1].set_ylabel("λ − λ_d [N]")
+    axes[1].set_xlabel("t [s]")
+    axes[1].grid(True, alpha=0.3)
+    fig.suptitle(title or "Contact force")
+    fig.tight_layout()
+    return fig
+
+
+def paper_figures(result: SimulationResult, out_dir: str | Path, title: str = "") -> list[Path]:
+    """Write ``fig1_cartesian_errors.png``, ``fig2_joint_torques.png``, ``fig3_force.png``."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for fn, name, label in (
+        (cartesian_errors, "fig1_cartesian_errors.png", "Cartesian tracking errors"),
+        (joint_torques, "fig2_joint_torques.png", "Joint torques"),
+        (contact_force, "fig3_force.png", "Real and desired contact force"),
+    ):
+        fig = fn(result, title=f"{label}{' — ' + title if title else ''}")
+        path = out / name
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        paths.append(path)
+    return paths
+
+
+def overlay(results: Sequence[SimulationResult], labels: Sequence[str], title: str = ""):
+    """Tangential error, force error and first torque of several runs on shared axes."""
+    fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
+    for res, label in zip(results, labels):
+        etan = np.linalg.norm(res.tangential_error(), axis=1)
+        axes[0].semilogy(res.t, np.maximum(etan, 1e-12), label=label)
+        axes[1].plot(res.t, res.lam[:, 0] - res.lam_d[:, 0], label=label)
+        axes[2].plot(res.t, res.tau[:, 0], label=label)
+    axes[0].set_ylabel("‖Q_X ΔX‖ [m]")
+    axes[1].set_ylabel("λ − λ_d [N]")
+    axes[2].set_ylabel("τ₁ [N·m]")
+    axes[2].set_xlabel("t [s]")
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+    axes[0].legend(fontsize=7, loc="upper right")
+    fig.suptitle(title)
+    fig.tight_layout()
+    return fig
