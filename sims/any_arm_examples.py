@@ -1,6 +1,6 @@
 """The shipped scenario examples, each with 0 % and 25 % Jacobian error.
 
-Scenarios (TOML files shipped with the package, ``sliding_force/urdf/*.toml``):
+Scenarios (TOML files shipped with the package, ``urdf/*.toml``):
 
 * ``planar_incline``: 3-DOF planar arm (n = 3 > m = 2) on a wall inclined 30 deg;
 * ``ur5_table``: UR5 pressing on a table z = 0.1 m while tracing a circle;

@@ -14,7 +14,7 @@ A :class:`Recipe` says what to run, in sections:
 Every entry point builds its run from a recipe: ``sliding-force paper``,
 ``run``, ``compare``, ``sweep``, ``sweep-replay`` and ``view``.  A recipe comes
 from a scenario file (:meth:`Recipe.from_file`; the shipped ones are in
-``sliding_force/urdf/``), from a dict (:meth:`Recipe.from_dict`), and is
+``urdf/``), from a dict (:meth:`Recipe.from_dict`), and is
 changed by dotted overrides (:meth:`Recipe.with_overrides`, which sweeps and
 the command line use).  :meth:`Recipe.to_toml` writes it back in the same
 format, with every default filled in, so a saved run can be rerun bit for bit.

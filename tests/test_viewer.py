@@ -31,7 +31,7 @@ from sliding_force.viz import (  # noqa: E402
     watch,
 )
 
-L1, L2 = 0.45, 0.30  # the paper's link lengths (sliding_force/urdf/paper_2dof.urdf)
+L1, L2 = 0.45, 0.30  # the paper's link lengths (urdf/paper_2dof.urdf)
 
 
 @pytest.fixture(scope="module")

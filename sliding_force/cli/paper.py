@@ -1,6 +1,6 @@
 """``sliding-force paper``: the paper's wall task, its Figs. 1-3, ``trajectory.csv`` and ``metrics.json``.
 
-The run is the shipped ``paper`` recipe (``sliding_force/urdf/paper.toml``)
+The run is the shipped ``paper`` recipe (``urdf/paper.toml``)
 with the command line's overrides.
 """
 
