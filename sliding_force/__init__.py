@@ -12,6 +12,8 @@ from .errors import (
     SlidingForceError,
     UnreachableTarget,
 )
+from .experiments.tune import TuneSpec, tune
+from .experiments.tune_score import ScoreWeights
 from .io import load_run, save_run
 from .model.arms import load_arm
 from .model.robot import Kinematics, RobotModel
@@ -37,4 +39,5 @@ __all__ = [
     "metrics",
     "Recipe", "ScenarioRecipe", "EstimateRecipe", "ControllerRecipe", "SimOptions", "Built", "ControllerInfo",
     "load_run", "save_run",
+    "tune", "TuneSpec", "ScoreWeights",
 ]

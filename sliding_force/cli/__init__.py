@@ -20,6 +20,7 @@ COMMANDS = [
     "compare",
     "view",
     "run",
+    "tune",
 ]
 
 

@@ -232,10 +232,10 @@ def load_spec(path: str | Path) -> SweepSpec:
 # -- one run -----------------------------------------------------------------------------
 
 
-def _row(params: dict, result=None, error: Exception | None = None, wall: float = 0.0) -> dict:
+def _row(params: dict, result=None, error: Exception | None = None, wall: float = 0.0, metrics_from: float = 1.0) -> dict:
     row = {"run_id": run_id(params), **params}
     if error is None:
-        row.update(_metrics.summary(result))
+        row.update(_metrics.summary(result, t_from=metrics_from))
         row["cause"] = "" if result.ok else result.status
     else:
         row.update({k: math.nan for k in _metrics.METRIC_KEYS})
@@ -252,12 +252,13 @@ def _save(result, save_dir, params) -> None:
         save_run(result, Path(save_dir) / run_id(params), figures=False)
 
 
-def run_one(params: Mapping[str, Any], save_dir: str | Path | None = None) -> dict:
+def run_one(params: Mapping[str, Any], save_dir: str | Path | None = None, *, metrics_from: float = 1.0) -> dict:
     """Run one parameter set with the plain simulator; return its row (never raises for a failing run).
 
     Args:
         params: The run's parameters (a spec's run, a row, or a few short names over ``paper_wall``).
         save_dir: Also save the run (:func:`sliding_force.io.save_run`) to ``save_dir/RUN_ID``.
+        metrics_from: Start of the metrics' window [s] (:func:`sliding_force.analysis.metrics.summary`).
     """
     params = dict(params)
     t0 = time.perf_counter()
@@ -268,7 +269,7 @@ def run_one(params: Mapping[str, Any], save_dir: str | Path | None = None) -> di
                       **{k: v for k, v in params.items() if k not in PARAMETERS}}
         result = recipe.run()
         _save(result, save_dir, params)
-        return _row(params, result)
+        return _row(params, result, metrics_from=metrics_from)
     except Exception as exc:  # a run that raises is a row with its cause; the sweep goes on
         params.setdefault("scenario", "paper_wall")
         return _row(params, error=exc, wall=time.perf_counter() - t0)
@@ -284,11 +285,13 @@ def _batch_key(params: dict):
     return tuple(params.get(k) for k in shared) + tuple(extra)
 
 
-def run_batch(param_list: list[Mapping[str, Any]], save_dir: str | Path | None = None) -> list[dict]:
+def run_batch(param_list: list[Mapping[str, Any]], save_dir: str | Path | None = None, *,
+              metrics_from: float = 1.0) -> list[dict]:
     """Rows of several runs that share a :func:`_batch_key`, simulated in lockstep.
 
     Falls back to :func:`run_one` for runs that cannot be batched. A run's row
-    does not depend on which runs share its batch.
+    does not depend on which runs share its batch.  ``metrics_from`` [s] starts
+    the metrics' window (as in :func:`run_one`).
     """
     import dataclasses
 
@@ -297,16 +300,16 @@ def run_batch(param_list: list[Mapping[str, Any]], save_dir: str | Path | None =
     params = [dict(p) for p in param_list]
     keys = {_batch_key(p) for p in params}
     if len(keys) != 1 or None in keys:
-        return [run_one(p, save_dir) for p in params]
+        return [run_one(p, save_dir, metrics_from=metrics_from) for p in params]
     t0 = time.perf_counter()
     try:
         recipes = [recipe_for(p) for p in params]
         scenario = recipes[0].build_scenario()
         controllers = [r.build(scenario).controller for r in recipes]
     except Exception:
-        return [run_one(p, save_dir) for p in params]
+        return [run_one(p, save_dir, metrics_from=metrics_from) for p in params]
     if not batchable(scenario, controllers):
-        return [run_one(p, save_dir) for p in params]
+        return [run_one(p, save_dir, metrics_from=metrics_from) for p in params]
     try:
         sim = recipes[0].sim
         results = simulate_batch(scenario, controllers, period=sim.period, duration=sim.duration,
@@ -315,7 +318,7 @@ def run_batch(param_list: list[Mapping[str, Any]], save_dir: str | Path | None =
         return [_row(p, error=exc, wall=(time.perf_counter() - t0) / len(params)) for p in params]
     for p, r, rec in zip(params, results, recipes):
         _save(dataclasses.replace(r, recipe=rec), save_dir, p)
-    return [_row(p, r) for p, r in zip(params, results)]
+    return [_row(p, r, metrics_from=metrics_from) for p, r in zip(params, results)]
 
 
 def outcome(row: Mapping[str, Any], *, position_bound: float = 1e-4, force_bound: float = 1.0) -> str:

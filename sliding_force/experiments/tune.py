@@ -1,0 +1,636 @@
+"""Robust gain tuning: search the law's gains for the best score over Jacobian-error seeds, then check them.
+
+A :class:`TuneSpec` names a base recipe (a scenario file or a saved
+``recipe.toml``, plus recipe overrides), the control period, the uncertainty
+model and level ``δ``, the training and held-out seeds, and the gains to
+search (:data:`DEFAULT_SPACE`: ``α``, ``K_d`` per inertia or as a scalar,
+``η, γ_p, γ_F, β, κ_p, κ_f`` and the boundary-layer widths ``ε_p, ε_f``,
+each on a log scale).  :func:`tune` runs the study, writes ``gains.toml``, and
+(:func:`check`) runs the held-out seeds as two sweeps (the base recipe's
+gains and the tuned ones) and writes ``report.md`` with the plots.
+
+The optimiser is **Optuna** (TPE, multivariate, with a constant liar for
+parallel workers), chosen over CMA-ES from ``cma`` for its RDB storage: a
+study in an SQLite file (or any SQLAlchemy URL) survives a kill, is resumed by
+running the same command again, and is shared by any number of worker
+processes, on one machine or several (:func:`work`, ``sliding-force tune
+--join``).  The spec travels with the study (a user attribute), so a joining
+worker needs only the storage URL.  A trial is one set of recipe overrides ×
+the training seeds, run through the sweep's :func:`~sliding_force.experiments.sweep.run_batch`
+(batched runs where the engine allows) and scored by
+:func:`~sliding_force.experiments.tune_score.score_rows`.
+
+Determinism: the sampler of the trial that starts when ``k`` trials are
+complete is seeded by ``(seed, k)`` and runs are deterministic, so a study run
+by one worker is the same study whether or not it was interrupted and resumed
+(a trial killed in flight is failed and redone).  With several workers the
+order in which trials finish depends on timing, and so does the study.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import socket
+import time
+import warnings
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .sweep import SweepSpec, run_batch
+from .tune_score import Score, ScoreWeights, score_rows
+
+__all__ = [
+    "Gain", "DEFAULT_SPACE", "SCALAR_KD", "TuneSpec", "TuneResult", "tune", "work", "run_study", "evaluate", "check",
+    "period_study", "largest_stable_period", "damping_loop_radius", "sampling_bounds", "base_inertia_rate",
+    "write_spec_toml", "open_study", "storage_url", "STUDY_FILE", "TRAIN_SEED_OFFSET",
+]
+
+#: The study's SQLite file in a tuning folder.
+STUDY_FILE = "study.db"
+#: Training seeds are ``TRAIN_SEED_OFFSET + i``; held-out seeds ``0 .. test_seeds − 1`` (the shipped sweeps' seeds).
+TRAIN_SEED_OFFSET = 100_000
+
+
+@dataclass(frozen=True)
+class Gain:
+    """One searched gain: a recipe key and its range.
+
+    Attributes:
+        key: Recipe key (``"controller.alpha"``, ``"controller.Kd_inertia_rate"``, ...).
+        low: Lower bound.
+        high: Upper bound.
+        log: Search on a log scale.
+    """
+
+    key: str
+    low: float
+    high: float
+    log: bool = True
+
+    def __post_init__(self):
+        if not (self.high > self.low) or (self.log and not self.low > 0):
+            raise ValueError(f"gain {self.key}: need low < high (and low > 0 on a log scale); got [{self.low}, {self.high}]")
+
+
+#: The searched gains and ranges (``K_d`` per inertia: ``K_d = c · diag(Ĥ(q₀))``, ``c`` in 1/s).
+DEFAULT_SPACE: tuple[Gain, ...] = (
+    Gain("controller.alpha", 2.0, 100.0),
+    Gain("controller.Kd_inertia_rate", 5.0, 3000.0),
+    Gain("controller.eta", 0.5, 50.0),
+    Gain("controller.gamma_p", 0.05, 50.0),
+    Gain("controller.gamma_F", 0.05, 50.0),
+    Gain("controller.beta", 0.02, 10.0),
+    Gain("controller.kappa_p", 1.0, 100.0),
+    Gain("controller.kappa_f", 1.0, 100.0),
+    Gain("controller.eps_p", 1e-3, 0.3),
+    Gain("controller.eps_f", 1e-3, 0.3),
+)
+
+#: ``K_d`` as a scalar gain (``kd="scalar"``) instead of per inertia [N·m·s/rad].
+SCALAR_KD = Gain("controller.Kd", 0.1, 1000.0)
+
+
+def _space(kd: str, space: Sequence[Gain] | None) -> tuple[Gain, ...]:
+    if space is not None:
+        return tuple(space)
+    if kd == "inertia":
+        return DEFAULT_SPACE
+    if kd == "scalar":
+        return tuple(SCALAR_KD if g.key == "controller.Kd_inertia_rate" else g for g in DEFAULT_SPACE)
+    raise ValueError(f"kd must be 'inertia' (K_d = c diag(Ĥ(q0))) or 'scalar'; got {kd!r}")
+
+
+@dataclass(frozen=True)
+class TuneSpec:
+    """What to tune, against what, and how it is checked.
+
+    Attributes:
+        scenario: Scenario file, shipped name (``"paper_wall"``, ``"ur5_table"``) or a saved ``recipe.toml``.
+        base: Recipe overrides on the scenario (recipe keys or sweep short names): the "before" gains
+            and every option that is not searched (switching, reading, ...).
+        period: Control period ``T_s`` [s] (sampled control, zero-order hold).
+        dt: Plant integration step [s]; ``None``: one RK4 step per period (the sweeps' fast path).
+        uncertainty: Jacobian-error model: ``per_link``, ``multiplicative`` or ``scale``.
+        delta: Error level ``δ`` of the training runs.
+        train_seeds: Number of training seeds (seeds ``TRAIN_SEED_OFFSET + i``).
+        test_seeds: Number of held-out seeds (seeds ``0 .. test_seeds − 1``).
+        test_levels: Levels of the held-out check (default: ``0`` and the shipped sweep's levels up to ``δ``, and ``δ``).
+        train_duration: Simulated time of a training run [s].
+        test_duration: Simulated time of a held-out run [s].
+        metrics_from: Start of the training runs' metrics window [s] (the held-out sweeps use
+            the sweeps' window, from 1 s).
+        kd: ``"inertia"`` (search ``Kd_inertia_rate``) or ``"scalar"`` (search ``Kd``), when ``space`` is not given.
+        space: The searched gains (default :data:`DEFAULT_SPACE`, or its scalar-``K_d`` variant).
+        weights: The score's weights (:class:`~sliding_force.experiments.tune_score.ScoreWeights`).
+        n_trials: Completed trials the study is run to.
+        startup_trials: Random trials before TPE models the results.
+        seed: Seed of the sampler.
+        name: Study name.
+
+    Raises:
+        ValueError: For an unknown model, a level or count out of range, or a bad space.
+    """
+
+    scenario: str = "paper_wall"
+    base: Mapping[str, Any] = field(default_factory=dict)
+    period: float = 1e-3
+    dt: float | None = None
+    uncertainty: str = "per_link"
+    delta: float = 0.25
+    train_seeds: int = 16
+    test_seeds: int = 50
+    test_levels: tuple[float, ...] = ()
+    train_duration: float = 2.0
+    test_duration: float = 5.0
+    metrics_from: float = 1.0
+    kd: str = "inertia"
+    space: tuple[Gain, ...] | None = None
+    weights: ScoreWeights = field(default_factory=ScoreWeights)
+    n_trials: int = 100
+    startup_trials: int = 16
+    seed: int = 0
+    name: str = "tune"
+
+    def __post_init__(self):
+        if self.uncertainty not in ("per_link", "multiplicative", "scale"):
+            raise ValueError(f"uncertainty must be per_link, multiplicative or scale; got {self.uncertainty!r}")
+        if not self.delta >= 0:
+            raise ValueError(f"delta must be >= 0; got {self.delta}")
+        if self.train_seeds < 1 or self.test_seeds < 0 or self.n_trials < 1:
+            raise ValueError("train_seeds and n_trials must be >= 1 and test_seeds >= 0")
+        if not (self.period > 0 and self.train_duration > 0 and self.test_duration > 0):
+            raise ValueError("period and durations must be positive [s]")
+        if not 0 <= self.metrics_from < self.train_duration:
+            raise ValueError(f"metrics_from ({self.metrics_from} s) must lie in [0, train_duration = "
+                             f"{self.train_duration} s)")
+        if not self.test_duration > 1.0:
+            raise ValueError(f"test_duration must exceed 1 s (the held-out sweeps' metrics start at 1 s); "
+                             f"got {self.test_duration}")
+        object.__setattr__(self, "space", _space(self.kd, self.space))
+        keys = [g.key for g in self.space]
+        if len(set(keys)) != len(keys):
+            raise ValueError(f"the search space names a gain twice: {keys}")
+
+    # -- (de)serialisation: the spec is stored with the study ----------------------------------
+
+    def to_dict(self) -> dict:
+        d = dataclasses.asdict(self)
+        d["space"] = [dataclasses.asdict(g) for g in self.space]
+        d["weights"] = dataclasses.asdict(self.weights)
+        d["test_levels"] = list(self.test_levels)
+        d["base"] = dict(self.base)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: Mapping) -> TuneSpec:
+        d = dict(d)
+        d["space"] = tuple(Gain(**g) for g in d["space"])
+        d["weights"] = ScoreWeights(**d["weights"])
+        d["test_levels"] = tuple(d.get("test_levels", ()))
+        return cls(**d)
+
+    # -- the runs -----------------------------------------------------------------------------
+
+    def levels(self) -> list[float]:
+        """Levels of the held-out check."""
+        if self.test_levels:
+            return sorted({float(x) for x in self.test_levels})
+        return sorted({0.0, *[x for x in (0.1, 0.25, 0.4, 0.5) if x < self.delta], float(self.delta)})
+
+    def run_base(self, *, duration: float, gains: Mapping[str, Any] | None = None,
+                 period: float | None = None) -> dict:
+        """Sweep base parameters of a run of this spec (with ``gains``, recipe keys, on top)."""
+        period = self.period if period is None else float(period)
+        base = {"scenario": self.scenario, **dict(self.base), "control": "sampled", "period": period,
+                "dt": period if self.dt is None else self.dt, "duration": float(duration),
+                "uncertainty": self.uncertainty}
+        base.update(dict(gains or {}))
+        return base
+
+    def training_runs(self, gains: Mapping[str, Any]) -> list[dict]:
+        """The full parameter dicts of one trial's runs (``gains`` × the training seeds)."""
+        seeds = [TRAIN_SEED_OFFSET + i for i in range(self.train_seeds)]
+        spec = SweepSpec(name=self.name, base={**self.run_base(duration=self.train_duration, gains=gains),
+                                               "delta": float(self.delta)}, grid={"seed": seeds})
+        return spec.runs()
+
+    def check_spec(self, gains: Mapping[str, Any] | None, name: str) -> dict:
+        """The TOML tables of a sweep spec that runs the held-out check (levels × held-out seeds)."""
+        base = self.run_base(duration=self.test_duration, gains=gains)
+        return {"name": name, "base": base,
+                "grid": {"delta": self.levels(), "seed": list(range(self.test_seeds))}}
+
+
+def write_spec_toml(tables: Mapping, path: str | Path) -> str:
+    """Write a sweep spec's tables as TOML (dotted recipe keys quoted, as ``load_spec`` reads them)."""
+    from ..io import write_toml
+
+    quoted = {k: ({(f'"{kk}"' if "." in kk else kk): vv for kk, vv in v.items()} if isinstance(v, Mapping) else v)
+              for k, v in tables.items()}
+    return write_toml(quoted, path)
+
+
+# -- one trial ------------------------------------------------------------------------------------
+
+
+def evaluate(spec: TuneSpec, gains: Mapping[str, Any]) -> tuple[Score, list[dict], float]:
+    """Run one trial (``gains`` × the training seeds) and score it.
+
+    Returns:
+        ``(score, rows, wall_time_s)``.
+    """
+    t0 = time.perf_counter()
+    rows = run_batch(spec.training_runs(gains), metrics_from=spec.metrics_from)
+    wall = time.perf_counter() - t0
+    return score_rows(rows, spec.train_duration, spec.weights), rows, wall
+
+
+def _suggest(trial, space: Sequence[Gain]) -> dict:
+    return {g.key: trial.suggest_float(g.key, g.low, g.high, log=g.log) for g in space}
+
+
+def _objective(spec: TuneSpec):
+    def objective(trial) -> float:
+        gains = _suggest(trial, spec.space)
+        score, rows, wall = evaluate(spec, gains)
+        trial.set_user_attr("score", {k: (v if not isinstance(v, float) or math.isfinite(v) else None)
+                                      for k, v in score.as_dict().items()})
+        trial.set_user_attr("simulated_s", float(sum(float(r.get("simulated_s") or 0.0) for r in rows)))
+        trial.set_user_attr("wall_s", float(wall))
+        trial.set_user_attr("causes", sorted({r["cause"] for r in rows if r.get("cause")})[:3])
+        trial.set_user_attr("worker", f"{socket.gethostname()}:{os.getpid()}")
+        return score.value
+
+    return objective
+
+
+# -- the study ------------------------------------------------------------------------------------
+
+
+def _storage(url: str, heartbeat: int | None = 10, grace: int | None = 60):
+    import optuna
+
+    kwargs = {"connect_args": {"timeout": 120}} if url.startswith("sqlite") else {}
+    if heartbeat is None:
+        return optuna.storages.RDBStorage(url, engine_kwargs=kwargs)
+    with warnings.catch_warnings():  # heartbeats are "experimental" in Optuna; they are what fails a killed trial
+        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+        return optuna.storages.RDBStorage(url, engine_kwargs=kwargs, heartbeat_interval=heartbeat, grace_period=grace)
+
+
+def _sampler(spec: TuneSpec, n_complete: int):
+    import optuna
+
+    seed = int(np.random.SeedSequence([spec.seed, n_complete]).generate_state(1)[0])
+    return optuna.samplers.TPESampler(seed=seed, multivariate=True, constant_liar=True,
+                                      n_startup_trials=spec.startup_trials)
+
+
+def storage_url(out_dir: str | Path) -> str:
+    """The SQLite URL of the study in a tuning folder."""
+    return f"sqlite:///{(Path(out_dir) / STUDY_FILE).resolve()}"
+
+
+def open_study(storage: str, name: str | None = None, spec: TuneSpec | None = None, *, grace: int | None = 60):
+    """Create or load a study; a new one stores ``spec`` and is seeded with the base gains' trial.
+
+    Args:
+        storage: An SQLAlchemy URL (``sqlite:///DIR/study.db``, ``postgresql://...``).
+        name: Study name (default: the only study in the storage, or ``spec.name``).
+        spec: The spec of a new study; for an existing one it must equal the stored spec.
+        grace: Seconds after which a trial without heartbeat is failed (a killed worker's).
+
+    Returns:
+        ``(study, spec)``.
+
+    Raises:
+        ValueError: If the storage holds another spec under that name, or no study to join.
+    """
+    import optuna
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    st = _storage(storage, grace=grace)
+    if name is None:
+        names = [s.study_name for s in optuna.get_all_study_summaries(st)]
+        if spec is not None:
+            name = spec.name
+        elif len(names) == 1:
+            name = names[0]
+        else:
+            raise ValueError(f"{storage} holds {len(names)} studies ({', '.join(names) or 'none'}); name one")
+    study = optuna.create_study(study_name=name, storage=st, direction="maximize", load_if_exists=True)
+    stored = study.user_attrs.get("spec")
+    if stored is None:
+        if spec is None:
+            raise ValueError(f"study {name!r} in {storage} has no tuning spec: start it with 'sliding-force tune'")
+        study.set_user_attr("spec", json.loads(json.dumps(spec.to_dict())))
+        first = _base_trial(spec)
+        if first:
+            study.enqueue_trial(first)
+        return study, spec
+    stored_spec = TuneSpec.from_dict(stored)
+    if spec is not None and json.loads(json.dumps(spec.to_dict())) != stored:
+        diff = [k for k in stored if stored[k] != json.loads(json.dumps(spec.to_dict())).get(k)]
+        raise ValueError(f"study {name!r} in {storage} was started with another spec (differs in: {', '.join(diff)}); "
+                         "use another output folder, or the same options")
+    return study, stored_spec
+
+
+def _base_trial(spec: TuneSpec) -> dict:
+    """The base recipe's own gains, where they lie in the space (the first trial: the tuner starts from them)."""
+    from .sweep_params import recipe_for
+
+    recipe = recipe_for(spec.run_base(duration=spec.train_duration))
+    gains = recipe.controller.resolved_gains()
+    out = {}
+    for g in spec.space:
+        name = g.key.split(".")[-1]
+        v = recipe.controller.Kd_inertia_rate if name == "Kd_inertia_rate" else gains.get(name)
+        if name == "Kd_inertia_rate" and v is None and np.ndim(gains.get("Kd")) == 0:
+            v = base_inertia_rate(recipe)
+        if isinstance(v, (int, float)) and not isinstance(v, bool) and g.low <= float(v) <= g.high:
+            out[g.key] = float(v)
+    return out
+
+
+def base_inertia_rate(recipe) -> float:
+    """The ``Kd_inertia_rate`` nearest to a scalar ``K_d``: ``K_d / median_i Ĥ_ii(q₀)`` (exact estimate) [1/s]."""
+    scenario = recipe.build_scenario()
+    H = scenario.robot.mass_matrix(scenario.q0)
+    return float(recipe.controller.resolved_gains()["Kd"]) / float(np.median(np.diag(H)))
+
+
+def _n_complete(study) -> int:
+    from optuna.trial import TrialState
+
+    return len(study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,)))
+
+
+def work(storage: str, name: str | None = None, *, n_trials: int | None = None, grace: int | None = 60) -> int:
+    """One worker: run trials of a study until it has ``n_trials`` complete (default: the spec's).
+
+    Any number of workers (processes, machines) may work on one study at once;
+    each runs one trial at a time.  Returns the number of trials this worker ran.
+    """
+    study, spec = open_study(storage, name, grace=grace)
+    target = spec.n_trials if n_trials is None else int(n_trials)
+    objective = _objective(spec)
+    ran = 0
+    while (k := _n_complete(study)) < target:
+        study.sampler = _sampler(spec, k)
+        study.optimize(objective, n_trials=1, catch=(), gc_after_trial=False)
+        ran += 1
+    return ran
+
+
+def _work_process(storage: str, name: str, n_trials: int, grace: int | None) -> int:
+    return work(storage, name, n_trials=n_trials, grace=grace)
+
+
+def run_study(spec: TuneSpec, storage: str, *, workers: int | None = None, grace: int | None = 60):
+    """Run ``spec``'s study on ``workers`` local processes (default: all cores); return the study."""
+    study, spec = open_study(storage, spec.name, spec, grace=grace)
+    workers = workers or os.cpu_count() or 1
+    if workers == 1:
+        work(storage, spec.name, grace=grace)
+    else:
+        import multiprocessing as mp
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as pool:
+            futures = [pool.submit(_work_process, storage, spec.name, spec.n_trials, grace) for _ in range(workers)]
+            for f in futures:
+                f.result()
+    return study
+
+
+# -- sampling-period bounds -----------------------------------------------------------------------
+
+
+def damping_loop_radius(scenario, estimate_model, controller) -> tuple[float, float, float]:
+    """Rates of the sampled joint-damping loop from the estimate's inertia at ``q₀`` [1/s].
+
+    The torque's velocity feedback is ``−D q̇`` with ``D = K_d`` (plus
+    ``K_null (I − Ĵ⁺Ĵ)`` on a redundant arm).  Held for one period, it maps the
+    joint velocity as ``v_{k+1} ≈ (I − T_s M D) v_k`` (``M`` the inverse
+    inertia; on the surface, its constrained part
+    ``M_c = Ĥ⁻¹ − Ĥ⁻¹Ĵ_φᵀ(Ĵ_φĤ⁻¹Ĵ_φᵀ)⁻¹Ĵ_φĤ⁻¹``), stable only if every
+    eigenvalue of ``T_s M D`` is below 2.  Model knowledge: only the tuner's
+    bound check uses it, never the controller.
+
+    Returns:
+        ``(ρ(Ĥ⁻¹D), ρ(M_c D), max_i D_ii / Ĥ_ii)`` [1/s]; the period bound is ``T_s < 2 / rate``.
+    """
+    q0 = scenario.q0
+    H = estimate_model.mass_matrix(q0)
+    D = np.array(controller.Kd, dtype=float)
+    Jh = estimate_model.jacobian(q0)
+    if getattr(controller, "redundant", False):
+        D = D + controller.null_damping * controller.null_space_projector(Jh)
+    X = scenario.robot.position(q0)
+    Jphi = scenario.surface.normal_jacobian(X) @ Jh
+    Hi = np.linalg.inv(H)
+    HiJ = Hi @ Jphi.T
+    Mc = Hi - HiJ @ np.linalg.solve(Jphi @ HiJ, HiJ.T)
+    rho = float(np.max(np.abs(np.linalg.eigvals(Hi @ D))))
+    rho_c = float(np.max(np.abs(np.linalg.eigvals(Mc @ D))))
+    return rho, rho_c, float(np.max(np.diag(D) / np.diag(H)))
+
+
+def sampling_bounds(recipe) -> dict:
+    """Predicted largest periods of ``recipe``'s controller: force loop ``T_s G < 1``, damping ``T_s ρ < 2`` [s]."""
+    from ..analysis.force_loop import force_loop_gain
+
+    built = recipe.build()
+    G = force_loop_gain(built.scenario, built.controller)
+    rho, rho_c, diag = damping_loop_radius(built.scenario, built.estimate_model, built.controller)
+    return {"G_per_s": G, "force_bound_s": 1.0 / G if G > 0 else math.inf,
+            "damping_rate_per_s": rho_c, "damping_bound_s": 2.0 / rho_c if rho_c > 0 else math.inf,
+            "damping_rate_unconstrained_per_s": rho, "damping_diag_rate_per_s": diag}
+
+
+# -- checks on held-out seeds ---------------------------------------------------------------------
+
+
+def check(spec: TuneSpec, gains: Mapping[str, Any] | None, out_dir: str | Path, name: str, *,
+          workers: int | None = None, progress: bool = False) -> list[dict]:
+    """Run the held-out check of ``gains`` (``None``: the base recipe's) as a sweep in ``out_dir/name``.
+
+    Writes the sweep's spec to ``out_dir/name.toml`` first, so that
+    ``sliding-force sweep out_dir/name.toml --out out_dir/name`` replays (or resumes) it.
+    """
+    from .sweep import load_spec, run_sweep
+
+    out = Path(out_dir)
+    tables = spec.check_spec(gains, name)
+    toml = out / f"{name}.toml"
+    write_spec_toml(tables, toml)
+    return run_sweep(load_spec(toml), out / name, workers=workers, progress=progress)
+
+
+def period_study(spec: TuneSpec, gains: Mapping[str, Any] | None, periods: Sequence[float], out_dir: str | Path,
+                 name: str, *, seeds: int = 10, workers: int | None = None, progress: bool = False) -> dict:
+    """Runs of ``gains`` at ``δ`` on ``seeds`` held-out seeds at each control period: one sweep per period.
+
+    The sweep of period ``p`` is ``out_dir/name/p{p*1e3:g}ms.toml`` (spec) and
+    its folder beside it (one plant step per period unless ``spec.dt`` is set).
+
+    Returns:
+        ``{period: rows}``.
+    """
+    from .sweep import load_spec, run_sweep
+
+    out = Path(out_dir) / name
+    out.mkdir(parents=True, exist_ok=True)
+    found = {}
+    for p in sorted(float(x) for x in periods):
+        tag = f"p{p * 1e3:g}ms"
+        base = {**spec.run_base(duration=spec.test_duration, gains=gains, period=p), "delta": float(spec.delta)}
+        toml = out / f"{tag}.toml"
+        write_spec_toml({"name": f"{name}_{tag}", "base": base, "grid": {"seed": list(range(seeds))}}, toml)
+        found[p] = run_sweep(load_spec(toml), out / tag, workers=workers, progress=progress)
+    return found
+
+
+def largest_stable_period(period_rows: Mapping[float, list]) -> float | None:
+    """Largest period up to which (every smaller period too) every run converged; ``None`` if the first fails."""
+    from .sweep import outcome
+
+    best = None
+    for p in sorted(period_rows):
+        if period_rows[p] and all(outcome(r) == "converged" for r in period_rows[p]):
+            best = p
+        else:
+            break
+    return best
+
+
+# -- the whole job ---------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class TuneResult:
+    """What :func:`tune` found and wrote.
+
+    Attributes:
+        out_dir: The tuning folder.
+        gains: The best trial's gains (recipe keys).
+        score: The best trial's score.
+        n_trials: Completed trials.
+        simulated_s: Simulated time of every trial's runs [s].
+        wall_s: Wall time of the study [s] (this call).
+        runs_per_s: Training runs simulated per second of wall time in this call.
+        before: Held-out rows of the base gains (empty without the check).
+        after: Held-out rows of the tuned gains.
+    """
+
+    out_dir: Path
+    gains: dict
+    score: float
+    n_trials: int
+    simulated_s: float
+    wall_s: float
+    runs_per_s: float
+    before: list = field(default_factory=list)
+    after: list = field(default_factory=list)
+
+
+def tune(spec: TuneSpec, out_dir: str | Path, *, workers: int | None = None, storage: str | None = None,
+         run_check: bool = True, periods: Sequence[float] = (), period_seeds: int = 10, progress: bool = False,
+         grace: int | None = 60) -> TuneResult:
+    """Tune ``spec``'s gains into ``out_dir`` (resuming the study found there); check them on held-out seeds.
+
+    Writes ``study.db`` (the Optuna study, unless ``storage`` names another),
+    ``base_recipe.toml``, ``gains.toml`` (a ``[controller]`` table),
+    ``tuned_recipe.toml``, ``history.png``, and with the check
+    ``check_before.toml``/``check_after.toml`` (sweep specs) and their sweeps,
+    ``boxplots.png`` and ``report.md``.
+
+    Args:
+        spec: The tuning job.
+        out_dir: Output folder; running again resumes the study in it.
+        workers: Worker processes (default: all cores); each runs one trial at a time.
+        storage: An SQLAlchemy URL shared with other workers (default: ``out_dir/study.db``).
+        run_check: Run the held-out check and write the report.
+        periods: Control periods [s] of an extra sweep of the tuned and base gains (largest stable period).
+        period_seeds: Held-out seeds per period of that sweep.
+        progress: Progress bars for the check's sweeps.
+        grace: Seconds without heartbeat after which a trial is taken as dead and failed.
+
+    Raises:
+        ValueError: If ``out_dir`` holds a study of another spec.
+    """
+    from ..io import write_toml
+    from .sweep_params import recipe_for
+    from .tune_report import write_report
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    spec = _with_recipe_file(spec, out)
+    storage = storage or storage_url(out)
+    t0 = time.perf_counter()
+    before_sim = _simulated(open_study(storage, spec.name, spec, grace=grace)[0])
+    study = run_study(spec, storage, workers=workers, grace=grace)
+    wall = time.perf_counter() - t0
+    sim_s = _simulated(study)
+    best = study.best_trial
+    gains = dict(best.params)
+    tuned = recipe_for(spec.run_base(duration=spec.test_duration, gains=gains))
+    write_toml({"controller": _controller_table(tuned, spec)}, out / "gains.toml")
+    tuned.to_toml(out / "tuned_recipe.toml")
+    runs_done = (sim_s - before_sim) / spec.train_duration
+    result = TuneResult(out, gains, float(best.value), _n_complete(study), sim_s, wall,
+                        runs_done / wall if wall > 0 else math.nan)
+    before = after = []
+    period_rows: dict = {}
+    if run_check:
+        before = check(spec, None, out, "check_before", workers=workers, progress=progress)
+        after = check(spec, gains, out, "check_after", workers=workers, progress=progress)
+        if periods:
+            period_rows = {
+                "before": period_study(spec, None, periods, out, "periods_before", seeds=period_seeds, workers=workers),
+                "after": period_study(spec, gains, periods, out, "periods_after", seeds=period_seeds, workers=workers),
+            }
+        result = dataclasses.replace(result, before=before, after=after)
+    write_report(spec, study, result, out, period_rows=period_rows)
+    return result
+
+
+def _with_recipe_file(spec: TuneSpec, out: Path) -> TuneSpec:
+    """``spec`` with its scenario as a saved recipe in ``out`` (so sweeps and joining workers find it)."""
+    from ..recipe import Recipe
+
+    target = out / "base_recipe.toml"
+    if Path(spec.scenario).resolve() == target.resolve():
+        return spec
+    recipe = Recipe.from_file(spec.scenario)
+    text = recipe.to_toml()
+    if not target.exists() or target.read_text() != text:
+        if target.exists() and (out / STUDY_FILE).exists():
+            raise ValueError(f"{out} holds a study of another base recipe ({target}); use another output folder")
+        target.write_text(text)
+    return dataclasses.replace(spec, scenario=str(target.resolve()))
+
+
+def _simulated(study) -> float:
+    return float(sum(t.user_attrs.get("simulated_s", 0.0) for t in study.get_trials(deepcopy=False)))
+
+
+def _controller_table(recipe, spec: TuneSpec) -> dict:
+    c = recipe.controller
+    out = {"name": c.name}
+    g = c.resolved_gains()
+    for key in ("switching", "reading"):
+        if key in g:
+            out[key] = g[key]
+    for gain in spec.space:
+        k = gain.key.split(".")[-1]
+        out[k] = float(c.Kd_inertia_rate) if k == "Kd_inertia_rate" else float(g[k])
+    return out
