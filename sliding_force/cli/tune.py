@@ -79,6 +79,8 @@ def register(sub) -> None:
     p.add_argument("--no-check", action="store_true", help="skip the held-out check")
     p.add_argument("--join", action="store_true",
                    help="only work on the study in OUT (or --storage) until it has its trials; no report")
+    p.add_argument("--grace", type=int, default=60,
+                   help="seconds without a heartbeat after which a trial counts as dead (killed worker) and is failed")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(func=_tune)
 
@@ -91,7 +93,7 @@ def _tune(args: argparse.Namespace) -> int:
         storage = args.storage or storage_url(args.out)
         if args.storage is None and not (args.out / "study.db").is_file():
             raise FileNotFoundError(f"no study in {args.out}/study.db to join; start it with 'sliding-force tune'")
-        ran = work(storage, args.name, n_trials=args.trials)
+        ran = work(storage, args.name, n_trials=args.trials, grace=args.grace)
         print(f"this worker ran {ran} trials of the study in {storage}")
         return 0
     weights = ScoreWeights(tangential=args.w_tangential, force=args.w_force, torque_tv=args.w_torque_tv)
@@ -102,7 +104,7 @@ def _tune(args: argparse.Namespace) -> int:
         metrics_from=args.metrics_from, kd=args.kd, weights=weights, n_trials=args.trials or TuneSpec().n_trials,
         startup_trials=args.startup_trials, seed=args.seed, name=args.name or "tune")
     result = tune(spec, args.out, workers=args.workers, storage=args.storage, run_check=not args.no_check,
-                  periods=args.periods, progress=not args.quiet, period_seeds=args.period_seeds)
+                  periods=args.periods, progress=not args.quiet, period_seeds=args.period_seeds, grace=args.grace)
     print(f"{result.n_trials} trials; best score {result.score:.4g}; {result.runs_per_s:.2f} training runs/s; "
           f"wrote {args.out}/gains.toml and {args.out}/report.md")
     return 0

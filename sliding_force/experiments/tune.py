@@ -47,7 +47,7 @@ from .sweep import SweepSpec, run_batch
 from .tune_score import Score, ScoreWeights, score_rows
 
 __all__ = [
-    "Gain", "DEFAULT_SPACE", "SCALAR_KD", "TuneSpec", "TuneResult", "tune", "work", "run_study", "evaluate", "check",
+    "Gain", "DEFAULT_SPACE", "SCALAR_KD", "NULL_SPACE_GAINS", "TuneSpec", "TuneResult", "tune", "work", "run_study", "evaluate", "check",
     "period_study", "largest_stable_period", "damping_loop_radius", "sampling_bounds", "base_inertia_rate",
     "write_spec_toml", "open_study", "storage_url", "STUDY_FILE", "TRAIN_SEED_OFFSET",
 ]
@@ -91,6 +91,12 @@ DEFAULT_SPACE: tuple[Gain, ...] = (
     Gain("controller.kappa_f", 1.0, 100.0),
     Gain("controller.eps_p", 1e-3, 0.3),
     Gain("controller.eps_f", 1e-3, 0.3),
+)
+
+#: Added to the default space on a redundant arm (``n > m``): the null-space damping and posture gains.
+NULL_SPACE_GAINS: tuple[Gain, ...] = (
+    Gain("controller.null_damping", 0.01, 100.0),
+    Gain("controller.posture_gain", 0.1, 50.0),
 )
 
 #: ``K_d`` as a scalar gain (``kd="scalar"``) instead of per inertia [N·m·s/rad].
@@ -604,13 +610,20 @@ def tune(spec: TuneSpec, out_dir: str | Path, *, workers: int | None = None, sto
 
 
 def _with_recipe_file(spec: TuneSpec, out: Path) -> TuneSpec:
-    """``spec`` with its scenario as a saved recipe in ``out`` (so sweeps and joining workers find it)."""
+    """``spec`` with its scenario as a saved recipe in ``out`` (so sweeps and joining workers find it).
+
+    On a redundant arm the default space gets :data:`NULL_SPACE_GAINS`.
+    """
     from ..recipe import Recipe
 
     target = out / "base_recipe.toml"
+    recipe = Recipe.from_file(spec.scenario)
+    if spec.space == _space(spec.kd, None):
+        robot = recipe.build_scenario(check_path=False).robot
+        if robot.nv > robot.m:
+            spec = dataclasses.replace(spec, space=spec.space + NULL_SPACE_GAINS)
     if Path(spec.scenario).resolve() == target.resolve():
         return spec
-    recipe = Recipe.from_file(spec.scenario)
     text = recipe.to_toml()
     if not target.exists() or target.read_text() != text:
         if target.exists() and (out / STUDY_FILE).exists():
