@@ -174,3 +174,22 @@ def test_damping_loop_radius_is_kd_over_inertia_on_a_diagonal_case():
     assert rho >= 50.0 * 0.5 and rho_c <= rho + 1e-9
     H = built.estimate_model.mass_matrix(built.scenario.q0)
     assert rho == pytest.approx(float(np.max(np.abs(np.linalg.eigvals(np.linalg.solve(H, built.controller.Kd))))))
+
+
+def test_the_one_period_map_has_the_force_loop_roots():
+    """Paper arm, K_d = 1000: the sampled loop's dominant pair is a root of z² − z + T_s G (docs/tuning.md)."""
+    from sliding_force.analysis.force_loop import force_loop_gain
+    from sliding_force.analysis.sampled_loop import sampled_loop_eigenvalues
+    from sliding_force.recipe import Recipe
+
+    recipe = Recipe.from_file("paper_wall").with_overrides(
+        {"estimate.model": "exact", "controller.Kd": 1000.0, "controller.switching": "tanh",
+         "controller.eps_p": 0.05, "controller.eps_f": 0.05})
+    b = recipe.build()
+    Ts = 1e-3
+    ev = sampled_loop_eigenvalues(b.scenario, b.controller, period=Ts)
+    a = Ts * force_loop_gain(b.scenario, b.controller)
+    assert a > 1.0  # beyond the bound: unstable
+    z = ev[0]
+    assert abs(z) > 1.0
+    assert abs(z * z - z + a) < 0.1 * a  # the root of the force-loop model

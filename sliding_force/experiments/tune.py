@@ -47,7 +47,8 @@ from .sweep import SweepSpec, run_batch
 from .tune_score import Score, ScoreWeights, score_rows
 
 __all__ = [
-    "Gain", "DEFAULT_SPACE", "SCALAR_KD", "NULL_SPACE_GAINS", "TuneSpec", "TuneResult", "tune", "work", "run_study", "evaluate", "check",
+    "Gain", "DEFAULT_SPACE", "SCALAR_KD", "NULL_SPACE_GAINS", "TuneSpec", "TuneResult", "tune", "work", "run_study",
+    "evaluate", "check",
     "period_study", "largest_stable_period", "damping_loop_radius", "sampling_bounds", "base_inertia_rate",
     "write_spec_toml", "open_study", "storage_url", "STUDY_FILE", "TRAIN_SEED_OFFSET",
 ]
@@ -535,6 +536,7 @@ class TuneResult:
         runs_per_s: Training runs simulated per second of wall time in this call.
         before: Held-out rows of the base gains (empty without the check).
         after: Held-out rows of the tuned gains.
+        storage: The study's storage URL.
     """
 
     out_dir: Path
@@ -546,6 +548,7 @@ class TuneResult:
     runs_per_s: float
     before: list = field(default_factory=list)
     after: list = field(default_factory=list)
+    storage: str = ""
 
 
 def tune(spec: TuneSpec, out_dir: str | Path, *, workers: int | None = None, storage: str | None = None,
@@ -593,7 +596,7 @@ def tune(spec: TuneSpec, out_dir: str | Path, *, workers: int | None = None, sto
     tuned.to_toml(out / "tuned_recipe.toml")
     runs_done = (sim_s - before_sim) / spec.train_duration
     result = TuneResult(out, gains, float(best.value), _n_complete(study), sim_s, wall,
-                        runs_done / wall if wall > 0 else math.nan)
+                        runs_done / wall if wall > 0 else math.nan, storage=storage)
     before = after = []
     period_rows: dict = {}
     if run_check:

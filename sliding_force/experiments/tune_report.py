@@ -171,7 +171,7 @@ def write_report(spec, study, result, out_dir, *, period_rows: dict | None = Non
              f"(seeds {100_000}+), {spec.train_duration:g} s runs; {spec.test_seeds} held-out seeds (0..{spec.test_seeds - 1}), "
              f"{spec.test_duration:g} s runs.", "",
              f"Study: {', '.join(f'{n} {k}' for k, n in sorted(states.items()))} trials (Optuna TPE, storage "
-             f"`{STUDY_NAME_HINT}`); {n_runs} training runs, {sim_s:.0f} simulated s in {trial_wall:.0f} s of "
+             f"`{_short_url(result.storage, out)}`); {n_runs} training runs, {sim_s:.0f} simulated s in {trial_wall:.0f} s of "
              f"trial wall time ({n_runs / trial_wall if trial_wall else math.nan:.1f} runs/s, "
              f"{sim_s / trial_wall if trial_wall else math.nan:.1f} simulated s/s per worker); this call: "
              f"{result.wall_s:.0f} s wall, {result.runs_per_s:.2f} training runs/s over all workers.", "",
@@ -204,7 +204,9 @@ def write_report(spec, study, result, out_dir, *, period_rows: dict | None = Non
     return text
 
 
-STUDY_NAME_HINT = "study.db"
+def _short_url(url: str, out: Path) -> str:
+    local = f"sqlite:///{(out / 'study.db').resolve()}"
+    return "DIR/study.db" if url in ("", local) else url.split("@")[-1]  # never print a password
 
 
 def _base_values(spec) -> dict:
