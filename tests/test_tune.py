@@ -27,8 +27,8 @@ def test_score_all_converged_is_minus_the_worst_case_cost():
     w = ScoreWeights()
     rows = [row(e=1e-6, f=0.005, tv=100.0), row(e=2e-6, f=0.05, tv=10.0)]
     s = score_rows(rows, 1.0, w)
-    # worst cases: 2e-6 m (10x below 20 µm), 0.05 N (= ref), 100 N·m/s (= ref)
-    expected = (1.0 * -1.0 + 1.0 * 0.0 + 0.25 * 0.0) / (3 * 2.25)
+    # worst cases: 2e-6 m (10x below 20 µm: counts 0.1 x -1), 0.05 N (= ref), 100 N·m/s (= ref)
+    expected = (1.0 * -0.1 + 1.0 * 0.0 + 0.25 * 0.0) / (3 * 2.25)
     assert s.failures == 0 and s.all_converged
     assert s.value == pytest.approx(-expected)
     assert s.worst_tangential_rms_m == 2e-6 and s.worst_force_rms_N == 0.05 and s.worst_torque_tv_per_s == 100.0
@@ -45,6 +45,9 @@ def test_a_lost_run_scores_as_a_failure_never_nan():
     assert failure_penalty(err, 1.0) == 2.0
     s_err = score_rows([err], 1.0)
     assert math.isfinite(s_err.value) and s_err.value == pytest.approx(-(2 * 2.0 + 1.0))
+    # an excess above a reference costs ten times a margin of the same ratio below another
+    over = score_rows([row(e=200e-6, f=0.005)], 1.0, ScoreWeights(torque_tv=0.0))
+    assert over.cost > 0
     # a run that finished but chatters
     assert failure_penalty(row(f=3.0), 1.0) == 1.0
     # later loss is less bad than earlier loss

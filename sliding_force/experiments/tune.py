@@ -439,8 +439,11 @@ def damping_loop_radius(scenario, estimate_model, controller) -> tuple[float, fl
     H = estimate_model.mass_matrix(q0)
     D = np.array(controller.Kd, dtype=float)
     Jh = estimate_model.jacobian(q0)
-    if getattr(controller, "redundant", False):
-        D = D + controller.null_damping * controller.null_space_projector(Jh)
+    n, m = Jh.shape[1], Jh.shape[0]
+    if n > m:  # the null-space damping K_null (I − Ĵ⁺Ĵ), Ĵ⁺ the damped pseudo-inverse of the law
+        d2 = float(getattr(controller, "damping", 0.0)) ** 2
+        N = np.eye(n) - Jh.T @ np.linalg.solve(Jh @ Jh.T + d2 * np.eye(m), Jh)
+        D = D + float(getattr(controller, "null_damping", 0.0)) * N
     X = scenario.robot.position(q0)
     Jphi = scenario.surface.normal_jacobian(X) @ Jh
     Hi = np.linalg.inv(H)

@@ -14,13 +14,16 @@ failure, never as NaN), higher is better, and is written out in
   finished but chatters (an error above those bounds), and ``1 + (1 − t_i/T)``
   ∈ ``(1, 2]`` if it stopped at ``t_i`` of ``T`` (contact lost, diverged, or
   raised: ``t_i = 0``), so a run that holds on longer is less bad;
-* ``M̄ ∈ [−1, 1]``, the worst-case costs over the runs that finished,
+* ``M̄ ∈ [−0.1, 1]``, the worst-case costs over the runs that finished,
   ``M̄ = Σ_k w_k L(max_i c_{k,i} / c_k^ref) / (3 Σ_k w_k)``, with
-  ``L(x) = clip(log10 x, −3, 3)`` and ``c_k`` the tangential RMS [m], the
-  force RMS [N] and the torque total variation [N·m/s] (references
-  :attr:`ScoreWeights.tangential_ref` etc.); ``M̄ = 1`` when no run finished.
+  ``c_k`` the tangential RMS [m], the force RMS [N] and the torque total
+  variation [N·m/s] (references :attr:`ScoreWeights.tangential_ref` etc.) and
+  ``L(x) = log10 x`` above the reference, ``0.1 log10 x`` below it, clipped to
+  ``[−0.3, 3]``: a margin below one reference is worth a tenth of an excess
+  above another, so the optimiser does not trade one target for another.
+  ``M̄ = 1`` when no run finished.
 
-Since ``M̄`` spans 2 and one failure adds at least 2, a trial with a smaller
+Since ``M̄`` spans 1.1 and one failure adds at least 2, a trial with a smaller
 ``F`` always ranks higher: no accuracy buys a failure back.
 """
 
@@ -35,6 +38,8 @@ from .sweep import outcome
 __all__ = ["ScoreWeights", "Score", "failure_penalty", "score_rows"]
 
 _LOG_CLIP = 3.0
+#: Weight of a cost's log below its reference (a margin counts a tenth of an excess).
+_BELOW = 0.1
 
 
 @dataclass(frozen=True)
@@ -79,7 +84,7 @@ class Score:
     """The score of one trial and its parts (all finite floats).
 
     Attributes:
-        value: ``−(2 F + M̄)``; higher is better.
+        value: ``−(2 F + M̄)``; higher is better (at most 0.1).
         failures: ``F``, the weighted failure count.
         n_runs: Runs scored.
         n_converged: Runs that converged.
@@ -134,8 +139,9 @@ def _log_cost(worst: float, ref: float) -> float:
     if not math.isfinite(worst):
         return _LOG_CLIP
     if worst <= 0:
-        return -_LOG_CLIP
-    return min(max(math.log10(worst / ref), -_LOG_CLIP), _LOG_CLIP)
+        return -_BELOW * _LOG_CLIP
+    x = math.log10(worst / ref)
+    return min(x, _LOG_CLIP) if x >= 0 else max(_BELOW * x, -_BELOW * _LOG_CLIP)
 
 
 def score_rows(rows: Sequence[Mapping], duration: float, weights: ScoreWeights = ScoreWeights()) -> Score:
