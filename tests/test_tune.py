@@ -99,7 +99,7 @@ SPACE = (Gain("controller.Kd", 1.0, 3000.0), Gain("controller.eps_p", 1e-3, 0.1)
 def tiny(**kw):
     opts = dict(scenario="paper_wall", base=BAD, delta=0.1, train_seeds=2, train_duration=0.3, metrics_from=0.15,
                 test_seeds=2, test_levels=(0.1,), test_duration=1.1, space=SPACE, n_trials=6, startup_trials=6,
-                name="tiny")
+                corners=0, name="tiny")
     opts.update(kw)
     return TuneSpec(**opts)
 
@@ -161,6 +161,16 @@ def test_check_writes_replayable_sweeps_and_a_report(tmp_path):
     assert all(r["seed"] < tn.TRAIN_SEED_OFFSET for r in runs)
     assert {run_id(r) for r in runs} == {r["run_id"] for r in result.after}
     assert (tmp_path / "boxplots.png").is_file()
+
+
+def test_training_adds_the_corners_of_the_per_link_box(tmp_path):
+    spec = tn._with_recipe_file(tiny(corners=16, delta=0.4), tmp_path)
+    assert sorted(spec.corner_scales) == [(0.6, 0.6), (0.6, 1.4), (1.4, 0.6), (1.4, 1.4)]
+    runs = spec.training_runs({})
+    assert len(runs) == 2 + 4
+    assert [r["uncertainty"] for r in runs] == ["per_link"] * 2 + ["scale"] * 4
+    assert list(runs[-1]["scale"]) == [1.4, 1.4]
+    assert tn._with_recipe_file(tiny(corners=2, delta=0.4), tmp_path / "b").corner_scales == ()  # 4 > 2: none
 
 
 # -- the period bounds ---------------------------------------------------------------------------

@@ -136,6 +136,10 @@ class TuneSpec:
         kd: ``"inertia"`` (search ``Kd_inertia_rate``) or ``"scalar"`` (search ``Kd``), when ``space`` is not given.
         space: The searched gains (default :data:`DEFAULT_SPACE`, or its scalar-``K_d`` variant).
         weights: The score's weights (:class:`~sliding_force.experiments.tune_score.ScoreWeights`).
+        corners: Also train on the corners of the per-link box ``[1 − δ, 1 + δ]ⁿ`` (all links at
+            an end of their range; ``per_link`` only) when there are at most ``corners`` of them
+            (``2ⁿ``; 0: never).  The worst draws lie near corners.
+        corner_scales: The corners' link scales (filled by :func:`tune` from the arm).
         n_trials: Completed trials the study is run to.
         startup_trials: Random trials before TPE models the results.
         seed: Seed of the sampler.
@@ -160,6 +164,8 @@ class TuneSpec:
     kd: str = "inertia"
     space: tuple[Gain, ...] | None = None
     weights: ScoreWeights = field(default_factory=ScoreWeights)
+    corners: int = 16
+    corner_scales: tuple = ()
     n_trials: int = 100
     startup_trials: int = 16
     seed: int = 0
@@ -193,6 +199,7 @@ class TuneSpec:
         d["weights"] = dataclasses.asdict(self.weights)
         d["test_levels"] = list(self.test_levels)
         d["base"] = dict(self.base)
+        d["corner_scales"] = [list(c) for c in self.corner_scales]
         return d
 
     @classmethod
@@ -201,6 +208,7 @@ class TuneSpec:
         d["space"] = tuple(Gain(**g) for g in d["space"])
         d["weights"] = ScoreWeights(**d["weights"])
         d["test_levels"] = tuple(d.get("test_levels", ()))
+        d["corner_scales"] = tuple(tuple(float(x) for x in c) for c in d.get("corner_scales", ()))
         return cls(**d)
 
     # -- the runs -----------------------------------------------------------------------------
@@ -224,9 +232,12 @@ class TuneSpec:
     def training_runs(self, gains: Mapping[str, Any]) -> list[dict]:
         """The full parameter dicts of one trial's runs (``gains`` × the training seeds)."""
         seeds = [TRAIN_SEED_OFFSET + i for i in range(self.train_seeds)]
-        spec = SweepSpec(name=self.name, base={**self.run_base(duration=self.train_duration, gains=gains),
-                                               "delta": float(self.delta)}, grid={"seed": seeds})
-        return spec.runs()
+        base = self.run_base(duration=self.train_duration, gains=gains)
+        runs = SweepSpec(name=self.name, base={**base, "delta": float(self.delta)}, grid={"seed": seeds}).runs()
+        if self.corner_scales:
+            corner = {**base, "uncertainty": "scale"}
+            runs += SweepSpec(name=self.name, base=corner, grid={"scale": [list(c) for c in self.corner_scales]}).runs()
+        return runs
 
     def check_spec(self, gains: Mapping[str, Any] | None, name: str) -> dict:
         """The TOML tables of a sweep spec that runs the held-out check (levels × held-out seeds)."""
@@ -622,12 +633,18 @@ def _with_recipe_file(spec: TuneSpec, out: Path) -> TuneSpec:
     """
     from ..recipe import Recipe
 
+    out.mkdir(parents=True, exist_ok=True)
     target = out / "base_recipe.toml"
     recipe = Recipe.from_file(spec.scenario)
-    if spec.space == _space(spec.kd, None):
-        robot = recipe.build_scenario(check_path=False).robot
-        if robot.nv > robot.m:
-            spec = dataclasses.replace(spec, space=spec.space + NULL_SPACE_GAINS)
+    robot = recipe.build_scenario(check_path=False).robot
+    if spec.space == _space(spec.kd, None) and robot.nv > robot.m:
+        spec = dataclasses.replace(spec, space=spec.space + NULL_SPACE_GAINS)
+    n_links = robot.model.njoints - 1
+    if spec.uncertainty == "per_link" and spec.delta > 0 and 0 < 2**n_links <= spec.corners and not spec.corner_scales:
+        import itertools
+
+        ends = (1.0 - spec.delta, 1.0 + spec.delta)
+        spec = dataclasses.replace(spec, corner_scales=tuple(itertools.product(ends, repeat=n_links)))
     if Path(spec.scenario).resolve() == target.resolve():
         return spec
     text = recipe.to_toml()

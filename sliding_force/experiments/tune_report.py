@@ -163,12 +163,13 @@ def write_report(spec, study, result, out_dir, *, period_rows: dict | None = Non
     complete = study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
     sim_s = sum(t.user_attrs.get("simulated_s", 0.0) for t in complete)
     trial_wall = sum(t.user_attrs.get("wall_s", 0.0) for t in complete)
-    n_runs = len(complete) * spec.train_seeds
+    n_runs = len(complete) * (spec.train_seeds + len(spec.corner_scales))
     lines = [f"# Tuning report: {spec.name}", "",
              f"Base recipe `{spec.scenario}` with {dict(spec.base) or 'no overrides'}; sampled at "
              f"T_s = {spec.period * 1e3:g} ms (plant step {'= T_s' if spec.dt is None else f'{spec.dt * 1e3:g} ms'}); "
              f"Ĵ error `{spec.uncertainty}` δ = {spec.delta:g}; {spec.train_seeds} training seeds "
-             f"(seeds {100_000}+), {spec.train_duration:g} s runs; {spec.test_seeds} held-out seeds (0..{spec.test_seeds - 1}), "
+             f"(seeds {100_000}+){_corners(spec)}, {spec.train_duration:g} s runs; "
+             f"{spec.test_seeds} held-out seeds (0..{spec.test_seeds - 1}), "
              f"{spec.test_duration:g} s runs.", "",
              f"Study: {', '.join(f'{n} {k}' for k, n in sorted(states.items()))} trials (Optuna TPE, storage "
              f"`{_short_url(result.storage, out)}`); {n_runs} training runs, {sim_s:.0f} simulated s in {trial_wall:.0f} s of "
@@ -202,6 +203,11 @@ def write_report(spec, study, result, out_dir, *, period_rows: dict | None = Non
     text = "\n".join(lines) + "\n"
     (out / "report.md").write_text(text)
     return text
+
+
+def _corners(spec) -> str:
+    c = spec.corner_scales
+    return f" and the {len(c)} corners of the per-link box (link scales {spec.delta:g} off)" if c else ""
 
 
 def _short_url(url: str, out: Path) -> str:
