@@ -30,7 +30,7 @@ The TOML layout is the scenario file's, plus ``[sim]``::
     [start]      initial_error                       [m]
     [estimate]   model = exact | scale | per_link | multiplicative | urdf,
                  scale, delta, seed, urdf            (link_scale = s is model = "scale")
-    [controller] name = "sliding_pd", Kd_inertia_rate [1/s], and the gains
+    [controller] name = "sliding_pd", Kd_inertia_rate [1/s], Kd_inertia = diag | full, and the gains
     [sim]        control, period [s], dt [s], integrator, duration [s],
                  output_period [s], baumgarte [rad/s]
 
@@ -172,13 +172,21 @@ class ControllerRecipe:
             estimate's joint inertias at the start, so every joint gets the
             damping time constant ``1/c`` whatever its inertia (light wrists,
             7-DOF arms).  Replaces the gain ``Kd``.
+        Kd_inertia: With ``Kd_inertia_rate``: ``"diag"`` (default, ``c · diag(Ĥ(q₀))``) or
+            ``"full"`` (``K_d = c · Ĥ(q₀)``, the whole inertia matrix: every mode of the
+            sampled damping loop gets the rate ``c``, where the diagonal leaves
+            ``ρ(Ĥ⁻¹ diag(Ĥ))`` times more on an arm with strongly coupled inertia, e.g. 31×
+            on the Panda; ``docs/tuning.md``).
     """
 
     name: str = "sliding_pd"
     gains: Mapping = field(default_factory=dict)
     Kd_inertia_rate: float | None = None
+    Kd_inertia: str = "diag"
 
     def __post_init__(self):
+        if self.Kd_inertia not in ("diag", "full"):
+            raise ValueError(f"controller.Kd_inertia must be 'diag' or 'full'; got {self.Kd_inertia!r}")
         info = registry.get(self.name)
         info.check_gains(self.gains)
         if self.Kd_inertia_rate is not None:
@@ -337,6 +345,8 @@ class Recipe:
         ctrl = {"name": c.name}
         if c.Kd_inertia_rate is not None:
             ctrl["Kd_inertia_rate"] = float(c.Kd_inertia_rate)
+            if c.Kd_inertia != "diag":
+                ctrl["Kd_inertia"] = c.Kd_inertia
         gains = c.resolved_gains()
         if c.Kd_inertia_rate is not None:
             gains.pop("Kd", None)
@@ -401,6 +411,9 @@ class Recipe:
                     if value != d["controller"]["name"]:
                         d["controller"] = {"name": str(value)}  # another controller: its own defaults
                     continue
+                if name == "Kd_inertia":
+                    d["controller"][name] = str(value)
+                    continue
                 if name != "Kd_inertia_rate":
                     ctrl = d["controller"].get("name", "sliding_pd")
                     defaults = registry.get(ctrl).defaults
@@ -434,6 +447,8 @@ class Recipe:
         out = {"name": c.name, **dict(c.gains)}
         if c.Kd_inertia_rate is not None:
             out["Kd_inertia_rate"] = c.Kd_inertia_rate
+        if c.Kd_inertia != "diag":
+            out["Kd_inertia"] = c.Kd_inertia
         return out
 
     @staticmethod
@@ -481,7 +496,8 @@ class Recipe:
         c = self.controller
         gains = dict(c.gains)
         if c.Kd_inertia_rate is not None:
-            gains["Kd"] = float(c.Kd_inertia_rate) * np.diag(np.diag(estimate_model.mass_matrix(scenario.q0)))
+            H = estimate_model.mass_matrix(scenario.q0)
+            gains["Kd"] = float(c.Kd_inertia_rate) * (0.5 * (H + H.T) if c.Kd_inertia == "full" else np.diag(np.diag(H)))
         return registry.get(c.name).build(estimate_model, scenario.surface, scenario.reference, **gains)
 
     def build(self, scenario=None) -> Built:
@@ -579,11 +595,13 @@ def _estimate_from_table(table: dict, base: Path | None) -> EstimateRecipe:
 def _controller_from_table(table: dict) -> ControllerRecipe:
     name = str(table.pop("name", "sliding_pd"))
     rate = table.pop("Kd_inertia_rate", None)
+    form = str(table.pop("Kd_inertia", "diag"))
     if isinstance(table.get("gains"), Mapping):
         table = {**table.pop("gains"), **table}
     info = registry.get(name)
     info.check_gains(table)
-    return ControllerRecipe(name=name, gains=table, Kd_inertia_rate=None if rate is None else float(rate))
+    return ControllerRecipe(name=name, gains=table, Kd_inertia_rate=None if rate is None else float(rate),
+                            Kd_inertia=form)
 
 
 def _field_names(cls) -> list[str]:

@@ -109,8 +109,9 @@ def _lookup(recipe, key: str):
     parts = key.split(".")
     if parts[0] == "controller":
         name = parts[-1]
-        return recipe.controller.name if name == "name" else (
-            recipe.controller.Kd_inertia_rate if name == "Kd_inertia_rate" else recipe.controller.resolved_gains()[name])
+        if name in ("Kd_inertia_rate", "Kd_inertia"):
+            return getattr(recipe.controller, name)
+        return recipe.controller.name if name == "name" else recipe.controller.resolved_gains()[name]
     if parts[0] == "scenario":
         obj = recipe.scenario
         return getattr(obj, parts[1]) if len(parts) == 2 else dict(getattr(obj, parts[1])).get(parts[2])

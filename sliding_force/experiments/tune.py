@@ -61,21 +61,26 @@ TRAIN_SEED_OFFSET = 100_000
 
 @dataclass(frozen=True)
 class Gain:
-    """One searched gain: a recipe key and its range.
+    """One searched gain: a recipe key and its range (or its choices).
 
     Attributes:
         key: Recipe key (``"controller.alpha"``, ``"controller.Kd_inertia_rate"``, ...).
         low: Lower bound.
         high: Upper bound.
         log: Search on a log scale.
+        choices: A categorical option's values instead of a range (``("joint", "task")``).
     """
 
     key: str
-    low: float
-    high: float
+    low: float = 0.0
+    high: float = 1.0
     log: bool = True
+    choices: tuple = ()
 
     def __post_init__(self):
+        object.__setattr__(self, "choices", tuple(self.choices))
+        if self.choices:
+            return
         if not (self.high > self.low) or (self.log and not self.low > 0):
             raise ValueError(f"gain {self.key}: need low < high (and low > 0 on a log scale); got [{self.low}, {self.high}]")
 
@@ -92,6 +97,8 @@ DEFAULT_SPACE: tuple[Gain, ...] = (
     Gain("controller.kappa_f", 1.0, 100.0),
     Gain("controller.eps_p", 1e-3, 0.3),
     Gain("controller.eps_f", 1e-3, 0.3),
+    Gain("controller.Kd_inertia", choices=("diag", "full")),
+    Gain("controller.reading", choices=("joint", "task")),
 )
 
 #: Added to the default space on a redundant arm (``n > m``): the null-space damping and posture gains.
@@ -110,7 +117,8 @@ def _space(kd: str, space: Sequence[Gain] | None) -> tuple[Gain, ...]:
     if kd == "inertia":
         return DEFAULT_SPACE
     if kd == "scalar":
-        return tuple(SCALAR_KD if g.key == "controller.Kd_inertia_rate" else g for g in DEFAULT_SPACE)
+        return tuple(SCALAR_KD if g.key == "controller.Kd_inertia_rate" else g for g in DEFAULT_SPACE
+                     if g.key != "controller.Kd_inertia")
     raise ValueError(f"kd must be 'inertia' (K_d = c diag(Ĥ(q0))) or 'scalar'; got {kd!r}")
 
 
@@ -271,7 +279,8 @@ def evaluate(spec: TuneSpec, gains: Mapping[str, Any]) -> tuple[Score, list[dict
 
 
 def _suggest(trial, space: Sequence[Gain]) -> dict:
-    return {g.key: trial.suggest_float(g.key, g.low, g.high, log=g.log) for g in space}
+    return {g.key: (trial.suggest_categorical(g.key, list(g.choices)) if g.choices else
+                    trial.suggest_float(g.key, g.low, g.high, log=g.log)) for g in space}
 
 
 def _objective(spec: TuneSpec):
@@ -370,9 +379,13 @@ def _base_trial(spec: TuneSpec) -> dict:
     out = {}
     for g in spec.space:
         name = g.key.split(".")[-1]
-        v = recipe.controller.Kd_inertia_rate if name == "Kd_inertia_rate" else gains.get(name)
+        v = getattr(recipe.controller, name) if name in ("Kd_inertia_rate", "Kd_inertia") else gains.get(name)
         if name == "Kd_inertia_rate" and v is None and np.ndim(gains.get("Kd")) == 0:
             v = base_inertia_rate(recipe)
+        if g.choices:
+            if v in g.choices:
+                out[g.key] = v
+            continue
         if isinstance(v, (int, float)) and not isinstance(v, bool) and g.low <= float(v) <= g.high:
             out[g.key] = float(v)
     return out
@@ -668,5 +681,8 @@ def _controller_table(recipe, spec: TuneSpec) -> dict:
             out[key] = g[key]
     for gain in spec.space:
         k = gain.key.split(".")[-1]
-        out[k] = float(c.Kd_inertia_rate) if k == "Kd_inertia_rate" else float(g[k])
+        if k in ("Kd_inertia_rate", "Kd_inertia"):
+            out[k] = float(c.Kd_inertia_rate) if k == "Kd_inertia_rate" else c.Kd_inertia
+        else:
+            out[k] = g[k] if gain.choices else float(g[k])
     return out

@@ -185,7 +185,11 @@ def write_report(spec, study, result, out_dir, *, period_rows: dict | None = Non
              "| gain | base | tuned |", "|---|---|---|"]
     base_gains = _base_values(spec)
     for g in spec.space:
-        lines.append(f"| `{g.key}` | {_g(base_gains.get(g.key), '.4g')} | {result.gains[g.key]:.4g} |")
+        b, t = base_gains.get(g.key), result.gains[g.key]
+        if g.choices:
+            lines.append(f"| `{g.key}` | {b} | {t} |")
+        else:
+            lines.append(f"| `{g.key}` | {_g(b, '.4g')} | {t:.4g} |")
     lines.append("")
     if result.before or result.after:
         check_boxplots(result.before, result.after, out / "boxplots.png")
@@ -223,6 +227,6 @@ def _base_values(spec) -> dict:
     out = {}
     for gain in spec.space:
         k = gain.key.split(".")[-1]
-        v = recipe.controller.Kd_inertia_rate if k == "Kd_inertia_rate" else g.get(k)
-        out[gain.key] = float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else None
+        v = getattr(recipe.controller, k) if k in ("Kd_inertia_rate", "Kd_inertia") else g.get(k)
+        out[gain.key] = v if gain.choices else (float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else None)
     return out
