@@ -11,6 +11,7 @@ Prints, for a scenario sampled at ``--period``: the force-loop gain ``G`` and
 from __future__ import annotations
 
 import argparse
+import dataclasses
 
 import numpy as np
 
@@ -47,6 +48,19 @@ def main() -> None:
         what = "ok" if result.ok else f"{result.status} (t = {result.duration * 1e3:.0f} ms)"
         Ts = args.period
         print(f"{label:42s} {Ts * G:7.3f} {Ts * rho:16.2f} {Ts * rho_c:10.2f} {Ts * diag:18.2f}  {what}")
+    # Is G measured at the right state?  G and the damping rate along a run that converges (K_d = 15 I).
+    recipe = base.with_overrides({"controller.Kd": 15.0, "sim.duration": max(args.duration, 2.0)})
+    built = recipe.build()
+    result = recipe.run()
+    print(f"\nalong a run with Kd = 15 I ({result.status}, {result.duration:g} s): G and rho(M_c D) at q(t), v(t)")
+    print(f"{'t [s]':>6s} {'Ts*G':>7s} {'Ts*rho':>7s}")
+    for t in np.linspace(0.0, result.duration, 6):
+        i = int(np.searchsorted(result.t, t - 1e-12))
+        q, v = result.q[i], result.v[i]
+        scen = dataclasses.replace(built.scenario, q0=q, v0=v)
+        G = force_loop_gain(built.scenario, built.controller, t=float(result.t[i]), q=q, v=v)
+        rho_c = damping_loop_radius(scen, built.estimate_model, built.controller)[1]
+        print(f"{result.t[i]:6.2f} {args.period * G:7.3f} {args.period * rho_c:7.2f}")
 
 
 if __name__ == "__main__":
