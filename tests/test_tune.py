@@ -1,5 +1,6 @@
 """The tuner: its score on hand-made rows, a tiny study that beats bad gains, resume, the period bounds."""
 
+import dataclasses
 import math
 import time
 
@@ -99,7 +100,7 @@ SPACE = (Gain("controller.Kd", 1.0, 3000.0), Gain("controller.eps_p", 1e-3, 0.1)
 def tiny(**kw):
     opts = dict(scenario="paper_wall", base=BAD, delta=0.1, train_seeds=2, train_duration=0.3, metrics_from=0.15,
                 test_seeds=2, test_levels=(0.1,), test_duration=1.1, space=SPACE, n_trials=6, startup_trials=6,
-                corners=0, name="tiny")
+                corners=0, force_limit=math.inf, damping_limit=math.inf, name="tiny")
     opts.update(kw)
     return TuneSpec(**opts)
 
@@ -161,6 +162,19 @@ def test_check_writes_replayable_sweeps_and_a_report(tmp_path):
     assert all(r["seed"] < tn.TRAIN_SEED_OFFSET for r in runs)
     assert {run_id(r) for r in runs} == {r["run_id"] for r in result.after}
     assert (tmp_path / "boxplots.png").is_file()
+
+
+def test_gains_beyond_the_predicted_bounds_are_refused_unsimulated(tmp_path):
+    spec = tn._with_recipe_file(tiny(force_limit=0.5, damping_limit=1.5), tmp_path)
+    g, d, excess = tn.bound_check(spec, {"controller.Kd": 3000.0})
+    assert g > 1.0 and excess > 0  # K_d = 3000, β = 2: T_s·G ≈ 6
+    assert tn.bound_check(spec, {"controller.Kd": 30.0})[2] < 0
+    result = tn.tune(dataclasses.replace(spec, n_trials=2, startup_trials=2), tmp_path, workers=1, run_check=False)
+    study, _ = tn.open_study(tn.storage_url(tmp_path))
+    first = study.trials[0]
+    assert "refused" in first.user_attrs and "score" not in first.user_attrs
+    assert first.value < -(2 * 2 * 2 + 1)  # below any simulated trial of 2 runs
+    assert result.n_trials == 2
 
 
 def test_training_adds_the_corners_of_the_per_link_box(tmp_path):

@@ -71,6 +71,12 @@ def register(sub) -> None:
     p.add_argument("--w-tangential", type=float, default=w.tangential, help=f"score weight (default {w.tangential:g})")
     p.add_argument("--w-force", type=float, default=w.force, help=f"score weight (default {w.force:g})")
     p.add_argument("--w-torque-tv", type=float, default=w.torque_tv, help=f"score weight (default {w.torque_tv:g})")
+    p.add_argument("--force-limit", type=float, default=d.force_limit,
+                   help=f"refuse trials whose predicted T_s*G exceeds this (default {d.force_limit:g}; inf: no check)")
+    p.add_argument("--damping-limit", type=float, default=d.damping_limit,
+                   help=f"refuse trials whose predicted T_s*rho(M_c K_d) exceeds this (default {d.damping_limit:g})")
+    p.add_argument("--corners", type=int, default=d.corners,
+                   help=f"also train on the 2^n corners of the per-link box when 2^n <= this (default {d.corners})")
     p.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores)")
     p.add_argument("--storage", default=None, help="SQLAlchemy URL of the study (default: sqlite:///OUT/study.db)")
     p.add_argument("--periods", type=_floats, default=[],
@@ -102,7 +108,8 @@ def _tune(args: argparse.Namespace) -> int:
         uncertainty=args.uncertainty, delta=args.delta, train_seeds=args.train_seeds, test_seeds=args.test_seeds,
         test_levels=tuple(args.levels or ()), train_duration=args.train_duration, test_duration=args.test_duration,
         metrics_from=args.metrics_from, kd=args.kd, weights=weights, n_trials=args.trials or TuneSpec().n_trials,
-        startup_trials=args.startup_trials, seed=args.seed, name=args.name or "tune")
+        startup_trials=args.startup_trials, seed=args.seed, name=args.name or "tune", corners=args.corners,
+        force_limit=args.force_limit, damping_limit=args.damping_limit)
     result = tune(spec, args.out, workers=args.workers, storage=args.storage, run_check=not args.no_check,
                   periods=args.periods, progress=not args.quiet, period_seeds=args.period_seeds, grace=args.grace)
     print(f"{result.n_trials} trials; best score {result.score:.4g}; {result.runs_per_s:.2f} training runs/s; "

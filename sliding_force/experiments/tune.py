@@ -50,7 +50,7 @@ __all__ = [
     "Gain", "DEFAULT_SPACE", "SCALAR_KD", "NULL_SPACE_GAINS", "TuneSpec", "TuneResult", "tune", "work", "run_study",
     "evaluate", "check",
     "period_study", "largest_stable_period", "damping_loop_radius", "sampling_bounds", "base_inertia_rate",
-    "write_spec_toml", "open_study", "storage_url", "STUDY_FILE", "TRAIN_SEED_OFFSET",
+    "write_spec_toml", "bound_check", "open_study", "storage_url", "STUDY_FILE", "TRAIN_SEED_OFFSET",
 ]
 
 #: The study's SQLite file in a tuning folder.
@@ -148,6 +148,11 @@ class TuneSpec:
             an end of their range; ``per_link`` only) when there are at most ``corners`` of them
             (``2ⁿ``; 0: never).  The worst draws lie near corners.
         corner_scales: The corners' link scales (filled by :func:`tune` from the arm).
+        force_limit: Largest predicted ``T_s·G`` a trial may have; ``inf``: no check.
+        damping_limit: Largest predicted ``T_s·ρ(M_c D)`` a trial may have; ``inf``: no check.
+            Both are predicted at ``q₀`` for all links scaled by ``1 ± δ`` and 1, the only place
+            model knowledge enters (:func:`bound_check`); a trial beyond them is not simulated
+            and scores below every simulated one.
         n_trials: Completed trials the study is run to.
         startup_trials: Random trials before TPE models the results.
         seed: Seed of the sampler.
@@ -174,6 +179,8 @@ class TuneSpec:
     weights: ScoreWeights = field(default_factory=ScoreWeights)
     corners: int = 16
     corner_scales: tuple = ()
+    force_limit: float = 0.5
+    damping_limit: float = 1.5
     n_trials: int = 100
     startup_trials: int = 16
     seed: int = 0
@@ -283,16 +290,46 @@ def _suggest(trial, space: Sequence[Gain]) -> dict:
                     trial.suggest_float(g.key, g.low, g.high, log=g.log)) for g in space}
 
 
+def bound_check(spec: TuneSpec, gains: Mapping[str, Any]) -> tuple[float, float, float]:
+    """Predicted ``(T_s·G, T_s·ρ(M_c D), excess)`` of ``gains`` at ``q₀``: the largest over ``Ĵ`` with every
+    link scaled by ``1 − δ``, 1 and ``1 + δ``.
+
+    ``excess = max(T_s·G / force_limit, T_s·ρ / damping_limit) − 1``; a trial
+    with ``excess > 0`` is refused.  The limits leave room below the
+    stability bounds 1 and 2: the UR5 kept contact up to ``T_s·G = 0.50``
+    and lost it at 0.59, and a damping pole at ``1 − T_s·ρ = −0.5`` still
+    rings for a few samples (``docs/tuning.md``, "Two sampled loops").
+    """
+    if not (math.isfinite(spec.force_limit) or math.isfinite(spec.damping_limit)):
+        return math.nan, math.nan, -1.0
+    from .sweep_params import recipe_for
+
+    base = spec.run_base(duration=spec.train_duration, gains=gains)
+    g = d = 0.0
+    for scale in sorted({1.0 - spec.delta, 1.0, 1.0 + spec.delta}):
+        if scale > 0:
+            b = sampling_bounds(recipe_for({**base, "uncertainty": "scale", "scale": scale}))
+            g, d = max(g, spec.period * b["G_per_s"]), max(d, spec.period * b["damping_rate_per_s"])
+    return g, d, max(g / spec.force_limit, d / spec.damping_limit) - 1.0
+
+
 def _objective(spec: TuneSpec):
     def objective(trial) -> float:
         gains = _suggest(trial, spec.space)
+        g, d, excess = bound_check(spec, gains)
+        trial.set_user_attr("Ts_G", g)
+        trial.set_user_attr("Ts_rho", d)
+        trial.set_user_attr("worker", f"{socket.gethostname()}:{os.getpid()}")
+        if excess > 0:
+            n = spec.train_seeds + len(spec.corner_scales)
+            trial.set_user_attr("refused", f"predicted T_s·G = {g:.3g}, T_s·ρ = {d:.3g} beyond the limits")
+            return -(2.0 * 2.0 * n + 1.0 + min(excess, 100.0))  # below every simulated trial, with a slope
         score, rows, wall = evaluate(spec, gains)
         trial.set_user_attr("score", {k: (v if not isinstance(v, float) or math.isfinite(v) else None)
                                       for k, v in score.as_dict().items()})
         trial.set_user_attr("simulated_s", float(sum(float(r.get("simulated_s") or 0.0) for r in rows)))
         trial.set_user_attr("wall_s", float(wall))
         trial.set_user_attr("causes", sorted({r["cause"] for r in rows if r.get("cause")})[:3])
-        trial.set_user_attr("worker", f"{socket.gethostname()}:{os.getpid()}")
         return score.value
 
     return objective

@@ -163,7 +163,7 @@ def write_report(spec, study, result, out_dir, *, period_rows: dict | None = Non
     complete = study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
     sim_s = sum(t.user_attrs.get("simulated_s", 0.0) for t in complete)
     trial_wall = sum(t.user_attrs.get("wall_s", 0.0) for t in complete)
-    n_runs = len(complete) * (spec.train_seeds + len(spec.corner_scales))
+    n_runs = sum("refused" not in t.user_attrs for t in complete) * (spec.train_seeds + len(spec.corner_scales))
     lines = [f"# Tuning report: {spec.name}", "",
              f"Base recipe `{spec.scenario}` with {dict(spec.base) or 'no overrides'}; sampled at "
              f"T_s = {spec.period * 1e3:g} ms (plant step {'= T_s' if spec.dt is None else f'{spec.dt * 1e3:g} ms'}); "
@@ -171,7 +171,9 @@ def write_report(spec, study, result, out_dir, *, period_rows: dict | None = Non
              f"(seeds {100_000}+){_corners(spec)}, {spec.train_duration:g} s runs; "
              f"{spec.test_seeds} held-out seeds (0..{spec.test_seeds - 1}), "
              f"{spec.test_duration:g} s runs.", "",
-             f"Study: {', '.join(f'{n} {k}' for k, n in sorted(states.items()))} trials (Optuna TPE, storage "
+             f"Study: {', '.join(f'{n} {k}' for k, n in sorted(states.items()))} trials, "
+             f"{sum('refused' in t.user_attrs for t in complete)} of them refused unsimulated by the bound check "
+             f"(T_s·G > {spec.force_limit:g} or T_s·ρ > {spec.damping_limit:g}) (Optuna TPE, storage "
              f"`{_short_url(result.storage, out)}`); {n_runs} training runs, {sim_s:.0f} simulated s in {trial_wall:.0f} s of "
              f"trial wall time ({n_runs / trial_wall if trial_wall else math.nan:.1f} runs/s, "
              f"{sim_s / trial_wall if trial_wall else math.nan:.1f} simulated s/s per worker); this call: "
