@@ -1,0 +1,67 @@
+# The compiled engine of sliding-force (sliding_force._core._engine).
+#
+# Built by scikit-build-core (pyproject.toml) against the Pinocchio C++ library
+# that the `pin` wheel ships (its CMake config lives in <site-packages>/cmeel.prefix),
+# with Eigen from `cmeel-eigen`.  No -march=native: libpinocchio is built for the
+# generic x86-64 ABI, and an Eigen compiled with wider vector alignment than it
+# crashes at run time when the two exchange fixed-size objects.
+cmake_minimum_required(VERSION 3.18...3.31)
+project(sliding_force_core LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+find_package(Python 3.10 REQUIRED COMPONENTS Interpreter Development.Module)
+
+# Where the cmeel packages (pin, libpinocchio, coal, boost, eigen) put their CMake configs:
+# the cmeel.prefix folder above the `pinocchio` Python package of the build environment.
+execute_process(
+  COMMAND "${Python_EXECUTABLE}" -c
+    "import importlib.util as u, pathlib, sys; p = pathlib.Path(u.find_spec('pinocchio').origin).resolve(); sys.stdout.write(str(next(d for d in p.parents if d.name == 'cmeel.prefix')))"
+  RESULT_VARIABLE _cmeel_rc
+  OUTPUT_VARIABLE CMEEL_PREFIX)
+if(NOT _cmeel_rc EQUAL 0 OR NOT EXISTS "${CMEEL_PREFIX}/lib/cmake/pinocchio")
+  message(FATAL_ERROR "Pinocchio's CMake config not found (cmeel prefix '${CMEEL_PREFIX}'): install the `pin` "
+                      "wheel (a build requirement in pyproject.toml) into the build environment")
+endif()
+list(PREPEND CMAKE_PREFIX_PATH "${CMEEL_PREFIX}")
+
+execute_process(
+  COMMAND "${Python_EXECUTABLE}" -m nanobind --cmake_dir
+  OUTPUT_STRIP_TRAILING_WHITESPACE OUTPUT_VARIABLE nanobind_ROOT)
+find_package(nanobind CONFIG REQUIRED)
+find_package(pinocchio REQUIRED)
+message(STATUS "sliding_force._core: Pinocchio ${pinocchio_VERSION} from ${pinocchio_DIR}")
+
+# Few translation units: Pinocchio headers are heavy (minutes per unit on 2 cores).
+nanobind_add_module(_engine NB_STATIC
+  bindings.cpp
+  plant.cpp
+  law.cpp)
+target_link_libraries(_engine PRIVATE pinocchio::pinocchio_default)
+# Pinocchio's targets carry its compile definitions; Eigen must not start threads of its own
+# inside a run (the batch runs one run per thread).
+target_compile_definitions(_engine PRIVATE EIGEN_DONT_PARALLELIZE
+  SLIDING_FORCE_PINOCCHIO_VERSION="${pinocchio_VERSION}")
+target_compile_options(_engine PRIVATE -O2 -Wall -Wno-deprecated-declarations)
+# libpinocchio and its dependencies sit in <site-packages>/cmeel.prefix/lib; the module in
+# <site-packages>/sliding_force/_core.  (Importing pinocchio first also loads them.)
+set_target_properties(_engine PROPERTIES
+  INSTALL_RPATH "$ORIGIN/../../cmeel.prefix/lib"
+  BUILD_WITH_INSTALL_RPATH OFF)
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set_target_properties(_engine PROPERTIES CXX_COMPILER_LAUNCHER "${CCACHE_PROGRAM}")
+endif()
+
+# The version the module is built against, checked at import (sliding_force/_core/__init__.py).
+file(WRITE "${CMAKE_CURRENT_BINARY_DIR}/_build_info.py"
+  "# Written by sliding_force/_core/CMakeLists.txt at build time.\n"
+  "PINOCCHIO_VERSION = \"${pinocchio_VERSION}\"\n")
+
+install(TARGETS _engine LIBRARY DESTINATION sliding_force/_core)
+install(FILES "${CMAKE_CURRENT_BINARY_DIR}/_build_info.py" DESTINATION sliding_force/_core)

@@ -1,0 +1,601 @@
+// The nanobind module sliding_force._core._engine, and the Python callbacks: a controller,
+// surface, path or force written in Python runs inside the same loop, taking the GIL for each
+// call. Everything else runs with the GIL released.
+//
+// The objects handed to Python are small handles (shared pointers) built by factory functions;
+// sliding_force/_core/__init__.py turns the package's own objects into them.
+#include "engine.hpp"
+
+#include <chrono>
+
+#include <nanobind/nanobind.h>
+#include <nanobind/eigen/dense.h>
+#include <nanobind/ndarray.h>
+#include <nanobind/stl/string.h>
+#include <nanobind/stl/tuple.h>
+#include <nanobind/stl/vector.h>
+
+namespace nb = nanobind;
+using namespace nb::literals;
+using sf::Mat;
+using sf::Vec;
+
+namespace {
+
+// ---------------------------------------------------------------------------------------
+// Callback plumbing
+
+std::shared_ptr<void> keep_error(nb::python_error& e) {
+  // Called with the GIL held. The deleter takes the GIL (the payload may die on any thread).
+  auto* obj = new nb::object(nb::borrow(e.value()));
+  return std::shared_ptr<void>(obj, [](void* p) {
+    nb::gil_scoped_acquire gil;
+    delete static_cast<nb::object*>(p);
+  });
+}
+
+template <class F>
+auto with_gil(F&& f) -> decltype(f()) {
+  nb::gil_scoped_acquire gil;
+  try {
+    return f();
+  } catch (nb::python_error& e) {
+    throw sf::CallbackAbort(keep_error(e));
+  } catch (nb::cast_error& e) {
+    PyErr_SetString(PyExc_TypeError,
+                    (std::string("a Python callback returned a value of the wrong type or shape: ") + e.what()).c_str());
+    nb::python_error err;
+    throw sf::CallbackAbort(keep_error(err));
+  }
+}
+
+nb::object np_vec(const Vec& x) { return nb::cast(Vec(x)); }
+nb::object np_mat(const Mat& x) { return nb::cast(Mat(x)); }
+
+// A controller written in Python. `adapter` (sliding_force._core._PyController) wraps the
+// user's Controller and returns float64 arrays of the right shapes.
+class PyController final : public sf::Controller {
+ public:
+  PyController(nb::object adapter, int nz) : adapter_(std::move(adapter)), nz_(nz) {}
+  ~PyController() override {
+    nb::gil_scoped_acquire gil;
+    adapter_.reset();
+  }
+  int n_states() const override { return nz_; }
+  std::unique_ptr<sf::Controller> clone() const override {
+    return with_gil([&] { return std::make_unique<PyController>(adapter_, nz_); });
+  }
+  void reset(double t0, const sf::Measurement& y, Vec& z0) override {
+    with_gil([&] {
+      z0 = nb::cast<Vec>(adapter_.attr("reset")(t0, np_vec(y.q), np_vec(y.v), np_vec(y.X), np_vec(y.Xdot),
+                                                 np_vec(y.force)));
+    });
+  }
+  void torque(double t, const Vec& z, const sf::Measurement& y, Vec& tau) override {
+    with_gil([&] {
+      tau = nb::cast<Vec>(adapter_.attr("torque")(t, np_vec(z), np_vec(y.q), np_vec(y.v), np_vec(y.X),
+                                                  np_vec(y.Xdot), np_vec(y.force)));
+    });
+  }
+  void state_derivative(double t, const Vec& z, const sf::Measurement& y, Vec& zdot) override {
+    with_gil([&] {
+      zdot = nb::cast<Vec>(adapter_.attr("state_derivative")(t, np_vec(z), np_vec(y.q), np_vec(y.v), np_vec(y.X),
+                                                             np_vec(y.Xdot), np_vec(y.force)));
+    });
+  }
+
+ private:
+  nb::object adapter_;
+  int nz_;
+};
+
+// A surface written in Python (any sliding_force.surfaces.Surface), through its public methods.
+class PySurface final : public sf::Surface {
+ public:
+  PySurface(nb::object surface, int dim_, int r_) : obj_(std::move(surface)) {
+    dim = dim_;
+    r = r_;
+  }
+  ~PySurface() override {
+    nb::gil_scoped_acquire gil;
+    obj_.reset();
+  }
+  void normal(const Vec& X, Mat& N) const override {
+    with_gil([&] { N = nb::cast<Mat>(obj_.attr("normal_jacobian")(np_vec(X))); });
+  }
+  void distance(const Vec& X, Vec& d) const override {
+    with_gil([&] { d = nb::cast<Vec>(obj_.attr("distance")(np_vec(X))); });
+  }
+  void constraint_terms(const Vec& X, const Vec& Xdot, const Mat& J, const Vec& Jdq, Vec& d, Mat& Jphi,
+                        Vec& drift) const override {
+    with_gil([&] {
+      nb::tuple out = nb::cast<nb::tuple>(obj_.attr("constraint_terms")(np_vec(X), np_vec(Xdot), np_mat(J), np_vec(Jdq)));
+      d = nb::cast<Vec>(out[0]);
+      Jphi = nb::cast<Mat>(out[1]);
+      drift = nb::cast<Vec>(out[2]);
+    });
+  }
+  void tangent_projector(const Vec& X, Mat& Q) const override {
+    with_gil([&] { Q = nb::cast<Mat>(obj_.attr("tangent_projector")(np_vec(X))); });
+  }
+
+ private:
+  nb::object obj_;
+};
+
+class PyPath final : public sf::Path {
+ public:
+  explicit PyPath(nb::object f) : f_(std::move(f)) {}
+  ~PyPath() override {
+    nb::gil_scoped_acquire gil;
+    f_.reset();
+  }
+  void sample(double t, Vec& X, Vec& Xd, Vec& Xdd) const override {
+    with_gil([&] {
+      nb::tuple out = nb::cast<nb::tuple>(f_(t));
+      X = nb::cast<Vec>(out[0]);
+      Xd = nb::cast<Vec>(out[1]);
+      Xdd = nb::cast<Vec>(out[2]);
+    });
+  }
+
+ private:
+  nb::object f_;
+};
+
+class PyForce final : public sf::Force {
+ public:
+  explicit PyForce(nb::object f) : f_(std::move(f)) {}
+  ~PyForce() override {
+    nb::gil_scoped_acquire gil;
+    f_.reset();
+  }
+  void sample(double t, Vec& lam) const override {
+    with_gil([&] { lam = nb::cast<Vec>(f_(t)); });
+  }
+
+ private:
+  nb::object f_;
+};
+
+// ---------------------------------------------------------------------------------------
+// Handles
+
+struct ArmHandle {
+  std::shared_ptr<const sf::Arm> arm;
+  sf::ArmInfo info;
+};
+struct SurfaceHandle {
+  std::shared_ptr<const sf::Surface> ptr;
+};
+struct PathHandle {
+  std::shared_ptr<const sf::Path> ptr;
+};
+struct ForceHandle {
+  std::shared_ptr<const sf::Force> ptr;
+};
+struct ReferenceHandle {
+  std::shared_ptr<const sf::Reference> ptr;
+};
+struct ControllerHandle {
+  std::shared_ptr<sf::Controller> ptr;
+  bool python = false;
+};
+struct PlantHandle {
+  sf::Plant plant;
+  std::shared_ptr<sf::PlantState> state;  // for evaluate() from Python
+  sf::PlantState& get() {
+    if (!state) state = std::make_shared<sf::PlantState>(plant);
+    return *state;
+  }
+};
+
+sf::Switching parse_switching(const std::string& s) {
+  if (s == "sign") return sf::Switching::Sign;
+  if (s == "tanh") return sf::Switching::Tanh;
+  if (s == "sat") return sf::Switching::Sat;
+  throw std::invalid_argument("unknown switching '" + s + "'; choose 'sign', 'tanh' or 'sat'");
+}
+
+nb::object to_numpy(std::vector<double>&& v, std::vector<size_t> shape) {
+  auto* heap = new std::vector<double>(std::move(v));
+  nb::capsule owner(heap, [](void* p) noexcept { delete static_cast<std::vector<double>*>(p); });
+  return nb::cast(nb::ndarray<nb::numpy, double>(heap->data(), shape.size(), shape.data(), owner));
+}
+
+nb::dict log_to_dict(sf::RunLog& L) {
+  nb::dict d;
+  const size_t n = static_cast<size_t>(L.n);
+  const size_t nq = L.nq, nv = L.nv, m = L.m, r = L.r, nz = L.nz;
+  d["t"] = to_numpy(std::move(L.t), {n});
+  d["q"] = to_numpy(std::move(L.q), {n, nq});
+  d["v"] = to_numpy(std::move(L.v), {n, nv});
+  d["X"] = to_numpy(std::move(L.X), {n, m});
+  d["Xdot"] = to_numpy(std::move(L.Xdot), {n, m});
+  d["X_d"] = to_numpy(std::move(L.X_d), {n, m});
+  d["Xdot_d"] = to_numpy(std::move(L.Xdot_d), {n, m});
+  d["lam"] = to_numpy(std::move(L.lam), {n, r});
+  d["lam_d"] = to_numpy(std::move(L.lam_d), {n, r});
+  d["tau"] = to_numpy(std::move(L.tau), {n, nv});
+  d["phi"] = to_numpy(std::move(L.phi), {n, r});
+  d["z"] = to_numpy(std::move(L.z), {n, nz});
+  d["normal"] = to_numpy(std::move(L.normal), {n, r, m});
+  static const char* names[] = {"ok", "diverged", "numerical failure", "callback error"};
+  d["status"] = names[static_cast<int>(L.status)];
+  d["t_end"] = L.t_end;
+  d["finite"] = L.finite;
+  d["vmax"] = L.vmax;
+  d["dmax"] = L.dmax;
+  d["lmin"] = L.lmin;
+  d["error"] = L.error;
+  if (L.callback_error) {
+    d["exception"] = *static_cast<nb::object*>(L.callback_error.get());
+    L.callback_error.reset();
+  } else {
+    d["exception"] = nb::none();
+  }
+  return d;
+}
+
+sf::RunConfig make_config(bool sampled, int steps_per_sample, double period, double dt, int steps_per_output,
+                          long n_steps, double t0, const std::string& integrator, double max_velocity,
+                          double max_constraint_error, double contact_tolerance) {
+  sf::RunConfig c;
+  c.sampled = sampled;
+  c.steps_per_sample = steps_per_sample;
+  c.period = period;
+  c.dt = dt;
+  c.steps_per_output = steps_per_output;
+  c.n_steps = n_steps;
+  c.t0 = t0;
+  if (integrator == "rk4")
+    c.integrator = 0;
+  else if (integrator == "midpoint")
+    c.integrator = 1;
+  else
+    throw std::invalid_argument("unknown engine integrator '" + integrator + "'; choose 'rk4' or 'midpoint'");
+  c.max_velocity = max_velocity;
+  c.max_constraint_error = max_constraint_error;
+  c.contact_tolerance = contact_tolerance;
+  if (steps_per_sample < 1 || steps_per_output < 1 || n_steps < 0 || !(dt > 0))
+    throw std::invalid_argument("steps per sample and per output must be >= 1, n_steps >= 0 and dt > 0");
+  return c;
+}
+
+#define RUN_CONFIG_ARGS                                                                                        \
+  "sampled"_a = false, "steps_per_sample"_a = 1, "period"_a = 1e-3, "dt"_a = 1e-4, "steps_per_output"_a = 10, \
+      "n_steps"_a = 0, "t0"_a = 0.0, "integrator"_a = "rk4", "max_velocity"_a = 1e3,                          \
+      "max_constraint_error"_a = 1e-3, "contact_tolerance"_a = 0.0
+
+void check_state(const sf::Plant& p, const Vec& q, const Vec& v) {
+  const sf::ArmInfo info = sf::arm_info(*p.arm);
+  if (q.size() != info.nq || v.size() != info.nv)
+    throw std::invalid_argument("state has sizes q " + std::to_string(q.size()) + ", v " + std::to_string(v.size()) +
+                                "; the arm needs " + std::to_string(info.nq) + ", " + std::to_string(info.nv));
+}
+
+}  // namespace
+
+NB_MODULE(_engine, m) {
+  m.doc() = "The compiled closed loop of sliding-force (see sliding_force/_core/__init__.py).";
+  m.attr("PINOCCHIO_VERSION") = SLIDING_FORCE_PINOCCHIO_VERSION;
+  // A Python callback's exception, called straight from Python (not inside a run), is raised as itself.
+  nb::register_exception_translator([](const std::exception_ptr& p, void*) {
+    try {
+      std::rethrow_exception(p);
+    } catch (const sf::CallbackAbort& e) {
+      auto* exc = static_cast<nb::object*>(e.payload.get());
+      PyErr_SetObject(reinterpret_cast<PyObject*>(Py_TYPE(exc->ptr())), exc->ptr());
+    }
+  });
+
+  nb::class_<ArmHandle>(m, "Arm", "A Pinocchio model (from pin.Model.saveToString), its task frame and task axes.")
+      .def_prop_ro("nq", [](const ArmHandle& a) { return a.info.nq; })
+      .def_prop_ro("nv", [](const ArmHandle& a) { return a.info.nv; })
+      .def_prop_ro("m", [](const ArmHandle& a) { return a.info.m; });
+  m.def(
+      "arm",
+      [](const std::string& serialized, int frame_id, const std::vector<int>& rows) {
+        auto arm = sf::make_arm(serialized, frame_id, rows);
+        return ArmHandle{arm, sf::arm_info(*arm)};
+      },
+      "model"_a, "frame_id"_a, "rows"_a);
+
+  nb::class_<SurfaceHandle>(m, "Surface")
+      .def("normal",
+           [](const SurfaceHandle& s, const Vec& X) {
+             Mat N;
+             s.ptr->normal(X, N);
+             return N;
+           })
+      .def("distance",
+           [](const SurfaceHandle& s, const Vec& X) {
+             Vec d;
+             s.ptr->distance(X, d);
+             return d;
+           })
+      .def("tangent_projector",
+           [](const SurfaceHandle& s, const Vec& X) {
+             Mat Q;
+             s.ptr->tangent_projector(X, Q);
+             return Q;
+           })
+      .def("constraint_terms",
+           [](const SurfaceHandle& s, const Vec& X, const Vec& Xdot, const Mat& J, const Vec& Jdq) {
+             Vec d, drift;
+             Mat Jphi;
+             s.ptr->constraint_terms(X, Xdot, J, Jdq, d, Jphi, drift);
+             return std::make_tuple(d, Jphi, drift);
+           })
+      .def_prop_ro("dim", [](const SurfaceHandle& s) { return s.ptr->dim; })
+      .def_prop_ro("r", [](const SurfaceHandle& s) { return s.ptr->r; });
+  m.def(
+      "plane", [](const Vec& point, const Vec& normal) { return SurfaceHandle{std::make_shared<sf::Plane>(point, normal)}; },
+      "point"_a, "normal"_a);
+  m.def(
+      "round",
+      [](const Vec& center, const Vec& axis, double radius, double side, bool cylinder) {
+        return SurfaceHandle{std::make_shared<sf::Round>(center, axis, radius, side, cylinder)};
+      },
+      "center"_a, "axis"_a, "radius"_a, "side"_a, "cylinder"_a);
+  m.def(
+      "py_surface",
+      [](nb::object surface, int dim, int r) { return SurfaceHandle{std::make_shared<PySurface>(surface, dim, r)}; },
+      "surface"_a, "dim"_a, "r"_a);
+
+  nb::class_<PathHandle>(m, "Path").def("__call__", [](const PathHandle& p, double t) {
+    Vec X, Xd, Xdd;
+    p.ptr->sample(t, X, Xd, Xdd);
+    return std::make_tuple(X, Xd, Xdd);
+  });
+  m.def(
+      "sinusoidal_path",
+      [](const Vec& c, const Vec& d, double a, double w, double ph) {
+        return PathHandle{std::make_shared<sf::SinusoidalPath>(c, d, a, w, ph)};
+      },
+      "center"_a, "direction"_a, "amplitude"_a, "omega"_a, "phase"_a);
+  m.def(
+      "circle_path",
+      [](const Vec& c, double radius, const Vec& e1, const Vec& e2, double w, double ph, bool has_sweep, double sweep) {
+        return PathHandle{std::make_shared<sf::CirclePath>(c, radius, e1, e2, w, ph, has_sweep, sweep)};
+      },
+      "center"_a, "radius"_a, "e1"_a, "e2"_a, "omega"_a, "phase"_a, "has_sweep"_a, "sweep"_a);
+  m.def(
+      "projected_path",
+      [](const PathHandle& p, const SurfaceHandle& s) {
+        return PathHandle{std::make_shared<sf::ProjectedPath>(p.ptr, s.ptr)};
+      },
+      "path"_a, "surface"_a);
+  m.def("py_path", [](nb::object f) { return PathHandle{std::make_shared<PyPath>(f)}; }, "path"_a);
+
+  nb::class_<ForceHandle>(m, "Force").def("__call__", [](const ForceHandle& f, double t) {
+    Vec lam;
+    f.ptr->sample(t, lam);
+    return lam;
+  });
+  m.def(
+      "sinusoidal_force",
+      [](double mean, double amp, double w) { return ForceHandle{std::make_shared<sf::SinusoidalForce>(mean, amp, w)}; },
+      "mean"_a, "amplitude"_a, "omega"_a);
+  m.def("py_force", [](nb::object f) { return ForceHandle{std::make_shared<PyForce>(f)}; }, "force"_a);
+
+  nb::class_<ReferenceHandle>(m, "Reference").def("sample", [](const ReferenceHandle& r, double t) {
+    sf::Desired d;
+    r.ptr->sample(t, d);
+    return std::make_tuple(d.X, d.Xd, d.Xdd, d.force);
+  });
+  m.def(
+      "reference",
+      [](const PathHandle& p, const ForceHandle& f) { return ReferenceHandle{std::make_shared<sf::Reference>(p.ptr, f.ptr)}; },
+      "path"_a, "force"_a);
+
+  nb::class_<ControllerHandle>(m, "Controller")
+      .def_prop_ro("n_states", [](const ControllerHandle& c) { return c.ptr->n_states(); })
+      .def_prop_ro("is_python", [](const ControllerHandle& c) { return c.python; })
+      .def("reset",
+           [](ControllerHandle& c, double t0, const Vec& q, const Vec& v, const Vec& X, const Vec& Xdot,
+              const Vec& force) {
+             Vec z0;
+             const sf::Measurement y{t0, q, v, X, Xdot, force};
+             c.ptr->reset(t0, y, z0);
+             return z0;
+           })
+      .def("torque",
+           [](ControllerHandle& c, double t, const Vec& z, const Vec& q, const Vec& v, const Vec& X, const Vec& Xdot,
+              const Vec& force) {
+             Vec tau;
+             const sf::Measurement y{t, q, v, X, Xdot, force};
+             c.ptr->torque(t, z, y, tau);
+             return tau;
+           })
+      .def("state_derivative",
+           [](ControllerHandle& c, double t, const Vec& z, const Vec& q, const Vec& v, const Vec& X, const Vec& Xdot,
+              const Vec& force) {
+             Vec zdot;
+             const sf::Measurement y{t, q, v, X, Xdot, force};
+             c.ptr->state_derivative(t, z, y, zdot);
+             return zdot;
+           })
+      .def("nominal_reference",
+           [](ControllerHandle& c, double t, const Vec& z, const Vec& q, const Vec& v, const Vec& X, const Vec& Xdot,
+              const Vec& force) {
+             auto* pd = dynamic_cast<sf::SlidingPD*>(c.ptr.get());
+             if (pd == nullptr) throw std::invalid_argument("nominal_reference: not the compiled sliding PD law");
+             Vec qdot_r;
+             const sf::Measurement y{t, q, v, X, Xdot, force};
+             pd->nominal_reference(t, z, y, qdot_r);
+             return qdot_r;
+           })
+      .def("time_law",
+           [](ControllerHandle& c, double t, const Vec& z, const Vec& q, const Vec& v, const Vec& X, const Vec& Xdot,
+              const Vec& force, int repeats) {
+             const sf::Measurement y{t, q, v, X, Xdot, force};
+             if (c.python) return sf::time_law(*c.ptr, t, z, y, repeats);
+             nb::gil_scoped_release release;
+             return sf::time_law(*c.ptr, t, z, y, repeats);
+           },
+           "t"_a, "z"_a, "q"_a, "v"_a, "X"_a, "Xdot"_a, "force"_a, "repeats"_a = 10000,
+           "Seconds per call of torque + state_derivative inside the engine.");
+  m.def(
+      "sliding_pd",
+      [](const ArmHandle& estimate, const Mat& premultiply, const SurfaceHandle& surface, const ReferenceHandle& ref,
+         double alpha, const Mat& Kd, double eta, double gamma_p, double gamma_F, double beta, double kappa_p,
+         double kappa_f, double mu, const std::string& switching, double eps_p, double eps_f, const std::string& reading,
+         bool tangent_projection, double damping, double null_damping, double posture_gain, nb::object posture) {
+        sf::SlidingPDGains g;
+        g.alpha = alpha;
+        g.Kd = Kd;
+        g.eta = eta;
+        g.gamma_p = gamma_p;
+        g.gamma_F = gamma_F;
+        g.beta = beta;
+        g.kappa_p = kappa_p;
+        g.kappa_f = kappa_f;
+        g.mu = mu;
+        g.switching = parse_switching(switching);
+        g.eps_p = eps_p;
+        g.eps_f = eps_f;
+        if (reading != "task" && reading != "joint")
+          throw std::invalid_argument("unknown reading '" + reading + "' of eq. 15; choose 'task' or 'joint'");
+        g.task_reading = reading == "task";
+        g.tangent_projection = tangent_projection;
+        g.damping = damping;
+        g.null_damping = null_damping;
+        g.posture_gain = posture_gain;
+        if (!posture.is_none()) {
+          g.fixed_posture = true;
+          g.posture = nb::cast<Vec>(posture);
+        }
+        return ControllerHandle{std::make_shared<sf::SlidingPD>(estimate.arm, premultiply, surface.ptr, ref.ptr, g), false};
+      },
+      "estimate"_a, "premultiply"_a, "surface"_a, "reference"_a, "alpha"_a, "Kd"_a, "eta"_a, "gamma_p"_a, "gamma_F"_a,
+      "beta"_a, "kappa_p"_a, "kappa_f"_a, "mu"_a, "switching"_a, "eps_p"_a, "eps_f"_a, "reading"_a,
+      "tangent_projection"_a, "damping"_a, "null_damping"_a, "posture_gain"_a, "posture"_a = nb::none());
+  m.def(
+      "py_controller",
+      [](nb::object adapter, int n_states) { return ControllerHandle{std::make_shared<PyController>(adapter, n_states), true}; },
+      "adapter"_a, "n_states"_a);
+
+  nb::class_<PlantHandle>(m, "Plant")
+      .def_prop_ro("baumgarte", [](const PlantHandle& p) { return p.plant.baumgarte; })
+      .def("evaluate",
+           [](PlantHandle& p, const Vec& q, const Vec& v, const Vec& tau) {
+             check_state(p.plant, q, v);
+             auto& ps = p.get();
+             Vec a, lam;
+             ps.terms(q, v);
+             ps.solve(tau, a, lam);
+             nb::dict d;
+             d["a"] = a;
+             d["lam"] = lam;
+             d["X"] = ps.X;
+             d["Xdot"] = ps.Xdot;
+             d["J"] = ps.J;
+             d["Jdot_qdot"] = ps.Jdq;
+             d["dist"] = ps.dist;
+             d["Jphi"] = ps.Jphi;
+             d["gamma"] = ps.gamma;
+             return d;
+           },
+           "q"_a, "v"_a, "tau"_a, "Plant terms and (q̈, λ) at (q, v) under tau.")
+      .def("step_evaluate",
+           [](PlantHandle& p, ControllerHandle& c, double t, const Vec& q, const Vec& v, const Vec& z,
+              nb::object tau_hold, const Vec& force_prev) {
+             check_state(p.plant, q, v);
+             sf::Evaluation e;
+             if (tau_hold.is_none()) {
+               sf::evaluate(p.get(), *c.ptr, t, q, v, z, nullptr, force_prev, e);
+             } else {
+               const Vec hold = nb::cast<Vec>(tau_hold);
+               sf::evaluate(p.get(), *c.ptr, t, q, v, z, &hold, force_prev, e);
+             }
+             return std::make_tuple(e.a, e.zdot, e.tau, e.lam);
+           },
+           "controller"_a, "t"_a, "q"_a, "v"_a, "z"_a, "tau_hold"_a, "force_prev"_a,
+           "Simulator._evaluate: (q̈, ż, τ, λ) at one state (for checking integrators driven from Python).")
+      .def("time_evaluation",
+           [](PlantHandle& p, const Vec& q, const Vec& v, const Vec& tau, int repeats) {
+             check_state(p.plant, q, v);
+             nb::gil_scoped_release release;
+             sf::PlantState ps(p.plant);
+             Vec a, lam;
+             double sink = 0.0;
+             const auto start = std::chrono::steady_clock::now();
+             for (int k = 0; k < repeats; ++k) {
+               ps.terms(q, v);
+               ps.solve(tau, a, lam);
+               sink += a[0];
+             }
+             const auto stop = std::chrono::steady_clock::now();
+             (void)sink;
+             return std::chrono::duration<double>(stop - start).count() / repeats;
+           },
+           "q"_a, "v"_a, "tau"_a, "repeats"_a = 10000)
+      .def("time_raw_pinocchio",
+           [](PlantHandle& p, const Vec& q, const Vec& v, const Vec& tau, int repeats) {
+             check_state(p.plant, q, v);
+             auto& ps = p.get();
+             ps.terms(q, v);
+             const Mat Jphi = ps.Jphi;
+             const Vec gamma = ps.gamma;
+             nb::gil_scoped_release release;
+             return sf::time_raw_plant(*p.plant.arm, q, v, tau, Jphi, gamma, repeats);
+           },
+           "q"_a, "v"_a, "tau"_a, "repeats"_a = 10000,
+           "Seconds per computeAllTerms + frame terms + constrained forwardDynamics, straight in Pinocchio.");
+  m.def(
+      "plant",
+      [](const ArmHandle& arm, const SurfaceHandle& surface, double baumgarte) {
+        if (surface.ptr->dim != arm.info.m) throw std::invalid_argument("the surface's dimension differs from the task's");
+        return PlantHandle{sf::Plant{arm.arm, surface.ptr, baumgarte}, nullptr};
+      },
+      "arm"_a, "surface"_a, "baumgarte"_a);
+
+  m.def(
+      "run",
+      [](const PlantHandle& plant, ControllerHandle& ctrl, const ReferenceHandle& ref, const Vec& q0, const Vec& v0,
+         bool sampled, int sps, double period, double dt, int spo, long n_steps, double t0,
+         const std::string& integrator, double vmax, double dmax, double ctol, nb::object observer) {
+        check_state(plant.plant, q0, v0);
+        const sf::RunConfig cfg = make_config(sampled, sps, period, dt, spo, n_steps, t0, integrator, vmax, dmax, ctol);
+        sf::RunLog log;
+        sf::Observer obs;
+        if (!observer.is_none()) {
+          obs = [observer](double t, const Vec& q, const Vec& lam, const Vec& X) {
+            with_gil([&] { observer(t, np_vec(q), np_vec(lam), np_vec(X)); });
+          };
+        }
+        {
+          nb::gil_scoped_release release;
+          sf::run(plant.plant, *ctrl.ptr, *ref.ptr, q0, v0, cfg, log, observer.is_none() ? nullptr : &obs);
+        }
+        return log_to_dict(log);
+      },
+      "plant"_a, "controller"_a, "reference"_a, "q0"_a, "v0"_a, nb::kw_only(), RUN_CONFIG_ARGS, "observer"_a = nb::none(),
+      "One whole run, GIL released (Python callbacks take it). Returns a dict of arrays (N rows).");
+
+  m.def(
+      "run_batch",
+      [](const std::vector<std::tuple<PlantHandle, ControllerHandle, ReferenceHandle, Vec, Vec>>& runs, bool sampled,
+         int sps, double period, double dt, int spo, long n_steps, double t0, const std::string& integrator, double vmax,
+         double dmax, double ctol, int threads) {
+        const sf::RunConfig cfg = make_config(sampled, sps, period, dt, spo, n_steps, t0, integrator, vmax, dmax, ctol);
+        std::vector<sf::RunSpec> specs;
+        specs.reserve(runs.size());
+        for (const auto& r : runs) {
+          check_state(std::get<0>(r).plant, std::get<3>(r), std::get<4>(r));
+          specs.push_back(sf::RunSpec{std::get<0>(r).plant, std::get<1>(r).ptr, std::get<2>(r).ptr, std::get<3>(r),
+                                      std::get<4>(r), cfg});
+        }
+        std::vector<sf::RunLog> logs;
+        {
+          nb::gil_scoped_release release;
+          sf::run_batch(specs, logs, threads);
+        }
+        nb::list out;
+        for (auto& L : logs) out.append(log_to_dict(L));
+        return out;
+      },
+      "runs"_a, nb::kw_only(), RUN_CONFIG_ARGS, "threads"_a = 1,
+      "B runs (plant, controller, reference, q0, v0) on `threads` threads; each run clones its controller.");
+}

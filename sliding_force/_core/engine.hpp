@@ -1,0 +1,398 @@
+// The compiled engine of sliding-force: plant, surfaces, references, the paper's law
+// and the closed-loop run, in one place.
+//
+// Layout (three translation units, to keep the build short):
+//   plant.cpp     everything that includes Pinocchio (Arm, ArmData: dynamics terms,
+//                 KKT solve, frame Jacobian, integrate/difference on the manifold);
+//   law.cpp       surfaces, paths, forces, the sliding PD law (eqs. 9-19) and the
+//                 closed loop (continuous / sampled control, RK4 / midpoint, divergence);
+//   bindings.cpp  the nanobind module and the Python callbacks (controller, surface,
+//                 path, force written in Python).
+//
+// Conventions are those of the Python package (NOTES.md): task X = f(q) in R^m,
+// surface phi(X) = 0 with r scalar constraints, unit normals N = J_phiX (r x m),
+// plant H qdd + C qd + g = tau + J_phi^T lambda, lambda > 0 pushes the arm out.
+//
+// Extension points kept in mind (future issues): joint friction and torque saturation
+// belong to Plant::forward (the torque actually applied), force-sensor noise / bias /
+// filtering and encoder quantisation to Sensor::measure, delays of whole samples to the
+// sampled loop's hold buffer, a compliant contact beside the rigid KKT solve to Plant,
+// an orientation channel to Arm (6-row Jacobians) and the law.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/LU>
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace sf {
+
+using Vec = Eigen::VectorXd;
+using Mat = Eigen::MatrixXd;
+using Mat3 = Eigen::Matrix3d;
+
+// ------------------------------------------------------------------------------------------
+// Callback errors: a Python callback that raised. The payload keeps the Python exception
+// (type-erased here; bindings.cpp knows its type) so that the run stops and Python sees it.
+struct CallbackAbort : std::exception {
+  std::shared_ptr<void> payload;
+  explicit CallbackAbort(std::shared_ptr<void> p) : payload(std::move(p)) {}
+  const char* what() const noexcept override { return "a Python callback raised"; }
+};
+
+// ------------------------------------------------------------------------------------------
+// The arm (plant.cpp). Arm is immutable and shared between runs and threads; ArmData is the
+// per-run workspace (one pinocchio::Data).
+class Arm;
+std::shared_ptr<const Arm> make_arm(const std::string& serialized_model, int frame_id,
+                                    const std::vector<int>& rows);
+
+struct ArmInfo {
+  int nq, nv, m;
+};
+ArmInfo arm_info(const Arm& arm);
+
+class ArmData {
+ public:
+  explicit ArmData(std::shared_ptr<const Arm> arm);
+  ~ArmData();
+  ArmData(const ArmData&) = delete;
+  ArmData& operator=(const ArmData&) = delete;
+
+  int nq() const { return nq_; }
+  int nv() const { return nv_; }
+  int m() const { return m_; }
+
+  // computeAllTerms at (q, v), then the task frame's X, J (LOCAL_WORLD_ALIGNED rows) and
+  // classical acceleration at qdd = 0 (Jdot qdot). Leaves H, C qd + g in the data.
+  void dynamics_terms(const Vec& q, const Vec& v, Vec& X, Mat& J, Vec& Jdq);
+  // After dynamics_terms: H a = tau - (C qd + g) + Jphi^T lambda with Jphi a = -gamma.
+  void constrained_acceleration(const Vec& tau, const Mat& Jphi, const Vec& gamma, Vec& a, Vec& lam);
+  // The task Jacobian alone (computeFrameJacobian), for a controller's estimate.
+  void jacobian(const Vec& q, Mat& J);
+  // Task position alone.
+  void position(const Vec& q, Vec& X);
+  void integrate(const Vec& q, const Vec& dq, Vec& out) const;
+  void difference(const Vec& q0, const Vec& q1, Vec& out) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  int nq_, nv_, m_;
+};
+
+// Raw Pinocchio cost of one plant evaluation (computeAllTerms + frame terms + constrained
+// forwardDynamics) [s per call], for the benchmark.
+double time_raw_plant(const Arm& arm, const Vec& q, const Vec& v, const Vec& tau, const Mat& Jphi,
+                      const Vec& gamma, int repeats);
+
+// ------------------------------------------------------------------------------------------
+// Surfaces phi(X) = 0. Immutable: shared between runs (a Python surface takes the GIL).
+class Surface {
+ public:
+  virtual ~Surface() = default;
+  int dim = 0;
+  int r = 1;
+  // Unit normals J_phiX (r x m).
+  virtual void normal(const Vec& X, Mat& N) const = 0;
+  // Signed distance phi/|grad phi| (r).
+  virtual void distance(const Vec& X, Vec& d) const = 0;
+  // Joint-space constraint terms: d, J_phi = N J, drift = N Jdq + Ndot Xdot (r).
+  virtual void constraint_terms(const Vec& X, const Vec& Xdot, const Mat& J, const Vec& Jdq, Vec& d,
+                                Mat& Jphi, Vec& drift) const = 0;
+  // Q_X = I - N^T (N N^T)^-1 N (m x m).
+  virtual void tangent_projector(const Vec& X, Mat& Q) const;
+  // Closest-point motion (X, Xdot, Xddot) of project(Y(t)); false if not available in C++.
+  virtual bool project_motion(const Vec& Y, const Vec& Yd, const Vec& Ydd, Vec& X, Vec& Xd, Vec& Xdd) const {
+    (void)Y, (void)Yd, (void)Ydd, (void)X, (void)Xd, (void)Xdd;
+    return false;
+  }
+};
+
+class Plane final : public Surface {
+ public:
+  Plane(const Vec& point, const Vec& normal);
+  void normal(const Vec& X, Mat& N) const override;
+  void distance(const Vec& X, Vec& d) const override;
+  void constraint_terms(const Vec& X, const Vec& Xdot, const Mat& J, const Vec& Jdq, Vec& d, Mat& Jphi,
+                        Vec& drift) const override;
+  void tangent_projector(const Vec& X, Mat& Q) const override;
+  bool project_motion(const Vec& Y, const Vec& Yd, const Vec& Ydd, Vec& X, Vec& Xd, Vec& Xdd) const override;
+
+ private:
+  Vec p_, n_;
+  Mat N_, Q_;
+  double offset_;
+};
+
+// Sphere (a circle in 2-D) and circular cylinder (3-D): phi = s(|P(X - c)| - R), P = I for
+// the sphere, I - a a^T for the cylinder; s = +1 outside, -1 inside.
+class Round final : public Surface {
+ public:
+  Round(const Vec& center, const Vec& axis, double radius, double side, bool cylinder);
+  void normal(const Vec& X, Mat& N) const override;
+  void distance(const Vec& X, Vec& d) const override;
+  void constraint_terms(const Vec& X, const Vec& Xdot, const Mat& J, const Vec& Jdq, Vec& d, Mat& Jphi,
+                        Vec& drift) const override;
+  bool project_motion(const Vec& Y, const Vec& Yd, const Vec& Ydd, Vec& X, Vec& Xd, Vec& Xdd) const override;
+
+ private:
+  Vec w_of(const Vec& X) const;
+  Vec c_, a_;
+  Mat P_;
+  double R_, s_;
+  bool cylinder_;
+};
+
+// ------------------------------------------------------------------------------------------
+// Desired paths t -> (X_d, Xdot_d, Xddot_d) and forces t -> lambda_d. Immutable.
+class Path {
+ public:
+  virtual ~Path() = default;
+  virtual void sample(double t, Vec& X, Vec& Xd, Vec& Xdd) const = 0;
+};
+
+class SinusoidalPath final : public Path {
+ public:
+  SinusoidalPath(const Vec& center, const Vec& direction, double amplitude, double omega, double phase)
+      : c_(center), d_(direction), a_(amplitude), w_(omega), ph_(phase) {}
+  void sample(double t, Vec& X, Vec& Xd, Vec& Xdd) const override;
+
+ private:
+  Vec c_, d_;
+  double a_, w_, ph_;
+};
+
+class CirclePath final : public Path {
+ public:
+  CirclePath(const Vec& center, double radius, const Vec& e1, const Vec& e2, double omega, double phase,
+             bool has_sweep, double sweep)
+      : c_(center), e1_(e1), e2_(e2), r_(radius), w_(omega), ph_(phase), sweep_(sweep), has_sweep_(has_sweep) {}
+  void sample(double t, Vec& X, Vec& Xd, Vec& Xdd) const override;
+
+ private:
+  Vec c_, e1_, e2_;
+  double r_, w_, ph_, sweep_;
+  bool has_sweep_;
+};
+
+class ProjectedPath final : public Path {
+ public:
+  ProjectedPath(std::shared_ptr<const Path> path, std::shared_ptr<const Surface> surface)
+      : path_(std::move(path)), surface_(std::move(surface)) {}
+  void sample(double t, Vec& X, Vec& Xd, Vec& Xdd) const override;
+
+ private:
+  std::shared_ptr<const Path> path_;
+  std::shared_ptr<const Surface> surface_;
+};
+
+class Force {
+ public:
+  virtual ~Force() = default;
+  virtual void sample(double t, Vec& lam) const = 0;
+};
+
+class SinusoidalForce final : public Force {
+ public:
+  SinusoidalForce(double mean, double amplitude, double omega) : mean_(mean), amp_(amplitude), w_(omega) {}
+  void sample(double t, Vec& lam) const override;
+
+ private:
+  double mean_, amp_, w_;
+};
+
+struct Desired {
+  double t = 0.0;
+  bool valid = false;
+  Vec X, Xd, Xdd, force;
+};
+
+class Reference {
+ public:
+  Reference(std::shared_ptr<const Path> path, std::shared_ptr<const Force> force)
+      : path_(std::move(path)), force_(std::move(force)) {}
+  void sample(double t, Desired& out) const;
+  // Cached sample: recomputed only when t changes (controllers ask twice per evaluation).
+  const Desired& sample_cached(double t, Desired& cache) const {
+    if (!cache.valid || cache.t != t) sample(t, cache);
+    return cache;
+  }
+
+ private:
+  std::shared_ptr<const Path> path_;
+  std::shared_ptr<const Force> force_;
+};
+
+// ------------------------------------------------------------------------------------------
+// What the controller's sensors give at one instant (views into the engine's state).
+struct Measurement {
+  double t;
+  const Vec& q;
+  const Vec& v;
+  const Vec& X;
+  const Vec& Xdot;
+  const Vec& force;
+};
+
+// A controller: reset gives z(t0); torque and state_derivative are pure functions of their
+// arguments plus what reset stored. clone() gives a fresh copy with its own workspace (one per
+// run in a batch).
+class Controller {
+ public:
+  virtual ~Controller() = default;
+  virtual int n_states() const = 0;
+  virtual std::unique_ptr<Controller> clone() const = 0;
+  virtual void reset(double t0, const Measurement& y0, Vec& z0) = 0;
+  virtual void torque(double t, const Vec& z, const Measurement& y, Vec& tau) = 0;
+  virtual void state_derivative(double t, const Vec& z, const Measurement& y, Vec& zdot) = 0;
+};
+
+enum class Switching { Sign = 0, Tanh = 1, Sat = 2 };
+
+// The paper's law, sliding_force.controllers.CartesianSlidingPD, every option.
+struct SlidingPDGains {
+  double alpha = 20, eta = 10, gamma_p = 5, gamma_F = 4, beta = 2, kappa_p = 10, kappa_f = 10, mu = 1;
+  Mat Kd;
+  Switching switching = Switching::Sign;
+  double eps_p = 1e-3, eps_f = 1e-3;
+  bool task_reading = false;  // "task" (b) or "joint" (a) reading of eq. 15
+  bool tangent_projection = true;
+  double damping = 0.0, null_damping = 10.0, posture_gain = 5.0;
+  bool fixed_posture = false;
+  Vec posture;
+};
+
+class SlidingPD final : public Controller {
+ public:
+  // estimate: the controller's model (J-hat); premultiply: (I + Delta) of J-hat = (I + Delta) J,
+  // empty for none.
+  SlidingPD(std::shared_ptr<const Arm> estimate, Mat premultiply, std::shared_ptr<const Surface> surface,
+            std::shared_ptr<const Reference> reference, SlidingPDGains gains);
+  int n_states() const override { return m_ + 2 * r_; }
+  std::unique_ptr<Controller> clone() const override;
+  void reset(double t0, const Measurement& y0, Vec& z0) override;
+  void torque(double t, const Vec& z, const Measurement& y, Vec& tau) override;
+  void state_derivative(double t, const Vec& z, const Measurement& y, Vec& zdot) override;
+
+  // Pieces of the law (tests check each against the numpy oracle).
+  void position_surface(double t, const Measurement& y, Vec& S_p, Vec& S_qp);
+  void nominal_reference(double t, const Vec& z, const Measurement& y, Vec& qdot_r);
+  const Vec& S_p0() const { return S_p0_; }
+  const Vec& posture() const { return posture_; }
+  int n() const { return n_; }
+  int m() const { return m_; }
+
+ private:
+  void switch_fn(const Vec& x, double eps, Eigen::Ref<Vec> out) const;
+  void inverse_jacobian(const Vec& x, Vec& out);
+  void null_space_projector(Mat& out);
+
+  std::shared_ptr<const Arm> arm_;
+  Mat premultiply_;
+  std::shared_ptr<const Surface> surface_;
+  std::shared_ptr<const Reference> reference_;
+  SlidingPDGains g_;
+  int n_, m_, r_;
+  bool redundant_;
+  // Per-run state
+  std::unique_ptr<ArmData> data_;
+  double t0_ = 0.0;
+  Vec S_p0_, dF0_, posture_;
+  Desired desired_;
+  // Workspace
+  Mat Jraw_, Jh_, N_, Jphi_, QX_, JJt_, P_, nullP_;
+  Vec dX_, v_p_, S_qf_, S_vf_, u_, rhs_, qdot_r_, tmp_n_, tmp_m_, dq_, f_, S_p_, S_qp_;
+  Eigen::PartialPivLU<Mat> lu_m_, lu_r_;
+};
+
+// ------------------------------------------------------------------------------------------
+// The plant: arm + surface + Baumgarte drift correction (omega).
+struct Plant {
+  std::shared_ptr<const Arm> arm;
+  std::shared_ptr<const Surface> surface;
+  double baumgarte = 50.0;
+};
+
+// One evaluation of the plant's terms at (q, v), and the KKT solve for any torque.
+class PlantState {
+ public:
+  explicit PlantState(const Plant& plant);
+  void terms(const Vec& q, const Vec& v);
+  void solve(const Vec& tau, Vec& a, Vec& lam);
+  ArmData& data() { return data_; }
+  const Surface& surface() const { return *surface_; }
+  // Terms at the last state
+  Vec X, Xdot, Jdq, dist, gamma;
+  Mat J, Jphi;
+
+ private:
+  ArmData data_;
+  std::shared_ptr<const Surface> surface_;
+  double w_;
+};
+
+struct RunConfig {
+  bool sampled = false;
+  int steps_per_sample = 1;
+  double period = 1e-3;
+  double dt = 1e-4;
+  int steps_per_output = 10;
+  long n_steps = 0;
+  double t0 = 0.0;
+  int integrator = 0;  // 0: rk4, 1: midpoint
+  double max_velocity = 1e3, max_constraint_error = 1e-3, contact_tolerance = 0.0;
+  bool log_normal = true;
+};
+
+// Observer at output instants: (t, q, lambda, X).
+using Observer = std::function<void(double, const Vec&, const Vec&, const Vec&)>;
+
+enum class Status { Ok = 0, Diverged = 1, NumericalFailure = 2, CallbackError = 3 };
+
+struct RunLog {
+  int nq = 0, nv = 0, m = 0, r = 0, nz = 0;
+  long n = 0;  // rows written
+  std::vector<double> t, q, v, X, Xdot, X_d, Xdot_d, lam, lam_d, tau, phi, z, normal;
+  Status status = Status::Ok;
+  double t_end = 0.0;  // time at which the run stopped
+  // Divergence: the values divergence_cause() turns into the message.
+  bool finite = true;
+  double vmax = 0, dmax = 0, lmin = 0;
+  std::string error;                // numerical failure message
+  std::shared_ptr<void> callback_error;  // the Python exception
+};
+
+// The closed loop (sliding_force.simulator.Simulator.run from a consistent start).
+void run(const Plant& plant, Controller& ctrl, const Reference& log_reference, const Vec& q0, const Vec& v0,
+         const RunConfig& cfg, RunLog& log, const Observer* observer = nullptr);
+
+struct RunSpec {
+  Plant plant;
+  std::shared_ptr<const Controller> controller;  // cloned for the run
+  std::shared_ptr<const Reference> reference;
+  Vec q0, v0;
+  RunConfig cfg;
+};
+
+// B runs on `threads` threads; each run owns its workspace, so a result does not depend on
+// the batch or the thread count.
+void run_batch(const std::vector<RunSpec>& specs, std::vector<RunLog>& logs, int threads);
+
+// One evaluation for a checking path driven from Python (scipy's solve_ivp):
+// (qdd, zdot, tau, lambda) at (t, q, v, z) with the torque held (hold != nullptr) or computed.
+struct Evaluation {
+  Vec a, zdot, tau, lam;
+};
+void evaluate(PlantState& ps, Controller& ctrl, double t, const Vec& q, const Vec& v, const Vec& z,
+              const Vec* tau_hold, const Vec& force_prev, Evaluation& out);
+
+// Cost of the law inside the engine [s per call] (torque + state_derivative).
+double time_law(Controller& ctrl, double t, const Vec& z, const Measurement& y, int repeats);
+
+}  // namespace sf

@@ -1,0 +1,675 @@
+// Surfaces, references, the paper's law (eqs. 9-19) and the closed loop. No Pinocchio here:
+// the arm is reached through ArmData (plant.cpp).
+//
+// Every formula follows its Python statement line by line (sliding_force/surfaces.py,
+// paths.py, scenarios.py, controllers/sliding_pd.py, simulator.py), so that the two agree
+// to rounding; tests/test_core_*.py check that.
+#include "engine.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <thread>
+
+namespace sf {
+
+namespace {
+Mat eye(int n) { return Mat::Identity(n, n); }
+}  // namespace
+
+// ---------------------------------------------------------------------------------------
+// Surfaces
+
+void Surface::tangent_projector(const Vec& X, Mat& Q) const {
+  Mat N;
+  normal(X, N);
+  const Mat NNt = N * N.transpose();
+  Q = eye(dim) - N.transpose() * NNt.partialPivLu().solve(N);
+}
+
+Plane::Plane(const Vec& point, const Vec& normal) : p_(point) {
+  if (point.size() != normal.size()) throw std::invalid_argument("plane point and normal differ in size");
+  const double nn = normal.norm();
+  if (!(nn > 0)) throw std::invalid_argument("plane normal is zero");
+  n_ = normal / nn;
+  dim = static_cast<int>(point.size());
+  N_ = n_.transpose();
+  Q_ = eye(dim) - n_ * n_.transpose();
+  offset_ = n_.dot(p_);
+}
+
+void Plane::normal(const Vec&, Mat& N) const { N = N_; }
+
+void Plane::distance(const Vec& X, Vec& d) const {
+  d.resize(1);
+  d[0] = N_.row(0).dot(X) - offset_;
+}
+
+void Plane::constraint_terms(const Vec& X, const Vec&, const Mat& J, const Vec& Jdq, Vec& d, Mat& Jphi,
+                             Vec& drift) const {
+  d.resize(1);
+  d[0] = N_.row(0).dot(X) - offset_;
+  Jphi.noalias() = N_ * J;
+  drift.resize(1);
+  drift[0] = N_.row(0).dot(Jdq);
+}
+
+void Plane::tangent_projector(const Vec&, Mat& Q) const { Q = Q_; }
+
+bool Plane::project_motion(const Vec& Y, const Vec& Yd, const Vec& Ydd, Vec& X, Vec& Xd, Vec& Xdd) const {
+  X = Y - n_ * n_.dot(Y - p_);
+  Xd = Q_ * Yd;
+  Xdd = Q_ * Ydd;
+  return true;
+}
+
+Round::Round(const Vec& center, const Vec& axis, double radius, double side, bool cylinder)
+    : c_(center), a_(axis), R_(radius), s_(side), cylinder_(cylinder) {
+  dim = static_cast<int>(center.size());
+  if (!(radius > 0)) throw std::invalid_argument("radius must be positive");
+  if (cylinder) {
+    if (dim != 3 || axis.size() != 3) throw std::invalid_argument("a cylinder lives in 3-D");
+    a_ = axis / axis.norm();
+    P_ = eye(3) - a_ * a_.transpose();
+  } else {
+    P_ = eye(dim);
+  }
+}
+
+Vec Round::w_of(const Vec& X) const {
+  if (cylinder_) return P_ * (X - c_);
+  return X - c_;
+}
+
+// gradient G = (s/|w|) w, N = G/|G|, as the Python classes.
+void Round::normal(const Vec& X, Mat& N) const {
+  const Vec w = w_of(X);
+  const Vec G = (s_ / w.norm()) * w;
+  N = (G / G.norm()).transpose();
+}
+
+void Round::distance(const Vec& X, Vec& d) const {
+  const Vec w = w_of(X);
+  const double value = s_ * (w.norm() - R_);
+  const Vec G = (s_ / w.norm()) * w;
+  d.resize(1);
+  d[0] = value / G.norm();
+}
+
+void Round::constraint_terms(const Vec& X, const Vec& Xdot, const Mat& J, const Vec& Jdq, Vec& d, Mat& Jphi,
+                             Vec& drift) const {
+  const Vec w = w_of(X);
+  const double rho = w.norm();
+  const Vec G = (s_ / rho) * w;
+  const double Gn = G.norm();
+  const Vec n = G / Gn;
+  d.resize(1);
+  d[0] = s_ * (rho - R_) / Gn;
+  Jphi.noalias() = n.transpose() * J;
+  // Hessian s/rho (P - u u^T), u = w/rho; Ndot = (dG - n (n.dG)) / |G|, dG = Hs Xdot.
+  const Vec u = w / rho;
+  const Mat Hs = (s_ / rho) * (P_ - u * u.transpose());
+  const Vec dG = Hs * Xdot;
+  const Vec Ndot = (dG - n * n.dot(dG)) / Gn;
+  drift.resize(1);
+  drift[0] = n.dot(Jdq) + Ndot.dot(Xdot);
+}
+
+namespace {
+// (u, udot, uddot) of u = w/|w| along w(t) (surfaces._radial_motion).
+void radial_motion(const Vec& w, const Vec& wd, const Vec& wdd, Vec& u, Vec& ud, Vec& udd) {
+  const double rho = w.norm();
+  if (!(rho > 0)) throw std::runtime_error("the point is on the centre (or axis) of the surface");
+  u = w / rho;
+  const double rho_d = u.dot(wd);
+  const Vec t1 = wd - u * rho_d;
+  ud = t1 / rho;
+  const Vec t1_d = wdd - ud * rho_d - u * (ud.dot(wd) + u.dot(wdd));
+  udd = t1_d / rho - t1 * rho_d / (rho * rho);
+}
+}  // namespace
+
+bool Round::project_motion(const Vec& Y, const Vec& Yd, const Vec& Ydd, Vec& X, Vec& Xd, Vec& Xdd) const {
+  Vec u, ud, udd;
+  if (!cylinder_) {
+    radial_motion(Y - c_, Yd, Ydd, u, ud, udd);
+    X = c_ + R_ * u;
+    Xd = R_ * ud;
+    Xdd = R_ * udd;
+    return true;
+  }
+  const Vec d = Y - c_;
+  radial_motion(P_ * d, P_ * Yd, P_ * Ydd, u, ud, udd);
+  X = c_ + a_ * a_.dot(d) + R_ * u;
+  Xd = a_ * a_.dot(Yd) + R_ * ud;
+  Xdd = a_ * a_.dot(Ydd) + R_ * udd;
+  return true;
+}
+
+// ---------------------------------------------------------------------------------------
+// References
+
+void SinusoidalPath::sample(double t, Vec& X, Vec& Xd, Vec& Xdd) const {
+  const double s = std::sin(w_ * t + ph_);
+  const double c = std::cos(w_ * t + ph_);
+  X = c_ + (a_ * s) * d_;
+  Xd = (a_ * w_ * c) * d_;
+  Xdd = (-a_ * w_ * w_ * s) * d_;
+}
+
+void CirclePath::sample(double t, Vec& X, Vec& Xd, Vec& Xdd) const {
+  double th, thd, thdd;
+  if (!has_sweep_) {
+    th = ph_ + w_ * t;
+    thd = w_;
+    thdd = 0.0;
+  } else {
+    th = ph_ + sweep_ * std::sin(w_ * t);
+    thd = sweep_ * w_ * std::cos(w_ * t);
+    thdd = -sweep_ * w_ * w_ * std::sin(w_ * t);
+  }
+  const double c = std::cos(th), s = std::sin(th);
+  const Vec radial = c * e1_ + s * e2_;
+  const Vec tangent = -s * e1_ + c * e2_;
+  X = c_ + r_ * radial;
+  Xd = (r_ * thd) * tangent;
+  Xdd = (r_ * thdd) * tangent - (r_ * thd * thd) * radial;
+}
+
+void ProjectedPath::sample(double t, Vec& X, Vec& Xd, Vec& Xdd) const {
+  Vec Y, Yd, Ydd;
+  path_->sample(t, Y, Yd, Ydd);
+  if (!surface_->project_motion(Y, Yd, Ydd, X, Xd, Xdd))
+    throw std::runtime_error("ProjectedPath: the surface has no closed-form projection in the engine");
+}
+
+void SinusoidalForce::sample(double t, Vec& lam) const {
+  lam.resize(1);
+  lam[0] = mean_ + amp_ * std::sin(w_ * t);
+}
+
+void Reference::sample(double t, Desired& out) const {
+  path_->sample(t, out.X, out.Xd, out.Xdd);
+  force_->sample(t, out.force);
+  out.t = t;
+  out.valid = true;
+}
+
+// ---------------------------------------------------------------------------------------
+// The paper's law
+
+SlidingPD::SlidingPD(std::shared_ptr<const Arm> estimate, Mat premultiply, std::shared_ptr<const Surface> surface,
+                     std::shared_ptr<const Reference> reference, SlidingPDGains gains)
+    : arm_(std::move(estimate)),
+      premultiply_(std::move(premultiply)),
+      surface_(std::move(surface)),
+      reference_(std::move(reference)),
+      g_(std::move(gains)) {
+  const ArmInfo info = arm_info(*arm_);
+  n_ = info.nv;
+  m_ = info.m;
+  r_ = surface_->r;
+  if (surface_->dim != m_) throw std::invalid_argument("the surface's dimension differs from the task's");
+  if (g_.Kd.rows() != n_ || g_.Kd.cols() != n_) throw std::invalid_argument("Kd must be (n, n)");
+  if (premultiply_.size() != 0 && (premultiply_.rows() != m_ || premultiply_.cols() != m_))
+    throw std::invalid_argument("the Jacobian premultiplier must be (m, m)");
+  if (g_.fixed_posture && g_.posture.size() != info.nq) throw std::invalid_argument("posture must have nq entries");
+  redundant_ = n_ > m_;
+  data_ = std::make_unique<ArmData>(arm_);
+  S_p0_ = Vec::Zero(m_);
+  dF0_ = Vec::Zero(r_);
+  posture_ = g_.fixed_posture ? g_.posture : Vec::Zero(info.nq);
+  Jraw_.resize(m_, n_);
+  Jh_.resize(m_, n_);
+  dX_.resize(m_);
+  v_p_.resize(m_);
+  qdot_r_.resize(n_);
+  tmp_n_.resize(n_);
+  dq_.resize(n_);
+}
+
+std::unique_ptr<Controller> SlidingPD::clone() const {
+  return std::make_unique<SlidingPD>(arm_, premultiply_, surface_, reference_, g_);
+}
+
+void SlidingPD::switch_fn(const Vec& x, double eps, Eigen::Ref<Vec> out) const {
+  const double inv = 1.0 / eps;
+  for (Eigen::Index i = 0; i < x.size(); ++i) {
+    switch (g_.switching) {
+      case Switching::Sign:
+        out[i] = (x[i] > 0) - (x[i] < 0);
+        break;
+      case Switching::Tanh:
+        out[i] = std::tanh(x[i] * inv);
+        break;
+      case Switching::Sat:
+        out[i] = std::clamp(x[i] * inv, -1.0, 1.0);
+        break;
+    }
+  }
+}
+
+// S_p = Q_X (dXdot + alpha dX) (projected if asked), S_qp = S_p - S_dp (eq. 10).
+void SlidingPD::position_surface(double t, const Measurement& y, Vec& S_p, Vec& S_qp) {
+  const Desired& d = reference_->sample_cached(t, desired_);
+  dX_ = y.X - d.X;
+  S_p = (y.Xdot - d.Xd) + g_.alpha * dX_;
+  if (g_.tangent_projection) {
+    surface_->tangent_projector(y.X, QX_);
+    tmp_m_.noalias() = QX_ * S_p;
+    S_p = tmp_m_;
+  }
+  S_qp = S_p - S_p0_ * std::exp(-g_.kappa_p * (t - t0_));
+}
+
+void SlidingPD::inverse_jacobian(const Vec& x, Vec& out) {
+  if (!redundant_ && g_.damping == 0.0) {
+    lu_m_.compute(Jh_);
+    out = lu_m_.solve(x);
+    return;
+  }
+  JJt_.noalias() = Jh_ * Jh_.transpose();
+  JJt_.diagonal().array() += g_.damping * g_.damping;
+  lu_m_.compute(JJt_);
+  tmp_m_ = lu_m_.solve(x);
+  out.noalias() = Jh_.transpose() * tmp_m_;
+}
+
+void SlidingPD::null_space_projector(Mat& out) {
+  JJt_.noalias() = Jh_ * Jh_.transpose();
+  JJt_.diagonal().array() += g_.damping * g_.damping;
+  lu_m_.compute(JJt_);
+  out = eye(n_) - Jh_.transpose() * lu_m_.solve(Jh_);
+}
+
+// Eq. 15 in the chosen reading; leaves J-hat in Jh_, J-hat_phi in Jphi_, S_qf in S_qf_.
+void SlidingPD::nominal_reference(double t, const Vec& z, const Measurement& y, Vec& qdot_r) {
+  const Desired& d = reference_->sample_cached(t, desired_);
+  const auto I_p = z.head(m_);
+  const auto dF = z.segment(m_, r_);
+  const auto I_f = z.tail(r_);
+  dX_ = y.X - d.X;
+  v_p_ = d.Xd - g_.alpha * dX_ + S_p0_ * std::exp(-g_.kappa_p * (t - t0_)) - g_.gamma_p * I_p;
+  if (g_.tangent_projection) {
+    surface_->tangent_projector(y.X, QX_);
+    tmp_m_.noalias() = QX_ * v_p_;
+    v_p_ = tmp_m_;
+  }
+  S_qf_ = dF - dF0_ * std::exp(-g_.kappa_f * (t - t0_));
+  S_vf_ = S_qf_ + g_.gamma_F * I_f;
+  surface_->normal(y.X, N_);
+  if (premultiply_.size() != 0) {
+    data_->jacobian(y.q, Jraw_);
+    Jh_.noalias() = premultiply_ * Jraw_;
+  } else {
+    data_->jacobian(y.q, Jh_);
+  }
+  Jphi_.noalias() = N_ * Jh_;
+  if (g_.task_reading) {
+    rhs_ = v_p_;
+    rhs_.noalias() += g_.beta * (N_.transpose() * S_vf_);
+    inverse_jacobian(rhs_, qdot_r);
+  } else {
+    inverse_jacobian(v_p_, u_);
+    // Q u = u - Jphi^T (Jphi Jphi^T)^-1 Jphi u  (eq. 6)
+    const Mat JJ = Jphi_ * Jphi_.transpose();
+    lu_r_.compute(JJ);
+    P_ = eye(n_) - Jphi_.transpose() * lu_r_.solve(Jphi_);
+    qdot_r.noalias() = P_ * u_;
+    qdot_r.noalias() += g_.beta * (Jphi_.transpose() * S_vf_);
+  }
+  if (redundant_) {
+    null_space_projector(nullP_);  // also used by torque()
+    if (g_.posture_gain > 0) {
+      data_->difference(posture_, y.q, dq_);
+      qdot_r.noalias() -= g_.posture_gain * (nullP_ * dq_);
+    }
+  }
+}
+
+void SlidingPD::reset(double t0, const Measurement& y0, Vec& z0) {
+  t0_ = t0;
+  desired_.valid = false;
+  if (!g_.fixed_posture) posture_ = y0.q;
+  S_p0_.setZero();
+  dF0_.setZero();
+  Vec S_p(m_), S_qp(m_);
+  position_surface(t0, y0, S_p, S_qp);
+  S_p0_ = S_p;
+  z0 = Vec::Zero(n_states());
+}
+
+// Eq. 19: tau = Kd (qdot_r - v) + J-hat_phi^T (eta dF - lambda_d + gamma_F (tanh(mu S_qf) + eta I_f))
+//              [- K_null (I - J-hat^+ J-hat) v on a redundant arm].
+void SlidingPD::torque(double t, const Vec& z, const Measurement& y, Vec& tau) {
+  nominal_reference(t, z, y, qdot_r_);
+  const Desired& d = reference_->sample_cached(t, desired_);
+  const auto dF = z.segment(m_, r_);
+  const auto I_f = z.tail(r_);
+  f_.resize(r_);
+  for (int i = 0; i < r_; ++i)
+    f_[i] = g_.eta * dF[i] - d.force[i] + g_.gamma_F * (std::tanh(g_.mu * S_qf_[i]) + g_.eta * I_f[i]);
+  tmp_n_ = qdot_r_ - y.v;
+  tau.noalias() = g_.Kd * tmp_n_;
+  tau.noalias() += Jphi_.transpose() * f_;
+  if (redundant_) {
+    tau.noalias() -= g_.null_damping * (nullP_ * y.v);
+  }
+}
+
+// zdot = (sw(S_qp), lambda - lambda_d, sw(S_qf)).
+void SlidingPD::state_derivative(double t, const Vec& z, const Measurement& y, Vec& zdot) {
+  S_p_.resize(m_);
+  S_qp_.resize(m_);
+  position_surface(t, y, S_p_, S_qp_);
+  const Desired& d = reference_->sample_cached(t, desired_);
+  const Vec S_qf = z.segment(m_, r_) - dF0_ * std::exp(-g_.kappa_f * (t - t0_));
+  zdot.resize(n_states());
+  switch_fn(S_qp_, g_.eps_p, zdot.head(m_));
+  zdot.segment(m_, r_) = y.force - d.force;
+  switch_fn(S_qf, g_.eps_f, zdot.tail(r_));
+}
+
+double time_law(Controller& ctrl, double t, const Vec& z, const Measurement& y, int repeats) {
+  Vec tau, zdot;
+  double sink = 0.0;
+  const auto start = std::chrono::steady_clock::now();
+  for (int k = 0; k < repeats; ++k) {
+    // A new time at every call, so that nothing is served from the reference cache.
+    const double tk = t + 1e-9 * k;
+    ctrl.torque(tk, z, y, tau);
+    ctrl.state_derivative(tk, z, y, zdot);
+    sink += tau[0] + zdot[0];
+  }
+  const auto stop = std::chrono::steady_clock::now();
+  if (sink == 12345.678) throw std::runtime_error("unlikely");
+  return std::chrono::duration<double>(stop - start).count() / repeats;
+}
+
+// ---------------------------------------------------------------------------------------
+// The plant
+
+PlantState::PlantState(const Plant& plant) : data_(plant.arm), surface_(plant.surface), w_(plant.baumgarte) {
+  const int m = data_.m(), n = data_.nv();
+  X.resize(m);
+  Xdot.resize(m);
+  Jdq.resize(m);
+  J.resize(m, n);
+  if (surface_->dim != m) throw std::invalid_argument("the surface's dimension differs from the task's");
+}
+
+// d, J_phi and gamma = Jdot_phi qd + 2 w J_phi qd + w^2 d (Simulator._terms).
+void PlantState::terms(const Vec& q, const Vec& v) {
+  data_.dynamics_terms(q, v, X, J, Jdq);
+  Xdot.noalias() = J * v;
+  surface_->constraint_terms(X, Xdot, J, Jdq, dist, Jphi, gamma);
+  gamma.noalias() += (2.0 * w_) * (Jphi * v);
+  gamma += (w_ * w_) * dist;
+}
+
+void PlantState::solve(const Vec& tau, Vec& a, Vec& lam) { data_.constrained_acceleration(tau, Jphi, gamma, a, lam); }
+
+// ---------------------------------------------------------------------------------------
+// The closed loop
+
+namespace {
+
+struct Stage {
+  Vec a, zdot, tau, lam;
+};
+
+// Simulator._evaluate after the plant's terms at (q, v): torque (with the previous force) or
+// the held torque, the KKT solve, and (continuous) zdot with the consistent force.
+void evaluate_at(PlantState& ps, Controller& ctrl, double t, const Vec& q, const Vec& v, const Vec& z,
+                 const Vec* tau_hold, const Vec& force_prev, Stage& out) {
+  if (tau_hold == nullptr) {
+    const Measurement y{t, q, v, ps.X, ps.Xdot, force_prev};
+    ctrl.torque(t, z, y, out.tau);
+    ps.solve(out.tau, out.a, out.lam);
+    const Measurement y2{t, q, v, ps.X, ps.Xdot, out.lam};
+    ctrl.state_derivative(t, z, y2, out.zdot);
+  } else {
+    out.tau = *tau_hold;
+    ps.solve(out.tau, out.a, out.lam);
+  }
+}
+
+
+class Loop {
+ public:
+  Loop(const Plant& plant, Controller& ctrl, const Reference& ref, const RunConfig& cfg, RunLog& log,
+       const Observer* observer)
+      : ps_(plant), ctrl_(ctrl), ref_(ref), cfg_(cfg), log_(log), observer_(observer) {}
+
+  void run(const Vec& q0, const Vec& v0);
+
+ private:
+  void eval(double t, const Vec& q, const Vec& v, const Vec& z, const Vec* hold, const Vec& fprev, Stage& s) {
+    ps_.terms(q, v);
+    evaluate_at(ps_, ctrl_, t, q, v, z, hold, fprev, s);
+  }
+  void record(double t, const Vec& q, const Vec& v, const Vec& z, const Stage& first);
+  bool check(const Vec& q, const Vec& v, const Vec& z, const Stage& first);
+  void step_rk4(double t, const Vec* hold, const Stage& first);
+  void step_midpoint(double t, const Vec* hold, const Stage& first);
+
+  PlantState ps_;
+  Controller& ctrl_;
+  const Reference& ref_;
+  const RunConfig& cfg_;
+  RunLog& log_;
+  const Observer* observer_;
+  Vec q_, v_, z_, force_prev_;
+  Stage s2_, s3_, s4_;
+  Vec q2_, v2_, z2_, q3_, v3_, z3_, q4_, v4_, z4_, dq_;
+  Desired desired_;
+  Mat normal_;
+};
+
+void Loop::record(double t, const Vec& q, const Vec& v, const Vec& z, const Stage& first) {
+  RunLog& L = log_;
+  auto put = [](std::vector<double>& dst, const Vec& x) { dst.insert(dst.end(), x.data(), x.data() + x.size()); };
+  L.t.push_back(t);
+  put(L.q, q);
+  put(L.v, v);
+  put(L.X, ps_.X);
+  put(L.Xdot, ps_.Xdot);
+  ref_.sample(t, desired_);
+  put(L.X_d, desired_.X);
+  put(L.Xdot_d, desired_.Xd);
+  put(L.lam, first.lam);
+  put(L.lam_d, desired_.force);
+  put(L.tau, first.tau);
+  put(L.phi, ps_.dist);
+  put(L.z, z);
+  if (cfg_.log_normal) {
+    ps_.surface().normal(ps_.X, normal_);
+    for (int i = 0; i < normal_.rows(); ++i)
+      for (int j = 0; j < normal_.cols(); ++j) L.normal.push_back(normal_(i, j));
+  }
+  L.n += 1;
+  if (observer_ != nullptr && *observer_) (*observer_)(t, q, first.lam, ps_.X);
+}
+
+// Simulator._check: same order of causes; the message is built in Python (divergence_cause).
+bool Loop::check(const Vec& q, const Vec& v, const Vec& z, const Stage& first) {
+  const bool finite = std::isfinite(q.sum() + v.sum() + z.sum() + first.tau.sum() + first.a.sum());
+  const double vmax = v.size() ? v.cwiseAbs().maxCoeff() : 0.0;
+  const double dmax = ps_.dist.cwiseAbs().maxCoeff();
+  const double lmin = first.lam.minCoeff();
+  // NaN compares false: a NaN speed or distance is caught by `finite` first, as in Python.
+  const bool bad = !finite || vmax > cfg_.max_velocity || dmax > cfg_.max_constraint_error ||
+                   lmin < -cfg_.contact_tolerance;
+  if (bad) {
+    log_.status = Status::Diverged;
+    log_.finite = finite;
+    log_.vmax = vmax;
+    log_.dmax = dmax;
+    log_.lmin = lmin;
+  }
+  return bad;
+}
+
+void Loop::step_rk4(double t, const Vec* hold, const Stage& first) {
+  const double dt = cfg_.dt, h2 = 0.5 * cfg_.dt;
+  const bool cont = hold == nullptr;
+  ArmData& arm = ps_.data();
+  arm.integrate(q_, h2 * v_, q2_);
+  v2_ = v_ + h2 * first.a;
+  if (cont) z2_ = z_ + h2 * first.zdot;
+  eval(t + h2, q2_, v2_, cont ? z2_ : z_, hold, first.lam, s2_);
+  arm.integrate(q_, h2 * v2_, q3_);
+  v3_ = v_ + h2 * s2_.a;
+  if (cont) z3_ = z_ + h2 * s2_.zdot;
+  eval(t + h2, q3_, v3_, cont ? z3_ : z_, hold, s2_.lam, s3_);
+  arm.integrate(q_, dt * v3_, q4_);
+  v4_ = v_ + dt * s3_.a;
+  if (cont) z4_ = z_ + dt * s3_.zdot;
+  eval(t + dt, q4_, v4_, cont ? z4_ : z_, hold, s3_.lam, s4_);
+  const double s = dt / 6.0;
+  dq_ = s * (v_ + 2.0 * v2_ + 2.0 * v3_ + v4_);
+  Vec q_new(q_.size());
+  arm.integrate(q_, dq_, q_new);
+  v_ = v_ + s * (first.a + 2.0 * s2_.a + 2.0 * s3_.a + s4_.a);
+  if (cont) z_ = z_ + s * (first.zdot + 2.0 * s2_.zdot + 2.0 * s3_.zdot + s4_.zdot);
+  q_ = q_new;
+  force_prev_ = s4_.lam;
+}
+
+void Loop::step_midpoint(double t, const Vec* hold, const Stage& first) {
+  const double dt = cfg_.dt, h2 = 0.5 * cfg_.dt;
+  const bool cont = hold == nullptr;
+  ArmData& arm = ps_.data();
+  arm.integrate(q_, h2 * v_, q2_);
+  v2_ = v_ + h2 * first.a;
+  if (cont) z2_ = z_ + h2 * first.zdot;
+  eval(t + h2, q2_, v2_, cont ? z2_ : z_, hold, first.lam, s2_);
+  Vec q_new(q_.size());
+  arm.integrate(q_, dt * v2_, q_new);
+  v_ = v_ + dt * s2_.a;
+  if (cont) z_ = z_ + dt * s2_.zdot;
+  q_ = q_new;
+  force_prev_ = s2_.lam;
+}
+
+void Loop::run(const Vec& q0, const Vec& v0) {
+  RunLog& L = log_;
+  q_ = q0;
+  v_ = v0;
+  const int n = ps_.data().nv();
+  L.nq = ps_.data().nq();
+  L.nv = n;
+  L.m = ps_.data().m();
+  L.r = ps_.surface().r;
+  const long n_out = cfg_.n_steps / cfg_.steps_per_output + 1;
+  const double t0 = cfg_.t0;
+  long k = 0;
+  try {
+    // Force "sensed" before any torque is applied: the force with tau = 0.
+    ps_.terms(q_, v_);
+    Stage first;
+    const Vec zero = Vec::Zero(n);
+    ps_.solve(zero, first.a, first.lam);
+    force_prev_ = first.lam;
+    {
+      const Measurement y0{t0, q_, v_, ps_.X, ps_.Xdot, force_prev_};
+      ctrl_.reset(t0, y0, z_);
+    }
+    L.nz = static_cast<int>(z_.size());
+    L.t.reserve(n_out);
+    const bool sampled = cfg_.sampled;
+    Vec tau_hold, zdot_hold;
+    bool have_hold = false;
+    while (true) {
+      const double t = t0 + k * cfg_.dt;
+      if (sampled && k % cfg_.steps_per_sample == 0) {
+        if (have_hold) z_ = z_ + cfg_.period * zdot_hold;
+        ps_.terms(q_, v_);
+        if (have_hold) {
+          // The force sensor reads the force under the torque still held.
+          Vec a_tmp;
+          ps_.solve(tau_hold, a_tmp, force_prev_);
+        }
+        const Measurement y{t, q_, v_, ps_.X, ps_.Xdot, force_prev_};
+        ctrl_.torque(t, z_, y, tau_hold);
+        ctrl_.state_derivative(t, z_, y, zdot_hold);
+        have_hold = true;
+        evaluate_at(ps_, ctrl_, t, q_, v_, z_, &tau_hold, force_prev_, first);
+      } else {
+        eval(t, q_, v_, z_, have_hold ? &tau_hold : nullptr, force_prev_, first);
+      }
+      force_prev_ = first.lam;
+      if (k % cfg_.steps_per_output == 0) record(t, q_, v_, z_, first);
+      if (check(q_, v_, z_, first)) break;
+      if (k == cfg_.n_steps) break;
+      const Vec* hold = have_hold ? &tau_hold : nullptr;
+      if (cfg_.integrator == 0)
+        step_rk4(t, hold, first);
+      else
+        step_midpoint(t, hold, first);
+      ++k;
+    }
+  } catch (const CallbackAbort& e) {
+    L.status = Status::CallbackError;
+    L.callback_error = e.payload;
+  } catch (const std::exception& e) {
+    L.status = Status::NumericalFailure;
+    L.error = e.what();
+  }
+  L.t_end = t0 + k * cfg_.dt;
+}
+
+}  // namespace
+
+void evaluate(PlantState& ps, Controller& ctrl, double t, const Vec& q, const Vec& v, const Vec& z,
+              const Vec* tau_hold, const Vec& force_prev, Evaluation& out) {
+  ps.terms(q, v);
+  Stage s;
+  evaluate_at(ps, ctrl, t, q, v, z, tau_hold, force_prev, s);
+  out.a = s.a;
+  out.tau = s.tau;
+  out.lam = s.lam;
+  out.zdot = tau_hold == nullptr ? s.zdot : Vec::Zero(z.size());
+}
+
+void run(const Plant& plant, Controller& ctrl, const Reference& log_reference, const Vec& q0, const Vec& v0,
+         const RunConfig& cfg, RunLog& log, const Observer* observer) {
+  if (cfg.steps_per_output < 1 || cfg.steps_per_sample < 1 || cfg.n_steps < 0 || !(cfg.dt > 0))
+    throw std::invalid_argument("bad run configuration");
+  Loop loop(plant, ctrl, log_reference, cfg, log, observer);
+  loop.run(q0, v0);
+}
+
+void run_batch(const std::vector<RunSpec>& specs, std::vector<RunLog>& logs, int threads) {
+  logs.assign(specs.size(), RunLog{});
+  std::atomic<std::size_t> next{0};
+  auto worker = [&]() {
+    while (true) {
+      const std::size_t i = next.fetch_add(1);
+      if (i >= specs.size()) return;
+      const RunSpec& s = specs[i];
+      try {
+        auto ctrl = s.controller->clone();
+        run(s.plant, *ctrl, *s.reference, s.q0, s.v0, s.cfg, logs[i]);
+      } catch (const CallbackAbort& e) {
+        logs[i].status = Status::CallbackError;
+        logs[i].callback_error = e.payload;
+      } catch (const std::exception& e) {
+        logs[i].status = Status::NumericalFailure;
+        logs[i].error = e.what();
+      }
+    }
+  };
+  const int nt = std::max(1, std::min<int>(threads, static_cast<int>(specs.size())));
+  if (nt == 1) {
+    worker();
+    return;
+  }
+  std::vector<std::thread> pool;
+  pool.reserve(nt);
+  for (int i = 0; i < nt; ++i) pool.emplace_back(worker);
+  for (auto& th : pool) th.join();
+}
+
+}  // namespace sf

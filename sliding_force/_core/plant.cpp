@@ -1,0 +1,128 @@
+// Everything that includes Pinocchio: the arm's model, its per-run data, the plant terms
+// and the constrained forward dynamics (KKT solve).
+#include "engine.hpp"
+
+#include <pinocchio/multibody.hpp>
+#include <pinocchio/serialization.hpp>
+#include <pinocchio/algorithm/compute-all-terms.hpp>
+#include <pinocchio/algorithm/contact-dynamics.hpp>
+#include <pinocchio/algorithm/frames.hpp>
+#include <pinocchio/algorithm/jacobian.hpp>
+#include <pinocchio/algorithm/joint-configuration.hpp>
+#include <pinocchio/algorithm/kinematics.hpp>
+
+#include <chrono>
+
+namespace sf {
+
+class Arm {
+ public:
+  pinocchio::Model model;
+  pinocchio::FrameIndex frame = 0;
+  std::vector<int> rows;
+};
+
+std::shared_ptr<const Arm> make_arm(const std::string& serialized_model, int frame_id, const std::vector<int>& rows) {
+  auto arm = std::make_shared<Arm>();
+  arm->model.loadFromString(serialized_model);
+  if (frame_id < 0 || static_cast<std::size_t>(frame_id) >= arm->model.frames.size())
+    throw std::invalid_argument("frame id " + std::to_string(frame_id) + " is not a frame of the model (it has " +
+                                std::to_string(arm->model.frames.size()) + " frames)");
+  if (rows.empty()) throw std::invalid_argument("task axes are empty");
+  for (int i : rows)
+    if (i < 0 || i > 2) throw std::invalid_argument("task axis index " + std::to_string(i) + " is not 0, 1 or 2");
+  arm->frame = static_cast<pinocchio::FrameIndex>(frame_id);
+  arm->rows = rows;
+  return arm;
+}
+
+ArmInfo arm_info(const Arm& arm) { return {arm.model.nq, arm.model.nv, static_cast<int>(arm.rows.size())}; }
+
+struct ArmData::Impl {
+  std::shared_ptr<const Arm> arm;
+  pinocchio::Data data;
+  pinocchio::Data::Matrix6x J6;
+  explicit Impl(std::shared_ptr<const Arm> a) : arm(std::move(a)), data(arm->model), J6(6, arm->model.nv) {
+    J6.setZero();
+  }
+};
+
+ArmData::ArmData(std::shared_ptr<const Arm> arm)
+    : impl_(std::make_unique<Impl>(std::move(arm))),
+      nq_(impl_->arm->model.nq),
+      nv_(impl_->arm->model.nv),
+      m_(static_cast<int>(impl_->arm->rows.size())) {}
+
+ArmData::~ArmData() = default;
+
+void ArmData::dynamics_terms(const Vec& q, const Vec& v, Vec& X, Mat& J, Vec& Jdq) {
+  const auto& model = impl_->arm->model;
+  auto& data = impl_->data;
+  const auto fid = impl_->arm->frame;
+  const auto& rows = impl_->arm->rows;
+  pinocchio::computeAllTerms(model, data, q, v);  // data.a: the accelerations at qdd = 0
+  const auto& oMf = pinocchio::updateFramePlacement(model, data, fid);
+  impl_->J6.setZero();
+  pinocchio::getFrameJacobian(model, data, fid, pinocchio::LOCAL_WORLD_ALIGNED, impl_->J6);
+  const auto acc = pinocchio::getFrameClassicalAcceleration(model, data, fid, pinocchio::LOCAL_WORLD_ALIGNED);
+  for (int i = 0; i < m_; ++i) {
+    X[i] = oMf.translation()[rows[i]];
+    J.row(i) = impl_->J6.row(rows[i]);
+    Jdq[i] = acc.linear()[rows[i]];
+  }
+}
+
+void ArmData::constrained_acceleration(const Vec& tau, const Mat& Jphi, const Vec& gamma, Vec& a, Vec& lam) {
+  auto& data = impl_->data;
+  a = pinocchio::forwardDynamics(impl_->arm->model, data, tau, Jphi, gamma, 0.0);
+  lam = data.lambda_c;
+}
+
+void ArmData::jacobian(const Vec& q, Mat& J) {
+  const auto& model = impl_->arm->model;
+  auto& data = impl_->data;
+  const auto& rows = impl_->arm->rows;
+  impl_->J6.setZero();
+  pinocchio::computeFrameJacobian(model, data, q, impl_->arm->frame, pinocchio::LOCAL_WORLD_ALIGNED, impl_->J6);
+  for (int i = 0; i < m_; ++i) J.row(i) = impl_->J6.row(rows[i]);
+}
+
+void ArmData::position(const Vec& q, Vec& X) {
+  const auto& model = impl_->arm->model;
+  auto& data = impl_->data;
+  pinocchio::forwardKinematics(model, data, q);
+  const auto& oMf = pinocchio::updateFramePlacement(model, data, impl_->arm->frame);
+  for (int i = 0; i < m_; ++i) X[i] = oMf.translation()[impl_->arm->rows[i]];
+}
+
+void ArmData::integrate(const Vec& q, const Vec& dq, Vec& out) const {
+  out.resize(nq_);
+  pinocchio::integrate(impl_->arm->model, q, dq, out);
+}
+
+void ArmData::difference(const Vec& q0, const Vec& q1, Vec& out) const {
+  out.resize(nv_);
+  pinocchio::difference(impl_->arm->model, q0, q1, out);
+}
+
+double time_raw_plant(const Arm& arm, const Vec& q, const Vec& v, const Vec& tau, const Mat& Jphi, const Vec& gamma,
+                      int repeats) {
+  const auto& model = arm.model;
+  pinocchio::Data data(model);
+  pinocchio::Data::Matrix6x J6 = pinocchio::Data::Matrix6x::Zero(6, model.nv);
+  double sink = 0.0;
+  const auto start = std::chrono::steady_clock::now();
+  for (int k = 0; k < repeats; ++k) {
+    pinocchio::computeAllTerms(model, data, q, v);
+    const auto& oMf = pinocchio::updateFramePlacement(model, data, arm.frame);
+    pinocchio::getFrameJacobian(model, data, arm.frame, pinocchio::LOCAL_WORLD_ALIGNED, J6);
+    const auto acc = pinocchio::getFrameClassicalAcceleration(model, data, arm.frame, pinocchio::LOCAL_WORLD_ALIGNED);
+    const auto& a = pinocchio::forwardDynamics(model, data, tau, Jphi, gamma, 0.0);
+    sink += a[0] + oMf.translation()[0] + acc.linear()[0] + J6(0, 0);
+  }
+  const auto stop = std::chrono::steady_clock::now();
+  if (sink == 12345.678) throw std::runtime_error("unlikely");
+  return std::chrono::duration<double>(stop - start).count() / repeats;
+}
+
+}  // namespace sf

@@ -1,0 +1,146 @@
+"""The compiled law equals its numpy statement (CartesianSlidingPD) to 1e-12, every option, three arms."""
+
+from __future__ import annotations
+
+import itertools
+import zlib
+
+import numpy as np
+import pytest
+
+from sliding_force import _core
+from sliding_force.controllers import CartesianSlidingPD
+from sliding_force.controllers.base import Measurement
+from sliding_force.scenario_file import load_scenario_file, shipped_scenario
+from sliding_force.uncertainty import make_estimate
+
+RTOL = 1e-12
+
+
+@pytest.fixture(scope="module")
+def arms(paper):
+    """Scenario per arm: the paper arm (square), the 3-DOF planar arm and the UR5 (redundant)."""
+    out = {"paper": paper}
+    for name in ("planar_incline", "ur5_table", "ur5_sphere"):
+        out[name] = load_scenario_file(shipped_scenario(name)).scenario
+    return out
+
+
+def close(a, b, rtol=RTOL):
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    scale = max(1.0, float(np.max(np.abs(b))))
+    return float(np.max(np.abs(a - b))) <= rtol * scale
+
+
+def random_measurement(rng, sc, t):
+    robot = sc.robot
+    q = sc.q0 + 0.05 * rng.standard_normal(robot.nq)
+    v = 0.5 * rng.standard_normal(robot.nv)
+    kin = robot.kinematics(q, v)
+    force = np.array([20.0 + rng.standard_normal()])
+    return Measurement(t, q, v, kin.X, kin.Xdot, force)
+
+
+def estimates(robot):
+    return {
+        "exact": make_estimate(robot, "exact"),
+        "scale": make_estimate(robot, "scale", scale=1.25),
+        "per_link": make_estimate(robot, "per_link", delta=0.2, seed=3),
+        "multiplicative": make_estimate(robot, "multiplicative", delta=0.2, seed=1),
+    }
+
+
+OPTIONS = list(itertools.product(("sign", "tanh", "sat"), ("joint", "task"), (True, False)))
+
+
+def compare_law(sc, est, rng, n_states=4, **kw):
+    py = CartesianSlidingPD(est, sc.surface, sc.reference, **kw)
+    cc = _core.controller(CartesianSlidingPD(est, sc.surface, sc.reference, **kw))
+    assert not cc.is_python
+    y0 = random_measurement(rng, sc, 0.0)
+    z0_py = py.reset(0.0, y0)
+    z0_cc = cc.reset(0.0, y0.q, y0.v, y0.X, y0.Xdot, y0.force)
+    np.testing.assert_array_equal(z0_cc, z0_py)
+    worst = 0.0
+    for _ in range(n_states):
+        t = float(rng.uniform(0.01, 2.0))
+        y = random_measurement(rng, sc, t)
+        z = rng.standard_normal(py.n_states) * np.r_[np.full(py.m, 0.01), np.full(2 * py.r, 0.5)]
+        args = (t, z, y.q, y.v, y.X, y.Xdot, y.force)
+        qr_py = py.nominal_reference(t, z, y)[0]
+        tau_py, zd_py = py.torque(t, z, y), py.state_derivative(t, z, y)
+        tau_cc, zd_cc = cc.torque(*args), cc.state_derivative(*args)
+        assert close(cc.nominal_reference(*args), qr_py), (cc.nominal_reference(*args), qr_py)
+        assert close(tau_cc, tau_py), (tau_cc, tau_py)
+        assert close(zd_cc, zd_py), (zd_cc, zd_py)
+        worst = max(worst, float(np.max(np.abs(tau_cc - tau_py)) / max(1.0, np.max(np.abs(tau_py)))))
+    return worst
+
+
+@pytest.mark.parametrize("switching, reading, projection", OPTIONS)
+@pytest.mark.parametrize("arm", ["paper", "planar_incline", "ur5_table"])
+def test_compiled_law_equals_the_numpy_law(arms, arm, switching, reading, projection):
+    sc = arms[arm]
+    rng = np.random.default_rng(zlib.crc32(f"{arm}-{switching}-{reading}-{projection}".encode()))
+    kw = {"switching": switching, "reading": reading, "tangent_projection": projection, "eps_p": 0.02, "eps_f": 0.5,
+          "kappa_p": 7.0, "kappa_f": 3.0, "mu": 0.7}
+    for est in estimates(sc.robot).values():
+        compare_law(sc, est, rng, **kw)
+        compare_law(sc, est, rng, damping=0.03, **kw)
+
+
+@pytest.mark.parametrize("arm", ["planar_incline", "ur5_table"])
+@pytest.mark.parametrize("posture_gain, fixed", [(0.0, False), (5.0, False), (2.0, True)])
+def test_compiled_null_space_terms_equal_the_numpy_law(arms, arm, posture_gain, fixed):
+    sc = arms[arm]
+    rng = np.random.default_rng(7)
+    posture = sc.q0 + 0.1 if fixed else None
+    for est in estimates(sc.robot).values():
+        compare_law(sc, est, rng, posture_gain=posture_gain, null_damping=4.0, posture=posture, switching="tanh")
+
+
+def test_matrix_gain_and_curved_surface(arms):
+    sc = arms["ur5_sphere"]
+    rng = np.random.default_rng(11)
+    A = rng.standard_normal((6, 6))
+    Kd = A @ A.T + 6 * np.eye(6)
+    for reading in ("joint", "task"):
+        compare_law(sc, make_estimate(sc.robot, "scale", scale=0.75), rng, Kd=Kd, reading=reading, switching="sat")
+
+
+def test_zero_error_gives_the_feedforward_torque_in_the_engine(paper):
+    """At the desired state with z = 0, τ = −Ĵ_φᵀ λ_d (the fixed point of eq. 19)."""
+    robot = paper.robot
+    d = paper.reference.sample(0.0)
+    q = robot.inverse_kinematics(d.X, paper.q0)
+    J = robot.jacobian(q)
+    v = np.linalg.solve(J, d.Xdot)
+    cc = _core.controller(CartesianSlidingPD(robot.copy(), paper.surface, paper.reference))
+    X, Xdot = robot.position(q), J @ v
+    cc.reset(0.0, q, v, X, Xdot, d.force)
+    tau = cc.torque(0.0, np.zeros(4), q, v, X, Xdot, d.force)
+    Jphi = paper.surface.normal_jacobian(X) @ J
+    np.testing.assert_allclose(tau, -Jphi.T @ d.force, rtol=1e-10, atol=1e-10)
+
+
+def test_a_python_controller_is_a_callback(paper):
+    from sliding_force.controllers import ImpedanceControl
+
+    cc = _core.controller(ImpedanceControl(paper.robot.copy(), paper.surface, paper.reference))
+    assert cc.is_python
+    kin = paper.robot.kinematics(paper.q0, np.zeros(2))
+    tau = cc.torque(0.1, np.zeros(0), paper.q0, np.zeros(2), kin.X, kin.Xdot, np.array([20.0]))
+    py = ImpedanceControl(paper.robot.copy(), paper.surface, paper.reference)
+    np.testing.assert_array_equal(tau, py.torque(0.1, np.zeros(0), Measurement(0.1, paper.q0, np.zeros(2), kin.X,
+                                                                                 kin.Xdot, np.array([20.0]))))
+
+
+def test_a_python_error_in_a_callback_reaches_python(paper):
+    class Broken(CartesianSlidingPD):
+        def torque(self, t, z, y):
+            raise KeyError("broken on purpose")
+
+    cc = _core.controller(Broken(paper.robot.copy(), paper.surface, paper.reference))
+    kin = paper.robot.kinematics(paper.q0, np.zeros(2))
+    with pytest.raises(KeyError, match="broken on purpose"):
+        cc.torque(0.1, np.zeros(4), paper.q0, np.zeros(2), kin.X, kin.Xdot, np.array([20.0]))

@@ -1,0 +1,118 @@
+"""The compiled plant, surfaces and references equal their Python statements."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sliding_force import _core
+from sliding_force.paths import CirclePath, ProjectedPath
+from sliding_force.robot import RobotModel
+from sliding_force.scenario_file import load_scenario_file, shipped_scenario
+from sliding_force.scenarios import SinusoidalForce, SinusoidalPath, urdf_path
+from sliding_force.surfaces import Cylinder, ImplicitSurface, Plane, Sphere
+
+
+def python_plant(robot, surface, q, v, tau, w):
+    """Simulator._terms and RobotModel.constrained_acceleration, as the simulator calls them."""
+    kin = robot.dynamics_terms(q, v)
+    d, Jphi, drift = surface.constraint_terms(kin.X, kin.Xdot, kin.J, kin.Jdot_qdot)
+    gamma = drift + (2.0 * w) * (Jphi @ v) + (w * w) * d
+    a, lam = robot.constrained_acceleration(tau, Jphi, gamma)
+    return a, lam, kin, d, Jphi, gamma
+
+
+def rel(a, b):
+    return float(np.max(np.abs(np.asarray(a) - np.asarray(b)))) / max(1.0, float(np.max(np.abs(b))))
+
+
+SURFACES_3D = {
+    "plane": Plane([0.0, 0.0, 0.1], [0.0, 0.3, 1.0]),
+    "sphere": Sphere([0.45, 0.1, 0.0], 0.15),
+    "bowl": Sphere([0.45, 0.1, 0.6], 0.7, side="inside"),
+    "cylinder": Cylinder([0.45, 0.0, 0.2], [0.0, 1.0, 0.2], 0.2),
+    "implicit": ImplicitSurface(lambda X: X[2] - 0.1 - 0.2 * X[0] ** 2, lambda X: np.array([-0.4 * X[0], 0.0, 1.0]),
+                                3, hessian=lambda X: np.diag([-0.4, 0.0, 0.0])),
+}
+
+
+@pytest.fixture(scope="module")
+def ur5():
+    return load_scenario_file(shipped_scenario("ur5_table")).scenario.robot
+
+
+@pytest.mark.parametrize("name", sorted(SURFACES_3D))
+def test_plant_equals_the_python_plant_on_the_ur5(ur5, name):
+    surface = SURFACES_3D[name]
+    plant = _core.plant(ur5, surface, 50.0)
+    rng = np.random.default_rng(5)
+    robot = ur5.copy()
+    for _ in range(5):
+        q = np.array([0.0, -1.2, 1.5, -1.9, -1.57, 0.0]) + 0.2 * rng.standard_normal(6)
+        v, tau = rng.standard_normal(6), 10 * rng.standard_normal(6)
+        a, lam, kin, d, Jphi, gamma = python_plant(robot, surface, q, v, tau, 50.0)
+        out = plant.evaluate(q, v, tau)
+        assert rel(out["X"], kin.X) < 1e-14 and rel(out["J"], kin.J) < 1e-14
+        assert rel(out["Jdot_qdot"], kin.Jdot_qdot) < 1e-13
+        assert rel(out["dist"], d) < 1e-13 and rel(out["Jphi"], Jphi) < 1e-13
+        assert rel(out["gamma"], gamma) < 1e-12
+        assert rel(out["a"], a) < 1e-12 and rel(out["lam"], lam) < 1e-12
+
+
+@pytest.mark.parametrize("urdf, frame, surface", [
+    ("paper_2dof", "tip", Plane([0.45, 0.0], [-1.0, 0.0])),
+    ("planar_3dof", "tip", Sphere([0.5, 0.2], 0.3)),
+])
+def test_plant_equals_the_python_plant_on_planar_arms(urdf, frame, surface):
+    robot = RobotModel.from_urdf(urdf_path(urdf), frame, "xz")
+    plant = _core.plant(robot, surface, 30.0)
+    rng = np.random.default_rng(9)
+    for _ in range(5):
+        q, v, tau = rng.standard_normal(robot.nq), rng.standard_normal(robot.nv), 5 * rng.standard_normal(robot.nv)
+        a, lam, *_ = python_plant(robot, surface, q, v, tau, 30.0)
+        out = plant.evaluate(q, v, tau)
+        assert rel(out["a"], a) < 1e-12 and rel(out["lam"], lam) < 1e-12
+
+
+@pytest.mark.parametrize("name", sorted(SURFACES_3D))
+def test_surface_pieces_equal_python(name):
+    s = SURFACES_3D[name]
+    h = _core.surface(s)
+    rng = np.random.default_rng(1)
+    for _ in range(5):
+        X = np.array([0.45, 0.1, 0.1]) + 0.2 * rng.standard_normal(3)
+        assert rel(h.normal(X), s.normal_jacobian(X)) < 1e-14
+        assert rel(h.distance(X), s.distance(X)) < 1e-14
+        assert rel(h.tangent_projector(X), s.tangent_projector(X)) < 1e-14
+
+
+def test_references_equal_python():
+    sphere = Sphere([0.45, 0.1, 0.0], 0.15)
+    cyl = Cylinder([0.45, 0.0, 0.2], [0.0, 1.0, 0.0], 0.2)
+    plane = Plane([0.0, 0.0, 0.1], [0.0, 0.0, 1.0])
+    line = SinusoidalPath(np.array([0.45, 0.1, 0.2]), np.array([0.0, 1.0, 0.3]), 0.1, 2.0, 0.4)
+    paths = [
+        line,
+        CirclePath([0.45, 0.1, 0.1], 0.08, [1, 0, 0], [0, 1, 0], 1.0),
+        CirclePath([0.45, 0.1, 0.1], 0.08, [1, 0, 0], [0.2, 1, 0], 1.5, phase=0.3, sweep=0.7),
+        ProjectedPath(line, sphere),
+        ProjectedPath(line, cyl),
+        ProjectedPath(line, plane),
+        ProjectedPath(line, SURFACES_3D["implicit"]),  # through a callback
+        lambda t: (np.array([t, 0.0, 0.1]), np.array([1.0, 0.0, 0.0]), np.zeros(3)),
+    ]
+    for p in paths:
+        h = _core.path(p)
+        for t in (0.0, 0.37, 2.9):
+            for got, want in zip(h(t), p(t), strict=True):
+                assert rel(got, want) < 1e-14, (p, t)
+    f = SinusoidalForce(20.0, 7.5, 4.83)
+    for t in (0.0, 1.3):
+        assert rel(_core.force(f)(t), f(t)) < 1e-15
+        assert rel(_core.force(lambda t: 3.0 * t)(t), [3.0 * t]) == 0.0
+
+
+def test_bad_states_are_refused(ur5):
+    plant = _core.plant(ur5, SURFACES_3D["plane"], 50.0)
+    with pytest.raises(ValueError, match="the arm needs 6, 6"):
+        plant.evaluate(np.zeros(5), np.zeros(6), np.zeros(6))

@@ -1,0 +1,158 @@
+"""Whole runs in the compiled engine equal the Python simulator; batches do not depend on their company."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import sliding_force as sf
+from sliding_force import _core
+from sliding_force.controllers import ImpedanceControl
+from sliding_force.scenario_file import load_scenario_file, shipped_scenario
+from sliding_force.surfaces import ImplicitSurface
+from sliding_force.uncertainty import make_estimate
+
+
+def python_run(sc, ctrl, duration, **options):
+    """The Python simulator's own loop (the oracle of these tests)."""
+    run_keys = {"on_failure", "t0"}
+    run_opts = {k: options.pop(k) for k in list(options) if k in run_keys}
+    sim = sf.Simulator(sc.robot, sc.surface, ctrl, sc.reference, **options)
+    return sim.run(sc.q0, sc.v0, duration, **run_opts)
+
+
+def engine_run(sc, ctrl, duration, **options):
+    run_keys = {"on_failure", "t0"}
+    run_opts = {k: options.pop(k) for k in list(options) if k in run_keys}
+    sim = sf.Simulator(sc.robot, sc.surface, ctrl, sc.reference, **options)
+    return _core.run_simulator(sim, sc.q0, sc.v0, duration, **run_opts)
+
+
+def assert_runs_match(a, b, tol):
+    assert a.status == b.status
+    np.testing.assert_array_equal(a.t, b.t)
+    for key in ("q", "v", "X", "lam", "tau", "z", "phi"):
+        x, y = getattr(a, key), getattr(b, key)
+        assert x.shape == y.shape, key
+        if y.size == 0:
+            continue
+        scale = max(1.0, float(np.max(np.abs(y))))
+        assert float(np.max(np.abs(x - y))) <= tol * scale, (key, float(np.max(np.abs(x - y))))
+    for key in ("X_d", "Xdot_d", "lam_d", "normal"):
+        np.testing.assert_allclose(getattr(a, key), getattr(b, key), rtol=0, atol=1e-14)
+
+
+def pd(sc, est=None, **kw):
+    return sf.CartesianSlidingPD(est or make_estimate(sc.robot, "scale", scale=1.25), sc.surface, sc.reference, **kw)
+
+
+@pytest.mark.parametrize("options", [
+    {"control": "continuous", "dt": 1e-4, "integrator": "rk4"},
+    {"control": "continuous", "dt": 1e-4, "integrator": "midpoint"},
+    {"control": "sampled", "period": 1e-3, "dt": 1e-4, "integrator": "rk4"},
+    {"control": "sampled", "period": 1e-3, "dt": 1e-3, "integrator": "midpoint"},
+])
+@pytest.mark.parametrize("switching", ["tanh", "sign"])
+def test_paper_run_equals_the_python_simulator(paper, options, switching):
+    kw = {"switching": switching, "eps_p": 0.01, "eps_f": 0.01}
+    a = engine_run(paper, pd(paper, **kw), 0.1, **options)
+    b = python_run(paper, pd(paper, **kw), 0.1, **options)
+    # sign switching amplifies rounding through the discontinuity; tanh keeps the runs within ~1e-12.
+    assert_runs_match(a, b, 1e-9 if switching == "tanh" else 1e-6)
+    assert a.info["engine"] == "compiled"
+
+
+@pytest.mark.parametrize("name", ["ur5_table", "planar_incline", "ur5_sphere"])
+def test_any_arm_run_equals_the_python_simulator(name):
+    spec = load_scenario_file(shipped_scenario(name))
+    sc = spec.scenario
+    opts = {"control": "continuous", "dt": 1e-4}
+    a = engine_run(sc, spec.make_controller(estimate=spec.estimate.copy()), 0.05, **opts)
+    b = python_run(sc, spec.make_controller(estimate=spec.estimate.copy()), 0.05, **opts)
+    assert_runs_match(a, b, 1e-9)
+
+
+def test_python_controller_and_implicit_surface_run_through_callbacks(paper):
+    wall = ImplicitSurface(lambda X: 0.45 - X[0], lambda X: np.array([-1.0, 0.0]), 2, name="wall")
+    sc = sf.Scenario("implicit_wall", paper.robot, wall, paper.reference, paper.q0, paper.v0, 0.1)
+    opts = {"control": "sampled", "period": 1e-3, "dt": 1e-4}
+    a = engine_run(sc, ImpedanceControl(paper.robot.copy(), wall, paper.reference), 0.05, **opts)
+    b = python_run(sc, ImpedanceControl(paper.robot.copy(), wall, paper.reference), 0.05, **opts)
+    assert a.info["engine"] == "compiled+callbacks"
+    assert_runs_match(a, b, 1e-11)
+    # The paper's law on the callback surface: compiled law, Python surface.
+    a = engine_run(sc, pd(sc, switching="tanh"), 0.05, **opts)
+    b = python_run(sc, pd(sc, switching="tanh"), 0.05, **opts)
+    assert_runs_match(a, b, 1e-9)
+
+
+def test_divergence_has_the_python_cause_and_time(paper):
+    kw = {"switching": "tanh", "eps_p": 0.01, "eps_f": 0.01, "beta": 20.0}  # unstable at 1 ms
+    opts = {"control": "sampled", "period": 1e-3, "dt": 1e-3, "on_failure": "return"}
+    a = engine_run(paper, pd(paper, **kw), 0.3, **opts)
+    b = python_run(paper, pd(paper, **kw), 0.3, **opts)
+    assert not b.ok
+    assert a.status == b.status
+    assert a.t[-1] == b.t[-1]
+    with pytest.raises(sf.SimulationDiverged, match="contact lost|blow-up|constraint failure|nan") as info:
+        engine_run(paper, pd(paper, **kw), 0.3, control="sampled", period=1e-3, dt=1e-3)
+    assert info.value.result.status == b.status
+
+
+def test_a_python_exception_in_a_run_is_raised(paper):
+    class Broken(sf.CartesianSlidingPD):
+        calls = 0
+
+        def torque(self, t, z, y):
+            Broken.calls += 1
+            if Broken.calls > 20:
+                raise KeyError("broken on purpose")
+            return super().torque(t, z, y)
+
+    with pytest.raises(KeyError, match="broken on purpose"):
+        engine_run(paper, Broken(paper.robot.copy(), paper.surface, paper.reference), 0.1)
+
+    class Singular(sf.CartesianSlidingPD):
+        def torque(self, t, z, y):
+            raise np.linalg.LinAlgError("singular on purpose")
+
+    res = engine_run(paper, Singular(paper.robot.copy(), paper.surface, paper.reference), 0.1, on_failure="return")
+    assert res.status == "numerical failure (LinAlgError: singular on purpose)"
+
+
+def batch(paper, seeds, threads, **kw):
+    kw = {"switching": "sign", **kw}
+    sims = [sf.Simulator(paper.robot, paper.surface, pd(paper, make_estimate(paper.robot, "per_link", delta=0.25,
+                                                                             seed=s), **kw),
+                         paper.reference, control="sampled", period=1e-3, dt=1e-3) for s in seeds]
+    return _core.run_simulators(sims, [paper.q0] * len(sims), [paper.v0] * len(sims), 0.3, threads=threads)
+
+
+def test_a_run_does_not_depend_on_its_batch_or_the_thread_count(paper):
+    alone = batch(paper, [4], 1)[0]
+    among = batch(paper, [1, 2, 3, 4, 5, 6, 7], 2)
+    among3 = batch(paper, [4, 9, 8], 3)
+    for key in ("q", "v", "lam", "tau", "z", "phi"):
+        np.testing.assert_array_equal(getattr(alone, key), getattr(among[3], key))
+        np.testing.assert_array_equal(getattr(alone, key), getattr(among3[0], key))
+    single = engine_run(paper, pd(paper, make_estimate(paper.robot, "per_link", delta=0.25, seed=4), switching="sign"),
+                        0.3, control="sampled", period=1e-3, dt=1e-3)
+    np.testing.assert_array_equal(alone.q, single.q)
+    assert among[0].info["batch_size"] == 7
+
+
+def test_a_diverging_run_stops_alone_in_a_batch(paper):
+    res = batch(paper, [0, 1], 2, beta=20.0)
+    good = batch(paper, [2], 1)[0]
+    assert good.ok
+    assert all(not r.ok for r in res)
+    single = python_run(paper, pd(paper, make_estimate(paper.robot, "per_link", delta=0.25, seed=1), switching="sign",
+                                  beta=20.0), 0.3, control="sampled", period=1e-3, dt=1e-3, on_failure="return")
+    assert res[1].status == single.status and res[1].t[-1] == single.t[-1]
+
+
+def test_batch_settings_must_agree(paper):
+    s1 = sf.Simulator(paper.robot, paper.surface, pd(paper), paper.reference, control="sampled", dt=1e-3)
+    s2 = sf.Simulator(paper.robot, paper.surface, pd(paper), paper.reference, control="continuous", dt=1e-3)
+    with pytest.raises(ValueError, match="must share"):
+        _core.run_simulators([s1, s2], [paper.q0] * 2, [paper.v0] * 2, 0.01)
