@@ -49,7 +49,7 @@ auto with_gil(F&& f) -> decltype(f()) {
   }
 }
 
-nb::object np_vec(const Vec& x) { return nb::cast(Vec(x)); }
+nb::object np_vec(const sf::CRef& x) { return nb::cast(Vec(x)); }
 nb::object np_mat(const Mat& x) { return nb::cast(Mat(x)); }
 
 // A controller written in Python. `adapter` (sliding_force._core._PyController) wraps the
@@ -71,13 +71,13 @@ class PyController final : public sf::Controller {
                                                  np_vec(y.force)));
     });
   }
-  void torque(double t, const Vec& z, const sf::Measurement& y, Vec& tau) override {
+  void torque(double t, const sf::CRef& z, const sf::Measurement& y, Vec& tau) override {
     with_gil([&] {
       tau = nb::cast<Vec>(adapter_.attr("torque")(t, np_vec(z), np_vec(y.q), np_vec(y.v), np_vec(y.X),
                                                   np_vec(y.Xdot), np_vec(y.force)));
     });
   }
-  void state_derivative(double t, const Vec& z, const sf::Measurement& y, Vec& zdot) override {
+  void state_derivative(double t, const sf::CRef& z, const sf::Measurement& y, Vec& zdot) override {
     with_gil([&] {
       zdot = nb::cast<Vec>(adapter_.attr("state_derivative")(t, np_vec(z), np_vec(y.q), np_vec(y.v), np_vec(y.X),
                                                              np_vec(y.Xdot), np_vec(y.force)));
@@ -393,32 +393,28 @@ NB_MODULE(_engine, m) {
       .def_prop_ro("n_states", [](const ControllerHandle& c) { return c.ptr->n_states(); })
       .def_prop_ro("is_python", [](const ControllerHandle& c) { return c.python; })
       .def("reset",
-           [](ControllerHandle& c, double t0, const Vec& q, const Vec& v, const Vec& X, const Vec& Xdot,
-              const Vec& force) {
+           [](ControllerHandle& c, double t0, sf::CRef q, sf::CRef v, sf::CRef X, sf::CRef Xdot, sf::CRef force) {
              Vec z0;
              const sf::Measurement y{t0, q, v, X, Xdot, force};
              c.ptr->reset(t0, y, z0);
              return z0;
            })
       .def("torque",
-           [](ControllerHandle& c, double t, const Vec& z, const Vec& q, const Vec& v, const Vec& X, const Vec& Xdot,
-              const Vec& force) {
+           [](ControllerHandle& c, double t, sf::CRef z, sf::CRef q, sf::CRef v, sf::CRef X, sf::CRef Xdot, sf::CRef force) {
              Vec tau;
              const sf::Measurement y{t, q, v, X, Xdot, force};
              c.ptr->torque(t, z, y, tau);
              return tau;
            })
       .def("state_derivative",
-           [](ControllerHandle& c, double t, const Vec& z, const Vec& q, const Vec& v, const Vec& X, const Vec& Xdot,
-              const Vec& force) {
+           [](ControllerHandle& c, double t, sf::CRef z, sf::CRef q, sf::CRef v, sf::CRef X, sf::CRef Xdot, sf::CRef force) {
              Vec zdot;
              const sf::Measurement y{t, q, v, X, Xdot, force};
              c.ptr->state_derivative(t, z, y, zdot);
              return zdot;
            })
       .def("nominal_reference",
-           [](ControllerHandle& c, double t, const Vec& z, const Vec& q, const Vec& v, const Vec& X, const Vec& Xdot,
-              const Vec& force) {
+           [](ControllerHandle& c, double t, sf::CRef z, sf::CRef q, sf::CRef v, sf::CRef X, sf::CRef Xdot, sf::CRef force) {
              auto* pd = dynamic_cast<sf::SlidingPD*>(c.ptr.get());
              if (pd == nullptr) throw std::invalid_argument("nominal_reference: not the compiled sliding PD law");
              Vec qdot_r;
@@ -427,8 +423,8 @@ NB_MODULE(_engine, m) {
              return qdot_r;
            })
       .def("time_law",
-           [](ControllerHandle& c, double t, const Vec& z, const Vec& q, const Vec& v, const Vec& X, const Vec& Xdot,
-              const Vec& force, int repeats) {
+           [](ControllerHandle& c, double t, sf::CRef z, sf::CRef q, sf::CRef v, sf::CRef X, sf::CRef Xdot, sf::CRef force,
+              int repeats) {
              const sf::Measurement y{t, q, v, X, Xdot, force};
              if (c.python) return sf::time_law(*c.ptr, t, z, y, repeats);
              nb::gil_scoped_release release;
@@ -499,8 +495,8 @@ NB_MODULE(_engine, m) {
            },
            "q"_a, "v"_a, "tau"_a, "Plant terms and (q̈, λ) at (q, v) under tau.")
       .def("step_evaluate",
-           [](PlantHandle& p, ControllerHandle& c, double t, const Vec& q, const Vec& v, const Vec& z,
-              nb::object tau_hold, const Vec& force_prev) {
+           [](PlantHandle& p, ControllerHandle& c, double t, const Vec& q, const Vec& v, sf::CRef z,
+              nb::object tau_hold, sf::CRef force_prev) {
              check_state(p.plant, q, v);
              sf::Evaluation e;
              if (tau_hold.is_none()) {
@@ -517,7 +513,7 @@ NB_MODULE(_engine, m) {
            [](PlantHandle& p, const Vec& q, const Vec& v, const Vec& tau, int repeats) {
              check_state(p.plant, q, v);
              nb::gil_scoped_release release;
-             sf::PlantState ps(p.plant);
+             sf::PlantState ps(p.plant);  // timed with its own workspace
              Vec a, lam;
              double sink = 0.0;
              const auto start = std::chrono::steady_clock::now();
@@ -540,6 +536,18 @@ NB_MODULE(_engine, m) {
              const Vec gamma = ps.gamma;
              nb::gil_scoped_release release;
              return sf::time_raw_plant(*p.plant.arm, q, v, tau, Jphi, gamma, repeats);
+           },
+           "q"_a, "v"_a, "tau"_a, "repeats"_a = 10000,
+           "Seconds per computeAllTerms + frame terms + constrained forwardDynamics, straight in Pinocchio.")
+      .def("time_lean_pinocchio",
+           [](PlantHandle& p, const Vec& q, const Vec& v, const Vec& tau, int repeats) {
+             check_state(p.plant, q, v);
+             auto& ps = p.get();
+             ps.terms(q, v);
+             const Mat Jphi = ps.Jphi;
+             const Vec gamma = ps.gamma;
+             nb::gil_scoped_release release;
+             return sf::time_lean_plant(*p.plant.arm, q, v, tau, Jphi, gamma, repeats);
            },
            "q"_a, "v"_a, "tau"_a, "repeats"_a = 10000,
            "Seconds per computeAllTerms + frame terms + constrained forwardDynamics, straight in Pinocchio.");

@@ -35,6 +35,8 @@ namespace sf {
 using Vec = Eigen::VectorXd;
 using Mat = Eigen::MatrixXd;
 using Mat3 = Eigen::Matrix3d;
+// Read-only views of vectors (a numpy array from Python binds without a copy).
+using CRef = Eigen::Ref<const Vec>;
 
 // ------------------------------------------------------------------------------------------
 // Callback errors: a Python callback that raised. The payload keeps the Python exception
@@ -70,15 +72,15 @@ class ArmData {
 
   // computeAllTerms at (q, v), then the task frame's X, J (LOCAL_WORLD_ALIGNED rows) and
   // classical acceleration at qdd = 0 (Jdot qdot). Leaves H, C qd + g in the data.
-  void dynamics_terms(const Vec& q, const Vec& v, Vec& X, Mat& J, Vec& Jdq);
+  void dynamics_terms(const CRef& q, const CRef& v, Vec& X, Mat& J, Vec& Jdq);
   // After dynamics_terms: H a = tau - (C qd + g) + Jphi^T lambda with Jphi a = -gamma.
   void constrained_acceleration(const Vec& tau, const Mat& Jphi, const Vec& gamma, Vec& a, Vec& lam);
   // The task Jacobian alone (computeFrameJacobian), for a controller's estimate.
-  void jacobian(const Vec& q, Mat& J);
+  void jacobian(const CRef& q, Mat& J);
   // Task position alone.
-  void position(const Vec& q, Vec& X);
-  void integrate(const Vec& q, const Vec& dq, Vec& out) const;
-  void difference(const Vec& q0, const Vec& q1, Vec& out) const;
+  void position(const CRef& q, Vec& X);
+  void integrate(const CRef& q, const CRef& dq, Vec& out) const;
+  void difference(const CRef& q0, const CRef& q1, Vec& out) const;
 
  private:
   struct Impl;
@@ -90,6 +92,9 @@ class ArmData {
 // forwardDynamics) [s per call], for the benchmark.
 double time_raw_plant(const Arm& arm, const Vec& q, const Vec& v, const Vec& tau, const Mat& Jphi,
                       const Vec& gamma, int repeats);
+// The same terms the way the engine computes them (nonLinearEffects + crba, no computeAllTerms).
+double time_lean_plant(const Arm& arm, const Vec& q, const Vec& v, const Vec& tau, const Mat& Jphi,
+                       const Vec& gamma, int repeats);
 
 // ------------------------------------------------------------------------------------------
 // Surfaces phi(X) = 0. Immutable: shared between runs (a Python surface takes the GIL).
@@ -233,11 +238,11 @@ class Reference {
 // What the controller's sensors give at one instant (views into the engine's state).
 struct Measurement {
   double t;
-  const Vec& q;
-  const Vec& v;
-  const Vec& X;
-  const Vec& Xdot;
-  const Vec& force;
+  CRef q;
+  CRef v;
+  CRef X;
+  CRef Xdot;
+  CRef force;
 };
 
 // A controller: reset gives z(t0); torque and state_derivative are pure functions of their
@@ -249,8 +254,8 @@ class Controller {
   virtual int n_states() const = 0;
   virtual std::unique_ptr<Controller> clone() const = 0;
   virtual void reset(double t0, const Measurement& y0, Vec& z0) = 0;
-  virtual void torque(double t, const Vec& z, const Measurement& y, Vec& tau) = 0;
-  virtual void state_derivative(double t, const Vec& z, const Measurement& y, Vec& zdot) = 0;
+  virtual void torque(double t, const CRef& z, const Measurement& y, Vec& tau) = 0;
+  virtual void state_derivative(double t, const CRef& z, const Measurement& y, Vec& zdot) = 0;
 };
 
 enum class Switching { Sign = 0, Tanh = 1, Sat = 2 };
@@ -277,12 +282,12 @@ class SlidingPD final : public Controller {
   int n_states() const override { return m_ + 2 * r_; }
   std::unique_ptr<Controller> clone() const override;
   void reset(double t0, const Measurement& y0, Vec& z0) override;
-  void torque(double t, const Vec& z, const Measurement& y, Vec& tau) override;
-  void state_derivative(double t, const Vec& z, const Measurement& y, Vec& zdot) override;
+  void torque(double t, const CRef& z, const Measurement& y, Vec& tau) override;
+  void state_derivative(double t, const CRef& z, const Measurement& y, Vec& zdot) override;
 
   // Pieces of the law (tests check each against the numpy oracle).
   void position_surface(double t, const Measurement& y, Vec& S_p, Vec& S_qp);
-  void nominal_reference(double t, const Vec& z, const Measurement& y, Vec& qdot_r);
+  void nominal_reference(double t, const CRef& z, const Measurement& y, Vec& qdot_r);
   const Vec& S_p0() const { return S_p0_; }
   const Vec& posture() const { return posture_; }
   int n() const { return n_; }
@@ -290,8 +295,12 @@ class SlidingPD final : public Controller {
 
  private:
   void switch_fn(const Vec& x, double eps, Eigen::Ref<Vec> out) const;
-  void inverse_jacobian(const Vec& x, Vec& out);
-  void null_space_projector(Mat& out);
+  // J-hat^-1 x (square, undamped) or J-hat^T (J-hat J-hat^T + d^2 I)^-1 x, with the factorisation
+  // made by factorise() at this evaluation's J-hat.
+  void factorise();
+  void inverse_jacobian(const CRef& x, Vec& out);
+  // (I - J-hat^+ J-hat) x, the null-space projection (redundant arms).
+  void null_space_project(const CRef& x, Vec& out);
 
   std::shared_ptr<const Arm> arm_;
   Mat premultiply_;
@@ -306,8 +315,9 @@ class SlidingPD final : public Controller {
   Vec S_p0_, dF0_, posture_;
   Desired desired_;
   // Workspace
-  Mat Jraw_, Jh_, N_, Jphi_, QX_, JJt_, P_, nullP_;
-  Vec dX_, v_p_, S_qf_, S_vf_, u_, rhs_, qdot_r_, tmp_n_, tmp_m_, dq_, f_, S_p_, S_qp_;
+  Mat Jraw_, Jh_, N_, Jphi_, QX_, JJt_, JJr_;
+  Vec dX_, v_p_, S_qf_, S_vf_, u_, rhs_, qdot_r_, tmp_n_, tmp_n2_, tmp_m_, tmp_m2_, tmp_r_, tmp_r2_, dq_, f_, S_p_,
+      S_qp_, S_qf2_;
   Eigen::PartialPivLU<Mat> lu_m_, lu_r_;
 };
 
@@ -323,7 +333,7 @@ struct Plant {
 class PlantState {
  public:
   explicit PlantState(const Plant& plant);
-  void terms(const Vec& q, const Vec& v);
+  void terms(const CRef& q, const CRef& v);
   void solve(const Vec& tau, Vec& a, Vec& lam);
   ArmData& data() { return data_; }
   const Surface& surface() const { return *surface_; }
@@ -389,10 +399,10 @@ void run_batch(const std::vector<RunSpec>& specs, std::vector<RunLog>& logs, int
 struct Evaluation {
   Vec a, zdot, tau, lam;
 };
-void evaluate(PlantState& ps, Controller& ctrl, double t, const Vec& q, const Vec& v, const Vec& z,
+void evaluate(PlantState& ps, Controller& ctrl, double t, const CRef& q, const CRef& v, const CRef& z,
               const Vec* tau_hold, const Vec& force_prev, Evaluation& out);
 
 // Cost of the law inside the engine [s per call] (torque + state_derivative).
-double time_law(Controller& ctrl, double t, const Vec& z, const Measurement& y, int repeats);
+double time_law(Controller& ctrl, double t, const CRef& z, const Measurement& y, int repeats);
 
 }  // namespace sf

@@ -263,28 +263,34 @@ void SlidingPD::position_surface(double t, const Measurement& y, Vec& S_p, Vec& 
   S_qp = S_p - S_p0_ * std::exp(-g_.kappa_p * (t - t0_));
 }
 
-void SlidingPD::inverse_jacobian(const Vec& x, Vec& out) {
+void SlidingPD::factorise() {
   if (!redundant_ && g_.damping == 0.0) {
     lu_m_.compute(Jh_);
-    out = lu_m_.solve(x);
     return;
   }
   JJt_.noalias() = Jh_ * Jh_.transpose();
   JJt_.diagonal().array() += g_.damping * g_.damping;
   lu_m_.compute(JJt_);
-  tmp_m_ = lu_m_.solve(x);
-  out.noalias() = Jh_.transpose() * tmp_m_;
 }
 
-void SlidingPD::null_space_projector(Mat& out) {
-  JJt_.noalias() = Jh_ * Jh_.transpose();
-  JJt_.diagonal().array() += g_.damping * g_.damping;
-  lu_m_.compute(JJt_);
-  out = eye(n_) - Jh_.transpose() * lu_m_.solve(Jh_);
+void SlidingPD::inverse_jacobian(const CRef& x, Vec& out) {
+  if (!redundant_ && g_.damping == 0.0) {
+    out = lu_m_.solve(x);
+    return;
+  }
+  tmp_m2_ = lu_m_.solve(x);
+  out.noalias() = Jh_.transpose() * tmp_m2_;
+}
+
+void SlidingPD::null_space_project(const CRef& x, Vec& out) {
+  tmp_m_.noalias() = Jh_ * x;
+  tmp_m2_ = lu_m_.solve(tmp_m_);
+  out = x;
+  out.noalias() -= Jh_.transpose() * tmp_m2_;
 }
 
 // Eq. 15 in the chosen reading; leaves J-hat in Jh_, J-hat_phi in Jphi_, S_qf in S_qf_.
-void SlidingPD::nominal_reference(double t, const Vec& z, const Measurement& y, Vec& qdot_r) {
+void SlidingPD::nominal_reference(double t, const CRef& z, const Measurement& y, Vec& qdot_r) {
   const Desired& d = reference_->sample_cached(t, desired_);
   const auto I_p = z.head(m_);
   const auto dF = z.segment(m_, r_);
@@ -306,25 +312,26 @@ void SlidingPD::nominal_reference(double t, const Vec& z, const Measurement& y, 
     data_->jacobian(y.q, Jh_);
   }
   Jphi_.noalias() = N_ * Jh_;
+  factorise();
   if (g_.task_reading) {
     rhs_ = v_p_;
     rhs_.noalias() += g_.beta * (N_.transpose() * S_vf_);
     inverse_jacobian(rhs_, qdot_r);
   } else {
+    // Q u = u - J_phi^T (J_phi J_phi^T)^-1 J_phi u with u = J-hat^-1 v_p (eq. 6), + beta J_phi^T S_vf
     inverse_jacobian(v_p_, u_);
-    // Q u = u - Jphi^T (Jphi Jphi^T)^-1 Jphi u  (eq. 6)
-    const Mat JJ = Jphi_ * Jphi_.transpose();
-    lu_r_.compute(JJ);
-    P_ = eye(n_) - Jphi_.transpose() * lu_r_.solve(Jphi_);
-    qdot_r.noalias() = P_ * u_;
+    JJr_.noalias() = Jphi_ * Jphi_.transpose();
+    lu_r_.compute(JJr_);
+    tmp_r_.noalias() = Jphi_ * u_;
+    tmp_r2_ = lu_r_.solve(tmp_r_);
+    qdot_r = u_;
+    qdot_r.noalias() -= Jphi_.transpose() * tmp_r2_;
     qdot_r.noalias() += g_.beta * (Jphi_.transpose() * S_vf_);
   }
-  if (redundant_) {
-    null_space_projector(nullP_);  // also used by torque()
-    if (g_.posture_gain > 0) {
-      data_->difference(posture_, y.q, dq_);
-      qdot_r.noalias() -= g_.posture_gain * (nullP_ * dq_);
-    }
+  if (redundant_ && g_.posture_gain > 0) {
+    data_->difference(posture_, y.q, dq_);
+    null_space_project(dq_, tmp_n_);
+    qdot_r.noalias() -= g_.posture_gain * tmp_n_;
   }
 }
 
@@ -342,7 +349,7 @@ void SlidingPD::reset(double t0, const Measurement& y0, Vec& z0) {
 
 // Eq. 19: tau = Kd (qdot_r - v) + J-hat_phi^T (eta dF - lambda_d + gamma_F (tanh(mu S_qf) + eta I_f))
 //              [- K_null (I - J-hat^+ J-hat) v on a redundant arm].
-void SlidingPD::torque(double t, const Vec& z, const Measurement& y, Vec& tau) {
+void SlidingPD::torque(double t, const CRef& z, const Measurement& y, Vec& tau) {
   nominal_reference(t, z, y, qdot_r_);
   const Desired& d = reference_->sample_cached(t, desired_);
   const auto dF = z.segment(m_, r_);
@@ -354,24 +361,25 @@ void SlidingPD::torque(double t, const Vec& z, const Measurement& y, Vec& tau) {
   tau.noalias() = g_.Kd * tmp_n_;
   tau.noalias() += Jphi_.transpose() * f_;
   if (redundant_) {
-    tau.noalias() -= g_.null_damping * (nullP_ * y.v);
+    null_space_project(y.v, tmp_n2_);
+    tau.noalias() -= g_.null_damping * tmp_n2_;
   }
 }
 
 // zdot = (sw(S_qp), lambda - lambda_d, sw(S_qf)).
-void SlidingPD::state_derivative(double t, const Vec& z, const Measurement& y, Vec& zdot) {
+void SlidingPD::state_derivative(double t, const CRef& z, const Measurement& y, Vec& zdot) {
   S_p_.resize(m_);
   S_qp_.resize(m_);
   position_surface(t, y, S_p_, S_qp_);
   const Desired& d = reference_->sample_cached(t, desired_);
-  const Vec S_qf = z.segment(m_, r_) - dF0_ * std::exp(-g_.kappa_f * (t - t0_));
+  S_qf2_ = z.segment(m_, r_) - dF0_ * std::exp(-g_.kappa_f * (t - t0_));
   zdot.resize(n_states());
   switch_fn(S_qp_, g_.eps_p, zdot.head(m_));
   zdot.segment(m_, r_) = y.force - d.force;
-  switch_fn(S_qf, g_.eps_f, zdot.tail(r_));
+  switch_fn(S_qf2_, g_.eps_f, zdot.tail(r_));
 }
 
-double time_law(Controller& ctrl, double t, const Vec& z, const Measurement& y, int repeats) {
+double time_law(Controller& ctrl, double t, const CRef& z, const Measurement& y, int repeats) {
   Vec tau, zdot;
   double sink = 0.0;
   const auto start = std::chrono::steady_clock::now();
@@ -400,7 +408,7 @@ PlantState::PlantState(const Plant& plant) : data_(plant.arm), surface_(plant.su
 }
 
 // d, J_phi and gamma = Jdot_phi qd + 2 w J_phi qd + w^2 d (Simulator._terms).
-void PlantState::terms(const Vec& q, const Vec& v) {
+void PlantState::terms(const CRef& q, const CRef& v) {
   data_.dynamics_terms(q, v, X, J, Jdq);
   Xdot.noalias() = J * v;
   surface_->constraint_terms(X, Xdot, J, Jdq, dist, Jphi, gamma);
@@ -421,7 +429,7 @@ struct Stage {
 
 // Simulator._evaluate after the plant's terms at (q, v): torque (with the previous force) or
 // the held torque, the KKT solve, and (continuous) zdot with the consistent force.
-void evaluate_at(PlantState& ps, Controller& ctrl, double t, const Vec& q, const Vec& v, const Vec& z,
+void evaluate_at(PlantState& ps, Controller& ctrl, double t, const CRef& q, const CRef& v, const CRef& z,
                  const Vec* tau_hold, const Vec& force_prev, Stage& out) {
   if (tau_hold == nullptr) {
     const Measurement y{t, q, v, ps.X, ps.Xdot, force_prev};
@@ -622,7 +630,7 @@ void Loop::run(const Vec& q0, const Vec& v0) {
 
 }  // namespace
 
-void evaluate(PlantState& ps, Controller& ctrl, double t, const Vec& q, const Vec& v, const Vec& z,
+void evaluate(PlantState& ps, Controller& ctrl, double t, const CRef& q, const CRef& v, const CRef& z,
               const Vec* tau_hold, const Vec& force_prev, Evaluation& out) {
   ps.terms(q, v);
   Stage s;

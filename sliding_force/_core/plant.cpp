@@ -5,6 +5,8 @@
 #include <pinocchio/multibody.hpp>
 #include <pinocchio/serialization.hpp>
 #include <pinocchio/algorithm/compute-all-terms.hpp>
+#include <pinocchio/algorithm/crba.hpp>
+#include <pinocchio/algorithm/rnea.hpp>
 #include <pinocchio/algorithm/contact-dynamics.hpp>
 #include <pinocchio/algorithm/frames.hpp>
 #include <pinocchio/algorithm/jacobian.hpp>
@@ -55,12 +57,21 @@ ArmData::ArmData(std::shared_ptr<const Arm> arm)
 
 ArmData::~ArmData() = default;
 
-void ArmData::dynamics_terms(const Vec& q, const Vec& v, Vec& X, Mat& J, Vec& Jdq) {
+void ArmData::dynamics_terms(const CRef& q, const CRef& v, Vec& X, Mat& J, Vec& Jdq) {
   const auto& model = impl_->arm->model;
   auto& data = impl_->data;
   const auto fid = impl_->arm->frame;
   const auto& rows = impl_->arm->rows;
-  pinocchio::computeAllTerms(model, data, q, v);  // data.a: the accelerations at qdd = 0
+  // The terms the plant needs, in two passes instead of computeAllTerms (which also computes
+  // centroidal terms, energies, CoM): nonLinearEffects gives C qd + g and the joint velocities,
+  // crba in the WORLD convention gives H (upper triangle, as computeAllTerms), the joint
+  // placements and Jacobians. The joints' accelerations at qdd = 0 follow from RNEA's
+  // gravity-shifted ones, a_i = a_gf,i + iMo g (the transport is linear), for the task frame's
+  // joint only: that is all J-dot qdot needs.
+  pinocchio::nonLinearEffects(model, data, q, v);
+  pinocchio::crba(model, data, q, pinocchio::Convention::WORLD);
+  const auto j = model.frames[fid].parentJoint;
+  data.a[j] = data.a_gf[j] + data.oMi[j].actInv(model.gravity);
   const auto& oMf = pinocchio::updateFramePlacement(model, data, fid);
   impl_->J6.setZero();
   pinocchio::getFrameJacobian(model, data, fid, pinocchio::LOCAL_WORLD_ALIGNED, impl_->J6);
@@ -78,7 +89,7 @@ void ArmData::constrained_acceleration(const Vec& tau, const Mat& Jphi, const Ve
   lam = data.lambda_c;
 }
 
-void ArmData::jacobian(const Vec& q, Mat& J) {
+void ArmData::jacobian(const CRef& q, Mat& J) {
   const auto& model = impl_->arm->model;
   auto& data = impl_->data;
   const auto& rows = impl_->arm->rows;
@@ -87,7 +98,7 @@ void ArmData::jacobian(const Vec& q, Mat& J) {
   for (int i = 0; i < m_; ++i) J.row(i) = impl_->J6.row(rows[i]);
 }
 
-void ArmData::position(const Vec& q, Vec& X) {
+void ArmData::position(const CRef& q, Vec& X) {
   const auto& model = impl_->arm->model;
   auto& data = impl_->data;
   pinocchio::forwardKinematics(model, data, q);
@@ -95,12 +106,12 @@ void ArmData::position(const Vec& q, Vec& X) {
   for (int i = 0; i < m_; ++i) X[i] = oMf.translation()[impl_->arm->rows[i]];
 }
 
-void ArmData::integrate(const Vec& q, const Vec& dq, Vec& out) const {
+void ArmData::integrate(const CRef& q, const CRef& dq, Vec& out) const {
   out.resize(nq_);
   pinocchio::integrate(impl_->arm->model, q, dq, out);
 }
 
-void ArmData::difference(const Vec& q0, const Vec& q1, Vec& out) const {
+void ArmData::difference(const CRef& q0, const CRef& q1, Vec& out) const {
   out.resize(nv_);
   pinocchio::difference(impl_->arm->model, q0, q1, out);
 }
@@ -114,6 +125,29 @@ double time_raw_plant(const Arm& arm, const Vec& q, const Vec& v, const Vec& tau
   const auto start = std::chrono::steady_clock::now();
   for (int k = 0; k < repeats; ++k) {
     pinocchio::computeAllTerms(model, data, q, v);
+    const auto& oMf = pinocchio::updateFramePlacement(model, data, arm.frame);
+    pinocchio::getFrameJacobian(model, data, arm.frame, pinocchio::LOCAL_WORLD_ALIGNED, J6);
+    const auto acc = pinocchio::getFrameClassicalAcceleration(model, data, arm.frame, pinocchio::LOCAL_WORLD_ALIGNED);
+    const auto& a = pinocchio::forwardDynamics(model, data, tau, Jphi, gamma, 0.0);
+    sink += a[0] + oMf.translation()[0] + acc.linear()[0] + J6(0, 0);
+  }
+  const auto stop = std::chrono::steady_clock::now();
+  if (sink == 12345.678) throw std::runtime_error("unlikely");
+  return std::chrono::duration<double>(stop - start).count() / repeats;
+}
+
+double time_lean_plant(const Arm& arm, const Vec& q, const Vec& v, const Vec& tau, const Mat& Jphi, const Vec& gamma,
+                       int repeats) {
+  const auto& model = arm.model;
+  pinocchio::Data data(model);
+  pinocchio::Data::Matrix6x J6 = pinocchio::Data::Matrix6x::Zero(6, model.nv);
+  const auto j = model.frames[arm.frame].parentJoint;
+  double sink = 0.0;
+  const auto start = std::chrono::steady_clock::now();
+  for (int k = 0; k < repeats; ++k) {
+    pinocchio::nonLinearEffects(model, data, q, v);
+    pinocchio::crba(model, data, q, pinocchio::Convention::WORLD);
+    data.a[j] = data.a_gf[j] + data.oMi[j].actInv(model.gravity);
     const auto& oMf = pinocchio::updateFramePlacement(model, data, arm.frame);
     pinocchio::getFrameJacobian(model, data, arm.frame, pinocchio::LOCAL_WORLD_ALIGNED, J6);
     const auto acc = pinocchio::getFrameClassicalAcceleration(model, data, arm.frame, pinocchio::LOCAL_WORLD_ALIGNED);

@@ -1,0 +1,209 @@
+"""The compiled engine against the Python loop, figure by figure (medians; ratios measured in this run).
+
+Figures (issue 10's acceptance targets in brackets):
+
+* ``sliding-force paper``: continuous, sign, RK4 0.1 ms, 5 s            [≤ 0.5 s]
+* paper, sampled 1 ms (one RK4 step per sample), tanh, 5 s               [≤ 25 ms]
+* UR5 ``ur5_table``, continuous RK4 0.1 ms, 5 s                          [≤ 2 s]
+* 1000-run sweep: paper, sampled 1 ms, 5 s, RK4, per-link δ = 0.1        [≤ 10 s on 2 cores]
+* the paper's torque law called from Python                               [≤ 3 µs]
+* the law inside the engine (torque + ż), 2-DOF arm                       [≤ 0.5 µs]
+* µs per plant and per law evaluation, paper arm / UR5 / Panda, beside raw Pinocchio
+
+The Python loop (``Simulator``'s own RK4 and the numpy law) is slow, so it is
+timed over a shorter simulated time (``--python-duration``) and scaled to the
+full duration (it is linear in the number of steps); the sweep's Python figure
+is ``simulate_batch`` over ``--python-runs`` runs, scaled to 1000.
+
+    python sims/bench_engine.py                   # everything (about 2 min)
+    python sims/bench_engine.py --quick           # fewer repetitions
+    python sims/bench_engine.py --build           # also time a clean build of the extension (-j2)
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+import sliding_force as sf
+from sliding_force import _core
+from sliding_force.scenario_file import load_scenario_file, shipped_scenario
+from sliding_force.uncertainty import make_estimate
+
+
+def median_time(fn, repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def line(label: str, engine_s: float, python_s: float | None, unit: str = "s", target: str = "") -> None:
+    scale = {"s": 1.0, "ms": 1e3, "us": 1e6}[unit]
+    ratio = f"{python_s / engine_s:8.1f}x faster" if python_s else ""
+    py = f"python {python_s * scale:10.3f} {unit}" if python_s else " " * 20
+    print(f"{label:<52} engine {engine_s * scale:10.3f} {unit}   {py}   {ratio}   {target}", flush=True)
+
+
+def paper_controller(paper, **kw):
+    return sf.CartesianSlidingPD(make_estimate(paper.robot, "scale", scale=1.25), paper.surface, paper.reference, **kw)
+
+
+def run_pair(sc, make_ctrl, duration, python_duration, repeats, **options):
+    """(engine wall time of the full run, Python wall time scaled to the full run)."""
+    def sim():
+        return sf.Simulator(sc.robot, sc.surface, make_ctrl(), sc.reference, **options)
+
+    results = []
+
+    def engine():
+        results.append(_core.run_simulator(sim(), sc.q0, sc.v0, duration))
+
+    t_engine = median_time(engine, repeats)
+    if not results[-1].ok:
+        print(f"  note: the engine run stopped: {results[-1].status}")
+    t_py = median_time(lambda: sim().run(sc.q0, sc.v0, python_duration), 1) * duration / python_duration
+    return t_engine, t_py
+
+
+def per_call(fn, n: int) -> float:
+    t0 = time.perf_counter()
+    for _ in range(n):
+        fn()
+    return (time.perf_counter() - t0) / n
+
+
+def arm_figures(name, sc, make_ctrl, repeats):
+    """µs per plant evaluation and per law evaluation, engine / raw Pinocchio / Python."""
+    robot = sc.robot.copy()
+    n = robot.nv
+    rng = np.random.default_rng(0)
+    q = sc.q0 + 0.01 * rng.standard_normal(robot.nq)
+    v = 0.1 * rng.standard_normal(n)
+    tau = rng.standard_normal(n)
+    plant = _core.plant(robot, sc.surface, 50.0)
+    N = 20000
+    t_plant = statistics.median(plant.time_evaluation(q, v, tau, N) for _ in range(repeats))
+    t_raw = statistics.median(plant.time_raw_pinocchio(q, v, tau, N) for _ in range(repeats))
+
+    def py_plant():
+        kin = robot.dynamics_terms(q, v)
+        d, Jphi, drift = sc.surface.constraint_terms(kin.X, kin.Xdot, kin.J, kin.Jdot_qdot)
+        robot.constrained_acceleration(tau, Jphi, drift + 100.0 * (Jphi @ v) + 2500.0 * d)
+
+    t_py_plant = statistics.median(per_call(py_plant, 2000) for _ in range(repeats))
+    line(f"{name}: plant evaluation (raw Pinocchio {t_raw * 1e6:.2f} us)", t_plant, t_py_plant, "us")
+
+    kin = robot.kinematics(q, v)
+    force = np.array([20.0])
+    py = make_ctrl()
+    y0 = sf.Measurement(0.0, q, v, kin.X, kin.Xdot, force)
+    z = py.reset(0.0, y0) + 1e-3
+    cc = _core.controller(make_ctrl())
+    cc.reset(0.0, q, v, kin.X, kin.Xdot, force)
+    t_law = statistics.median(cc.time_law(0.1, z, q, v, kin.X, kin.Xdot, force, N) for _ in range(repeats))
+    y = sf.Measurement(0.1, q, v, kin.X, kin.Xdot, force)
+    ts = iter(np.arange(10**6) * 1e-9 + 0.1)
+
+    def py_law():
+        t = next(ts)
+        py.torque(t, z, y)
+        py.state_derivative(t, z, y)
+
+    t_py_law = statistics.median(per_call(py_law, 2000) for _ in range(repeats))
+    line(f"{name}: law inside the engine (torque + zdot)", t_law, t_py_law, "us",
+         "[<= 0.5 us, 2-DOF]" if n == 2 else "")
+    t_call = statistics.median(per_call(lambda: cc.torque(0.1, z, q, v, kin.X, kin.Xdot, force), 20000)
+                               for _ in range(repeats))
+    t_py_torque = statistics.median(per_call(lambda: py.torque(0.1 + 1e-9 * rng.random(), z, y), 2000)
+                                    for _ in range(repeats))
+    line(f"{name}: torque law called from Python", t_call, t_py_torque, "us", "[<= 3 us, 2-DOF]" if n == 2 else "")
+
+
+def sweep_figures(paper, runs: int, python_runs: int, threads: int):
+    def sims(seeds):
+        return [sf.Simulator(paper.robot, paper.surface,
+                             sf.CartesianSlidingPD(make_estimate(paper.robot, "per_link", delta=0.1, seed=s),
+                                                   paper.surface, paper.reference, switching="tanh", eps_p=0.01,
+                                                   eps_f=0.01),
+                             paper.reference, control="sampled", period=1e-3, dt=1e-3) for s in seeds]
+
+    batch = sims(range(runs))
+    t0 = time.perf_counter()
+    res = _core.run_simulators(batch, [paper.q0] * runs, [paper.v0] * runs, 5.0, threads=threads)
+    t_engine = time.perf_counter() - t0
+    ok = sum(r.ok for r in res)
+    t_py = None
+    try:
+        from sliding_force.batch import simulate_batch
+
+        ctrls = [s.controller for s in sims(range(10_000, 10_000 + python_runs))]
+        t0 = time.perf_counter()
+        simulate_batch(paper, ctrls, period=1e-3, duration=5.0, integrator="rk4")
+        t_py = (time.perf_counter() - t0) * runs / python_runs
+    except ImportError:  # the numpy batch has left the package
+        pass
+    line(f"{runs}-run sweep ({threads} threads, {ok} ok; python: numpy batch)", t_engine, t_py, "s",
+         "[<= 10 s on 2 cores]")
+
+
+def build_figures() -> None:
+    """A clean configure + build of the extension with -j2, in a temporary folder."""
+    src = Path(__file__).resolve().parents[1] / "sliding_force" / "_core"
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        subprocess.run(["cmake", "-S", str(src), "-B", tmp, "-G", "Ninja", f"-DPython_EXECUTABLE={sys.executable}",
+                        "-DCMAKE_CXX_COMPILER_LAUNCHER="], check=True, capture_output=True)
+        t1 = time.perf_counter()
+        subprocess.run(["cmake", "--build", tmp, "-j2"], check=True, capture_output=True)
+        t2 = time.perf_counter()
+    print(f"clean build of sliding_force._core (2 jobs): configure {t1 - t0:.1f} s, compile + link {t2 - t1:.1f} s")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--quick", action="store_true", help="fewer repetitions")
+    parser.add_argument("--python-duration", type=float, default=0.5, help="simulated time of the Python loop [s]")
+    parser.add_argument("--sweep-runs", type=int, default=1000)
+    parser.add_argument("--python-runs", type=int, default=20, help="runs of the numpy batch, scaled to --sweep-runs")
+    parser.add_argument("--threads", type=int, default=_core.default_threads())
+    parser.add_argument("--build", action="store_true", help="also time a clean build of the extension")
+    args = parser.parse_args()
+    reps = 3 if args.quick else 5
+
+    print(f"machine: {os.cpu_count()} cores; Pinocchio {_core.BUILT_FOR_PINOCCHIO}; medians of {reps}; "
+          f"Python loop over {args.python_duration:g} s scaled to 5 s")
+    paper = sf.paper_wall()
+    t_e, t_p = run_pair(paper, lambda: paper_controller(paper, switching="sign"), 5.0, args.python_duration, reps,
+                        control="continuous", dt=1e-4)
+    line("sliding-force paper (continuous, sign, RK4 0.1 ms, 5 s)", t_e, t_p, "s", "[<= 0.5 s]")
+    t_e, t_p = run_pair(paper, lambda: paper_controller(paper, switching="tanh", eps_p=0.01, eps_f=0.01), 5.0, 5.0,
+                        reps, control="sampled", period=1e-3, dt=1e-3)
+    line("paper, sampled 1 ms, tanh, 5 s", t_e, t_p, "ms", "[<= 25 ms]")
+    spec = load_scenario_file(shipped_scenario("ur5_table"))
+    t_e, t_p = run_pair(spec.scenario, lambda: spec.make_controller(estimate=spec.estimate.copy()), 5.0,
+                        args.python_duration / 2, max(1, reps // 2), control="continuous", dt=1e-4)
+    line("UR5 ur5_table (continuous, RK4 0.1 ms, 5 s)", t_e, t_p, "s", "[<= 2 s]")
+
+    arm_figures("paper arm", paper, lambda: paper_controller(paper, switching="tanh"), reps)
+    arm_figures("UR5", spec.scenario, lambda: spec.make_controller(estimate=spec.estimate.copy()), reps)
+    panda = load_scenario_file(shipped_scenario("panda_table"))
+    arm_figures("Panda", panda.scenario, lambda: panda.make_controller(estimate=panda.estimate.copy()), reps)
+
+    sweep_figures(paper, args.sweep_runs, args.python_runs, args.threads)
+    if args.build:
+        build_figures()
+
+
+if __name__ == "__main__":
+    main()
