@@ -37,7 +37,11 @@ find_package(pinocchio REQUIRED)
 message(STATUS "sliding_force._core: Pinocchio ${pinocchio_VERSION} from ${pinocchio_DIR}")
 
 # Few translation units: Pinocchio headers are heavy (minutes per unit on 2 cores).
-nanobind_add_module(_engine NB_STATIC
+option(SLIDING_FORCE_NOSTRIP "Keep the symbols (for profiling with perf)" OFF)
+if(SLIDING_FORCE_NOSTRIP)
+  set(_nostrip NOSTRIP)
+endif()
+nanobind_add_module(_engine NB_STATIC ${_nostrip}
   bindings.cpp
   plant.cpp
   law.cpp)

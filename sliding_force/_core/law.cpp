@@ -470,7 +470,7 @@ class Loop {
   const Observer* observer_;
   Vec q_, v_, z_, force_prev_;
   Stage s2_, s3_, s4_;
-  Vec q2_, v2_, z2_, q3_, v3_, z3_, q4_, v4_, z4_, dq_;
+  Vec q2_, v2_, z2_, q3_, v3_, z3_, q4_, v4_, z4_, dq_, q_new_, a_tmp_;
   Desired desired_;
   Mat normal_;
 };
@@ -523,25 +523,27 @@ void Loop::step_rk4(double t, const Vec* hold, const Stage& first) {
   const double dt = cfg_.dt, h2 = 0.5 * cfg_.dt;
   const bool cont = hold == nullptr;
   ArmData& arm = ps_.data();
-  arm.integrate(q_, h2 * v_, q2_);
+  dq_ = h2 * v_;
+  arm.integrate(q_, dq_, q2_);
   v2_ = v_ + h2 * first.a;
   if (cont) z2_ = z_ + h2 * first.zdot;
   eval(t + h2, q2_, v2_, cont ? z2_ : z_, hold, first.lam, s2_);
-  arm.integrate(q_, h2 * v2_, q3_);
+  dq_ = h2 * v2_;
+  arm.integrate(q_, dq_, q3_);
   v3_ = v_ + h2 * s2_.a;
   if (cont) z3_ = z_ + h2 * s2_.zdot;
   eval(t + h2, q3_, v3_, cont ? z3_ : z_, hold, s2_.lam, s3_);
-  arm.integrate(q_, dt * v3_, q4_);
+  dq_ = dt * v3_;
+  arm.integrate(q_, dq_, q4_);
   v4_ = v_ + dt * s3_.a;
   if (cont) z4_ = z_ + dt * s3_.zdot;
   eval(t + dt, q4_, v4_, cont ? z4_ : z_, hold, s3_.lam, s4_);
   const double s = dt / 6.0;
   dq_ = s * (v_ + 2.0 * v2_ + 2.0 * v3_ + v4_);
-  Vec q_new(q_.size());
-  arm.integrate(q_, dq_, q_new);
-  v_ = v_ + s * (first.a + 2.0 * s2_.a + 2.0 * s3_.a + s4_.a);
-  if (cont) z_ = z_ + s * (first.zdot + 2.0 * s2_.zdot + 2.0 * s3_.zdot + s4_.zdot);
-  q_ = q_new;
+  arm.integrate(q_, dq_, q_new_);
+  v_ += s * (first.a + 2.0 * s2_.a + 2.0 * s3_.a + s4_.a);
+  if (cont) z_ += s * (first.zdot + 2.0 * s2_.zdot + 2.0 * s3_.zdot + s4_.zdot);
+  q_.swap(q_new_);
   force_prev_ = s4_.lam;
 }
 
@@ -549,15 +551,16 @@ void Loop::step_midpoint(double t, const Vec* hold, const Stage& first) {
   const double dt = cfg_.dt, h2 = 0.5 * cfg_.dt;
   const bool cont = hold == nullptr;
   ArmData& arm = ps_.data();
-  arm.integrate(q_, h2 * v_, q2_);
+  dq_ = h2 * v_;
+  arm.integrate(q_, dq_, q2_);
   v2_ = v_ + h2 * first.a;
   if (cont) z2_ = z_ + h2 * first.zdot;
   eval(t + h2, q2_, v2_, cont ? z2_ : z_, hold, first.lam, s2_);
-  Vec q_new(q_.size());
-  arm.integrate(q_, dt * v2_, q_new);
-  v_ = v_ + dt * s2_.a;
-  if (cont) z_ = z_ + dt * s2_.zdot;
-  q_ = q_new;
+  dq_ = dt * v2_;
+  arm.integrate(q_, dq_, q_new_);
+  v_ += dt * s2_.a;
+  if (cont) z_ += dt * s2_.zdot;
+  q_.swap(q_new_);
   force_prev_ = s2_.lam;
 }
 
@@ -585,7 +588,14 @@ void Loop::run(const Vec& q0, const Vec& v0) {
       ctrl_.reset(t0, y0, z_);
     }
     L.nz = static_cast<int>(z_.size());
-    L.t.reserve(n_out);
+    const std::size_t rows = static_cast<std::size_t>(n_out);
+    L.t.reserve(rows);
+    for (auto* b : {&L.q}) b->reserve(rows * L.nq);
+    for (auto* b : {&L.v, &L.tau}) b->reserve(rows * n);
+    for (auto* b : {&L.X, &L.Xdot, &L.X_d, &L.Xdot_d}) b->reserve(rows * L.m);
+    for (auto* b : {&L.lam, &L.lam_d, &L.phi}) b->reserve(rows * L.r);
+    L.z.reserve(rows * L.nz);
+    if (cfg_.log_normal) L.normal.reserve(rows * L.r * L.m);
     const bool sampled = cfg_.sampled;
     Vec tau_hold, zdot_hold;
     bool have_hold = false;
@@ -596,8 +606,7 @@ void Loop::run(const Vec& q0, const Vec& v0) {
         ps_.terms(q_, v_);
         if (have_hold) {
           // The force sensor reads the force under the torque still held.
-          Vec a_tmp;
-          ps_.solve(tau_hold, a_tmp, force_prev_);
+          ps_.solve(tau_hold, a_tmp_, force_prev_);
         }
         const Measurement y{t, q_, v_, ps_.X, ps_.Xdot, force_prev_};
         ctrl_.torque(t, z_, y, tau_hold);
