@@ -50,7 +50,7 @@ target_link_libraries(_engine PRIVATE pinocchio::pinocchio_default)
 # inside a run (the batch runs one run per thread).
 target_compile_definitions(_engine PRIVATE EIGEN_DONT_PARALLELIZE
   SLIDING_FORCE_PINOCCHIO_VERSION="${pinocchio_VERSION}")
-target_compile_options(_engine PRIVATE -O2 -Wall -Wno-deprecated-declarations)
+target_compile_options(_engine PRIVATE -O3 -Wall -Wno-deprecated-declarations)
 # libpinocchio and its dependencies sit in <site-packages>/cmeel.prefix/lib; the module in
 # <site-packages>/sliding_force/_core.  (Importing pinocchio first also loads them.)
 set_target_properties(_engine PROPERTIES

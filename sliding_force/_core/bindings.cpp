@@ -422,6 +422,41 @@ NB_MODULE(_engine, m) {
              pd->nominal_reference(t, z, y, qdot_r);
              return qdot_r;
            })
+      .def("pieces",
+           [](ControllerHandle& c, double t, sf::CRef z, sf::CRef q, sf::CRef v, sf::CRef X, sf::CRef Xdot, sf::CRef force) {
+             auto* pd = dynamic_cast<sf::SlidingPD*>(c.ptr.get());
+             if (pd == nullptr) throw std::invalid_argument("pieces: not the compiled sliding PD law");
+             sf::SlidingPD::Pieces P;
+             const sf::Measurement y{t, q, v, X, Xdot, force};
+             pd->pieces(t, z, y, P);
+             nb::dict d;
+             d["S_p"] = P.S_p;
+             d["S_dp"] = P.S_dp;
+             d["S_qp"] = P.S_qp;
+             d["dX"] = P.dX;
+             d["Q_X"] = P.Q_X;
+             d["qdot_r"] = P.qdot_r;
+             d["Jh"] = P.Jh;
+             d["Jphi"] = P.Jphi;
+             d["S_qf"] = P.S_qf;
+             d["S_vf"] = P.S_vf;
+             d["tau"] = P.tau;
+             d["zdot"] = P.zdot;
+             return d;
+           },
+           "Every intermediate quantity of eqs. 9-19 at one state (the compiled law only).")
+      .def_prop_ro("S_p0",
+                   [](const ControllerHandle& c) {
+                     auto* pd = dynamic_cast<sf::SlidingPD*>(c.ptr.get());
+                     if (pd == nullptr) throw std::invalid_argument("S_p0: not the compiled sliding PD law");
+                     return Vec(pd->S_p0());
+                   })
+      .def_prop_ro("posture",
+                   [](const ControllerHandle& c) {
+                     auto* pd = dynamic_cast<sf::SlidingPD*>(c.ptr.get());
+                     if (pd == nullptr) throw std::invalid_argument("posture: not the compiled sliding PD law");
+                     return Vec(pd->posture());
+                   })
       .def("time_law",
            [](ControllerHandle& c, double t, sf::CRef z, sf::CRef q, sf::CRef v, sf::CRef X, sf::CRef Xdot, sf::CRef force,
               int repeats) {
@@ -471,6 +506,8 @@ NB_MODULE(_engine, m) {
       "py_controller",
       [](nb::object adapter, int n_states) { return ControllerHandle{std::make_shared<PyController>(adapter, n_states), true}; },
       "adapter"_a, "n_states"_a);
+
+  m.def("constraint_projector", &sf::constraint_projector, "J"_a, "Q = I − Jᵀ(J Jᵀ)⁻¹ J (eq. 6).");
 
   nb::class_<PlantHandle>(m, "Plant")
       .def_prop_ro("baumgarte", [](const PlantHandle& p) { return p.plant.baumgarte; })

@@ -288,7 +288,14 @@ class SlidingPD final : public Controller {
   // Pieces of the law (tests check each against the numpy oracle).
   void position_surface(double t, const Measurement& y, Vec& S_p, Vec& S_qp);
   void nominal_reference(double t, const CRef& z, const Measurement& y, Vec& qdot_r);
+  // Every intermediate quantity of eqs. 9-19 at one state (for tests and the Python face).
+  struct Pieces {
+    Vec S_p, S_dp, S_qp, dX, S_qf, S_vf, qdot_r, tau, zdot;
+    Mat Q_X, Jh, Jphi;
+  };
+  void pieces(double t, const CRef& z, const Measurement& y, Pieces& out);
   const Vec& S_p0() const { return S_p0_; }
+  double t0() const { return t0_; }
   const Vec& posture() const { return posture_; }
   int n() const { return n_; }
   int m() const { return m_; }
@@ -401,6 +408,9 @@ struct Evaluation {
 };
 void evaluate(PlantState& ps, Controller& ctrl, double t, const CRef& q, const CRef& v, const CRef& z,
               const Vec* tau_hold, const Vec& force_prev, Evaluation& out);
+
+// Q = I - J^T (J J^T)^-1 J (eq. 6), the projector on the constraint's null space.
+Mat constraint_projector(const Mat& J);
 
 // Cost of the law inside the engine [s per call] (torque + state_derivative).
 double time_law(Controller& ctrl, double t, const CRef& z, const Measurement& y, int repeats);

@@ -379,6 +379,27 @@ void SlidingPD::state_derivative(double t, const CRef& z, const Measurement& y, 
   switch_fn(S_qf2_, g_.eps_f, zdot.tail(r_));
 }
 
+void SlidingPD::pieces(double t, const CRef& z, const Measurement& y, Pieces& out) {
+  out.S_p.resize(m_);
+  out.S_qp.resize(m_);
+  position_surface(t, y, out.S_p, out.S_qp);
+  out.S_dp = out.S_p - out.S_qp;
+  out.dX = dX_;
+  surface_->tangent_projector(y.X, out.Q_X);
+  torque(t, z, y, out.tau);
+  out.qdot_r = qdot_r_;
+  out.Jh = Jh_;
+  out.Jphi = Jphi_;
+  out.S_qf = S_qf_;
+  out.S_vf = S_vf_;
+  state_derivative(t, z, y, out.zdot);
+}
+
+Mat constraint_projector(const Mat& J) {
+  const Mat JJt = J * J.transpose();
+  return Mat::Identity(J.cols(), J.cols()) - J.transpose() * JJt.partialPivLu().solve(J);
+}
+
 double time_law(Controller& ctrl, double t, const CRef& z, const Measurement& y, int repeats) {
   Vec tau, zdot;
   double sink = 0.0;
