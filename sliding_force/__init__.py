@@ -1,9 +1,8 @@
 """sliding-force: Cartesian sliding PD force-position control of arms on rigid surfaces."""
 
-from . import metrics
-from .arms import load_arm
-from .contact import contact_configuration, surface_scenario
+from .analysis import metrics
 from .controllers import CartesianSlidingPD, Controller, Measurement
+from .controllers.registry import ControllerInfo
 from .errors import (
     FrameNotFound,
     InconsistentInitialState,
@@ -13,12 +12,16 @@ from .errors import (
     SlidingForceError,
     UnreachableTarget,
 )
-from .paths import CirclePath, ProjectedPath
-from .robot import Kinematics, RobotModel
-from .scenario_file import load_scenario_file
-from .scenarios import PAPER, Desired, PaperSetup, Reference, Scenario, SinusoidalForce, SinusoidalPath, paper_wall
-from .simulator import SimulationResult, Simulator, simulate
-from .surfaces import Cylinder, ImplicitSurface, Plane, Sphere, Surface
+from .io import load_run, save_run
+from .model.arms import load_arm
+from .model.robot import Kinematics, RobotModel
+from .recipe import Built, ControllerRecipe, EstimateRecipe, Recipe, ScenarioRecipe, SimOptions
+from .sim import SimulationResult, Simulator, simulate
+from .task.contact import contact_configuration, surface_scenario
+from .task.paths import CirclePath, ProjectedPath
+from .task.scenario import PAPER, Desired, PaperSetup, Reference, Scenario, SinusoidalForce, SinusoidalPath, paper_wall
+from .task.scenario_file import load_scenario_file
+from .task.surfaces import Cylinder, ImplicitSurface, Plane, Sphere, Surface
 
 __version__ = "0.1.0"
 
@@ -32,4 +35,6 @@ __all__ = [
     "Plane", "Surface", "Sphere", "Cylinder", "ImplicitSurface",
     "load_arm", "contact_configuration", "surface_scenario", "CirclePath", "ProjectedPath", "load_scenario_file",
     "metrics",
+    "Recipe", "ScenarioRecipe", "EstimateRecipe", "ControllerRecipe", "SimOptions", "Built", "ControllerInfo",
+    "load_run", "save_run",
 ]

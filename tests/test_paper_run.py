@@ -1,4 +1,4 @@
-"""The paper's closed loop converges as issue 2 requires (2 s runs; the 5 s and
+"""The paper's closed loop converges as the README reports (2 s runs; the 5 s and
 20 s figures come from ``sims/paper_table.py``)."""
 
 import numpy as np
@@ -6,7 +6,7 @@ import pytest
 
 import sliding_force as sf
 from sliding_force import metrics
-from sliding_force.cli.paper import paper_controller
+from sliding_force.recipe import paper_controller
 
 
 @pytest.fixture(scope="module", params=[0.25, -0.25], ids=["links x1.25", "links x0.75"])

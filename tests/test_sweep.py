@@ -8,16 +8,18 @@ import time
 import numpy as np
 import pytest
 
-from sliding_force import sweep
-from sliding_force.sweep import SweepSpec, load_spec, outcome, read_rows, run_one, run_sweep
-from sliding_force.uncertainty import make_estimate, multiplicative, per_link_scales
+from sliding_force.experiments import sweep
+from sliding_force.experiments.sweep import SweepSpec, load_spec, outcome, read_rows, run_one, run_sweep
+from sliding_force.model.uncertainty import make_estimate, multiplicative, per_link_scales
 
 WALL = ("wall_time_s", "wall_time_per_sim_s")
 
-# Short runs: 1.05 s sampled at 1 ms (metrics over [1 s, 1.05 s]).
+# Short runs: 1.05 s sampled at 1 ms, one RK4 step per sample (metrics over [1 s, 1.05 s]),
+# over the shipped paper recipe.
+SAMPLED = {"control": "sampled", "period": 1e-3, "dt": 1e-3, "switching": "tanh"}
 SMALL = SweepSpec(
     name="small",
-    base={"duration": 1.05, "uncertainty": "per_link", "gain_eps_p": 0.01, "gain_eps_f": 0.01},
+    base={**SAMPLED, "duration": 1.05, "uncertainty": "per_link", "gain_eps_p": 0.01, "gain_eps_f": 0.01},
     grid={"delta": [0.0, 0.3], "seed": [0, 1, 2]},
 )
 
@@ -88,7 +90,7 @@ def test_killed_sweep_restarts_to_the_same_table(reference_rows, tmp_path):
     code = (
         f"import sys; sys.path.insert(0, {os.path.dirname(__file__)!r})\n"
         "from test_sweep import SMALL\n"
-        "from sliding_force.sweep import run_sweep\n"
+        "from sliding_force.experiments.sweep import run_sweep\n"
         f"run_sweep(SMALL, {str(tmp_path)!r}, workers=1, progress=False)\n"
     )
     proc = subprocess.Popen([sys.executable, "-c", code], start_new_session=True)
@@ -120,14 +122,14 @@ def test_failures_are_rows_with_their_cause():
     diverged = run_one({"duration": 0.5, "period": 5e-3, "dt": 1e-3, "control": "sampled"})
     assert diverged["status"].startswith("contact lost") and "contact lost" in diverged["cause"]
     assert outcome(diverged) == "diverged"
-    error = run_one({"duration": 0.5, "period": 1.5e-3, "dt": 1e-3})
+    error = run_one({"duration": 0.5, "period": 1.5e-3, "dt": 1e-3, "control": "sampled"})
     assert error["status"] == "error" and "not a whole multiple" in error["cause"]
     assert math.isnan(error["force_rms_N"])
 
 
 def test_out_folder_of_another_sweep_is_refused(reference_rows, tmp_path):
     run_sweep(SMALL, tmp_path, workers=1, progress=False, max_runs=1)
-    other = SweepSpec(base={"duration": 1.05}, grid={"delta": [0.1]})
+    other = SweepSpec(base={**SAMPLED, "duration": 1.05}, grid={"delta": [0.1]})
     with pytest.raises(ValueError, match="different sweep"):
         run_sweep(other, tmp_path, progress=False)
 
@@ -174,7 +176,7 @@ def test_uncertainty_models_are_seeded(paper):
 
 
 def test_report_writes_plots_and_worst_cases(reference_rows, tmp_path):
-    from sliding_force.sweep_report import largest_converged_level, write_report
+    from sliding_force.experiments.report import largest_converged_level, write_report
 
     run_sweep(SMALL, tmp_path, workers=1, progress=False)
     text = write_report(tmp_path)

@@ -1,6 +1,6 @@
 """How the controller's Jacobian estimate ``Ĵ`` differs from the true ``J``.
 
-An uncertainty model returns a new :class:`~sliding_force.robot.RobotModel` (its
+An uncertainty model returns a new :class:`~sliding_force.model.robot.RobotModel` (its
 own ``pin.Model`` and ``pin.Data``) whose Jacobian is the controller's ``Ĵ``.
 The controller measures ``X`` and ``Ẋ`` (as from an external sensor); only the
 map between joint and task velocities is uncertain.
@@ -29,7 +29,7 @@ def scaled_link_lengths(robot: RobotModel, scale) -> RobotModel:
     "Link ``k``" is everything rigidly attached to joint ``k``: the placements of
     its child joints and of the frames it carries (the task frame among them).
     The placement of the first joint on the world is left alone (``J`` does not
-    depend on it).  NOTES.md: "25 % error" is ``scale = 1.25`` (and ``0.75``).
+    depend on it).  "25 % error" is ``scale = 1.25`` (and ``0.75``).
 
     Args:
         robot: The true model.

@@ -33,18 +33,25 @@ start, the model behind ``Ĵ`` and the controller's options::
     [start]
     initial_error = [0.005, 0.00866]    # offset from X_d(0), projected on the surface [m]
 
-    [estimate]                 # J-hat: link_scale = 1.25, or urdf = "other.urdf"
+    [estimate]                 # J-hat: link_scale = 1.25, or urdf = "other.urdf", or model = "per_link", ...
     link_scale = 1.25
 
-    [controller]               # any keyword of CartesianSlidingPD
+    [controller]               # name = a registered controller (default sliding_pd), then its gains
     switching = "tanh"
+
+    [sim]                      # control, period, dt, integrator, duration, output_period, baumgarte
+    control = "continuous"
+
+A scenario file is a :class:`~sliding_force.recipe.Recipe` (see there for
+``[estimate]``, ``[controller]`` and ``[sim]``); this module builds its
+scenario tables.
 
 Relative paths are relative to the file; a bare name without ``.urdf`` is a
 URDF shipped with the package.  The same tables, written inline as
 ``"sphere:center=0.45,0.1,0;radius=0.15"``, are the CLI's ``--surface`` and
 ``--path`` specs (:func:`parse_spec`).  User surfaces given by ``φ`` and
 ``∇φ`` are Python callables, so they exist in the Python API only
-(:class:`~sliding_force.surfaces.ImplicitSurface`).
+(:class:`~sliding_force.task.surfaces.ImplicitSurface`).
 """
 
 from __future__ import annotations
@@ -54,9 +61,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import ModelError
-from .robot import RobotModel
-from .scenarios import Scenario, SinusoidalForce, SinusoidalPath, urdf_path
+from ..errors import ModelError
+from ..model.robot import RobotModel
+from .scenario import Scenario, SinusoidalForce, SinusoidalPath, urdf_path
 from .surfaces import Cylinder, Plane, Sphere, Surface
 
 __all__ = [
@@ -68,6 +75,8 @@ __all__ = [
     "build_surface",
     "build_path",
     "build_robot",
+    "build_scenario",
+    "recipe_from_tables",
     "shipped_scenario",
     "SURFACE_TYPES",
     "PATH_TYPES",
@@ -80,7 +89,8 @@ PATH_TYPES = {
 }
 _SURFACE_OPTIONAL = {"plane": (), "sphere": ("side",), "cylinder": ("side",)}
 _PATH_OPTIONAL = {"line": ("phase",), "circle": ("phase", "sweep")}
-_TOP_KEYS = {"name", "description", "duration", "robot", "surface", "path", "force", "start", "estimate", "controller"}
+_TOP_KEYS = {"name", "description", "duration", "robot", "surface", "path", "force", "start", "estimate", "controller",
+             "sim"}
 
 
 class ScenarioFileError(ModelError):
@@ -89,14 +99,15 @@ class ScenarioFileError(ModelError):
 
 @dataclass(frozen=True)
 class ScenarioSpec:
-    """A scenario read from a file, with the model behind ``Ĵ`` and controller options.
+    """A scenario read from a file, with the model behind ``Ĵ`` and the file's recipe.
 
     Attributes:
-        scenario: The :class:`~sliding_force.scenarios.Scenario`.
+        scenario: The :class:`~sliding_force.task.scenario.Scenario`.
         estimate: The controller's model (its Jacobian is ``Ĵ``).
-        controller: Keyword arguments for ``CartesianSlidingPD``.
+        controller: The file's ``[controller]`` options (gains, ``Kd_inertia_rate``).
         source: The file it was read from (``None`` for a dict).
         raw: The parsed tables.
+        recipe: The :class:`~sliding_force.recipe.Recipe` of the file.
     """
 
     scenario: Scenario
@@ -104,33 +115,26 @@ class ScenarioSpec:
     controller: dict = field(default_factory=dict)
     source: Path | None = None
     raw: dict = field(default_factory=dict)
+    recipe: object = None
 
     def make_controller(self, *, estimate: RobotModel | None = None, **overrides):
-        """``CartesianSlidingPD(estimate, surface, reference, **controller, **overrides)``.
+        """The file's controller (``[controller]``, through its recipe), with ``overrides`` of its gains.
 
         A ``Kd_inertia_rate = c`` option [1/s] sets ``K_d = c · diag(Ĥ(q₀))``
-        (the estimate's joint inertias at the start): every joint then gets the
-        same damping time constant ``1/c``, whatever its inertia.
+        (see :class:`~sliding_force.recipe.ControllerRecipe`); an explicit
+        ``Kd`` override replaces it.
 
         Args:
             estimate: Model behind ``Ĵ`` (default: the file's).
             **overrides: Controller options that replace the file's.
         """
-        from .controllers import CartesianSlidingPD
-
-        sc = self.scenario
-        est = self.estimate if estimate is None else estimate
-        options = {**self.controller, **overrides}
-        rate = options.pop("Kd_inertia_rate", None)
-        if rate is not None and "Kd" in overrides and "Kd_inertia_rate" not in overrides:
-            rate = None  # an explicit Kd override replaces the file's inertia rate
-        if rate is not None:
-            if options.get("Kd") is not None:
-                raise ScenarioFileError("give Kd or Kd_inertia_rate, not both")
-            if not float(rate) > 0:
-                raise ScenarioFileError(f"Kd_inertia_rate must be positive [1/s]; got {rate}")
-            options["Kd"] = float(rate) * np.diag(np.diag(est.mass_matrix(sc.q0)))
-        return CartesianSlidingPD(est, sc.surface, sc.reference, **options)
+        try:
+            recipe = self.recipe.with_overrides({f"controller.{k}": v for k, v in overrides.items()})
+        except ScenarioFileError:
+            raise
+        except ValueError as exc:
+            raise ScenarioFileError(str(exc)) from exc
+        return recipe.build_controller(self.scenario, self.estimate if estimate is None else estimate)
 
 
 def shipped_scenario(name: str) -> Path:
@@ -139,7 +143,7 @@ def shipped_scenario(name: str) -> Path:
     Raises:
         FileNotFoundError: If none is shipped under that name (the message lists those that are).
     """
-    from .scenarios import shipped_file
+    from .scenario import shipped_file
 
     return shipped_file(name, ".toml", "scenario")
 
@@ -157,7 +161,7 @@ def load_scenario_file(path: str | Path) -> ScenarioSpec:
         p = shipped_scenario(str(path))
     if not p.is_file():
         raise FileNotFoundError(f"scenario file {str(p)!r} does not exist; give a .toml file or a shipped name")
-    from .io import read_toml
+    from ..io import read_toml
 
     data = read_toml(p, "scenario file", ScenarioFileError)
     return scenario_from_dict(data, base_dir=p.parent, source=p)
@@ -181,16 +185,22 @@ def _check_keys(table: dict, required, optional, where: str) -> None:
         )
 
 
+def _kind(table: dict, types: dict, optional: dict, where: str) -> str:
+    """The table's ``type``, checked against ``types``, and its keys against that type's."""
+    kind = table.get("type")
+    if kind not in types:
+        raise ScenarioFileError(f"{where}.type is {kind!r}; choose one of {', '.join(types)}")
+    _check_keys(table, types[kind], optional[kind], where)
+    return kind
+
+
 def build_surface(table: dict, where: str = "[surface]") -> Surface:
     """A surface from a ``[surface]`` table (``type`` = plane, sphere or cylinder).
 
     Raises:
         ScenarioFileError: For an unknown type, or missing or unknown keys.
     """
-    kind = table.get("type")
-    if kind not in SURFACE_TYPES:
-        raise ScenarioFileError(f"{where}.type is {kind!r}; choose one of {', '.join(SURFACE_TYPES)}")
-    _check_keys(table, SURFACE_TYPES[kind], _SURFACE_OPTIONAL[kind], where)
+    kind = _kind(table, SURFACE_TYPES, _SURFACE_OPTIONAL, where)
     side = table.get("side", "outside")
     if kind == "plane":
         return Plane(_vec(table, "point", where), _vec(table, "normal", where))
@@ -207,10 +217,7 @@ def build_path(table: dict, surface: Surface | None = None, where: str = "[path]
     """
     from .paths import CirclePath, ProjectedPath
 
-    kind = table.get("type")
-    if kind not in PATH_TYPES:
-        raise ScenarioFileError(f"{where}.type is {kind!r}; choose one of {', '.join(PATH_TYPES)}")
-    _check_keys(table, PATH_TYPES[kind], _PATH_OPTIONAL[kind], where)
+    kind = _kind(table, PATH_TYPES, _PATH_OPTIONAL, where)
     if kind == "line":
         path = SinusoidalPath(
             _vec(table, "center", where),
@@ -265,7 +272,7 @@ def build_robot(table: dict, base_dir: Path | None = None, where: str = "[robot]
     lock = tuple(table.get("lock", ()))
     q_lock = table.get("q_lock")
     if "robot" in table:
-        from .arms import load_arm
+        from ..model.arms import load_arm
 
         return load_arm(table["robot"], table.get("frame"), axes, lock=lock if "lock" in table else None, q_lock=q_lock)
     if "frame" not in table:
@@ -273,26 +280,9 @@ def build_robot(table: dict, base_dir: Path | None = None, where: str = "[robot]
     return RobotModel.from_urdf(_urdf_file(table["urdf"], base_dir), table["frame"], axes, lock=lock, q_lock=q_lock)
 
 
-def _build_estimate(robot: RobotModel, table: dict, base_dir: Path | None) -> RobotModel:
-    from .uncertainty import exact, scaled_link_lengths
-
-    unknown = [k for k in table if k not in ("link_scale", "urdf")]
-    if unknown:
-        raise ScenarioFileError(f"[estimate] has unknown key(s) {', '.join(unknown)}; allowed: link_scale, urdf")
-    if "urdf" in table:
-        if "link_scale" in table:
-            raise ScenarioFileError("[estimate] takes link_scale or urdf, not both")
-        from .arms import estimate_from_urdf
-
-        return estimate_from_urdf(robot, _urdf_file(table["urdf"], base_dir))
-    scale = table.get("link_scale", 1.0)
-    return exact(robot) if np.all(np.asarray(scale) == 1.0) else scaled_link_lengths(robot, scale)
-
-
-def scenario_from_dict(
-    data: dict, *, base_dir: str | Path | None = None, source: Path | None = None, check_path: bool = True
-) -> ScenarioSpec:
-    """Build a :class:`ScenarioSpec` from parsed TOML tables (see the module docstring).
+def build_scenario(data: dict, *, base_dir: str | Path | None = None, source: Path | None = None,
+                   check_path: bool = True) -> Scenario:
+    """The :class:`~sliding_force.task.scenario.Scenario` of a file's scenario tables (``[robot]`` ... ``[start]``).
 
     Raises:
         ScenarioFileError: For unknown or missing keys.
@@ -323,7 +313,7 @@ def scenario_from_dict(
     if bad:
         raise ScenarioFileError(f"[start] has unknown key(s) {', '.join(bad)}; allowed: initial_error")
     q_guess = data["robot"].get("q_guess")
-    scenario = surface_scenario(
+    return surface_scenario(
         robot,
         surface,
         path,
@@ -335,8 +325,46 @@ def scenario_from_dict(
         description=str(data.get("description", "")),
         check_path=check_path,
     )
-    estimate = _build_estimate(robot, data.get("estimate", {}), base_dir)
-    return ScenarioSpec(scenario, estimate, dict(data.get("controller", {})), source, data)
+
+
+def recipe_from_tables(data: dict, *, base_dir: str | Path | None = None, source: Path | None = None):
+    """The :class:`~sliding_force.recipe.Recipe` of a scenario file's tables (named after ``source`` if unnamed).
+
+    Raises:
+        ScenarioFileError: For unknown keys or values the recipe refuses.
+    """
+    from ..recipe import Recipe
+
+    data = dict(data)
+    if source is not None and "name" not in data:
+        data["name"] = Path(source).stem
+    try:
+        return Recipe.from_dict(data, base_dir=base_dir)
+    except ScenarioFileError:
+        raise
+    except ValueError as exc:
+        raise ScenarioFileError(str(exc)) from exc
+
+
+def scenario_from_dict(
+    data: dict, *, base_dir: str | Path | None = None, source: Path | None = None, check_path: bool = True
+) -> ScenarioSpec:
+    """Build a :class:`ScenarioSpec` from parsed TOML tables (see the module docstring).
+
+    The tables are read as a :class:`~sliding_force.recipe.Recipe`; its
+    scenario and estimate are built.
+
+    Raises:
+        ScenarioFileError: For unknown or missing keys.
+        ValueError: If the path is not on the surface.
+        UnreachableTarget, SingularConfiguration: If the start cannot be put on the surface.
+    """
+    recipe = recipe_from_tables(data, base_dir=base_dir, source=source)
+    tables = recipe.scenario.tables()
+    tables["duration"] = recipe.sim.duration
+    scenario = build_scenario(tables, base_dir=base_dir, source=source, check_path=check_path)
+    estimate = recipe.build_estimate(scenario)
+    return ScenarioSpec(scenario, estimate, dict(data.get("controller", {})), source, data, recipe)
 
 
 def parse_spec(text: str, what: str = "spec") -> dict:

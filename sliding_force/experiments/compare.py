@@ -1,6 +1,6 @@
 """The comparison the paper claims: its law against the baselines, case by case.
 
-Every controller runs the paper's wall task (:func:`~sliding_force.scenarios.paper_wall`)
+Every controller runs the paper's wall task (:func:`~sliding_force.task.scenario.paper_wall`)
 in each :class:`Case`: a Jacobian error (link lengths of the controller's model
 scaled by ``jacobian_scale``), an optional payload at the tip that only the
 plant carries (unknown to every controller), and continuous or sampled control.
@@ -10,7 +10,7 @@ without the payload.  For the model-based baselines that estimate is also where
 case for them too.
 
 The data flow is the project's: scenario → simulator(robot, surface, controller)
-→ :class:`~sliding_force.simulator.SimulationResult` → :func:`~sliding_force.metrics.summary`.
+→ :class:`~sliding_force.sim.simulator.SimulationResult` → :func:`~sliding_force.analysis.metrics.summary`.
 The cost of a controller is measured inside the run by :class:`TimedController`,
 a transparent wrapper that times ``torque`` + ``state_derivative``.
 
@@ -19,32 +19,25 @@ Used by ``sliding-force compare`` and ``sims/compare_baselines.py``.
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import math
 import time
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
-from . import metrics as _metrics
-from .controllers import (
-    CartesianSlidingPD,
-    ConstrainedComputedTorque,
+from ..analysis import metrics as _metrics
+from ..controllers import (
     Controller,
-    FirstOrderSlidingMode,
-    HybridPositionForce,
-    ImpedanceControl,
-    JointSlidingPID,
     Measurement,
 )
-from .robot import RobotModel
-from .scenarios import Scenario, paper_wall
-from .simulator import SimulationResult, simulate
-from .uncertainty import scaled_link_lengths
+from ..model.robot import RobotModel
+from ..sim.simulator import SimulationResult
+from ..task.scenario import Scenario
+from .compare_table import CSV_COLUMNS, ComparisonRow, read_csv, write_csv, write_markdown
 
 __all__ = [
     "Case",
@@ -106,7 +99,7 @@ def _cases() -> tuple[Case, ...]:
     return tuple(out)
 
 
-#: The issue's cases: Ĵ error 0 %, +25 %, −25 %, a 1 kg unknown payload; continuous and 1 ms.
+#: The cases: Ĵ error 0 %, +25 %, −25 %, a 1 kg unknown payload; continuous and 1 ms.
 CASES: tuple[Case, ...] = _cases()
 
 
@@ -141,46 +134,57 @@ def with_payload(robot: RobotModel, mass: float) -> RobotModel:
 
 @dataclass(frozen=True)
 class ControllerSpec:
-    """How to build one controller of the comparison.
+    """One controller of the comparison: a registered controller and the gains that differ from the paper recipe's.
 
     Attributes:
         name: Row label.
-        build: ``(scenario, estimate) -> Controller``; ``estimate`` is the
-            controller's own model (uncertain kinematics, no payload).
+        controller: Registry name (:mod:`sliding_force.controllers.registry`).
+        gains: Gains over the base recipe's (for ``sliding_pd``: the paper's;
+            for another controller: its own defaults).
         description: One line for the report.
     """
 
     name: str
-    build: Callable[[Scenario, RobotModel], Controller]
-    description: str
+    controller: str
+    gains: Mapping = field(default_factory=dict)
+    description: str = ""
+
+    def recipe(self, case: Case, *, duration: float, dt: float | None = None, base=None):
+        """The :class:`~sliding_force.recipe.Recipe` of this controller in ``case`` (over the paper recipe)."""
+        from ..recipe import Recipe
+
+        base = Recipe.from_file("paper") if base is None else base
+        overrides = {"estimate.model": "scale", "estimate.scale": case.jacobian_scale, "sim.control": case.control,
+                     "sim.period": case.period, "sim.dt": dt, "sim.duration": duration}
+        if self.controller != base.controller.name:
+            overrides["controller.name"] = self.controller
+        overrides.update({f"controller.{k}": v for k, v in self.gains.items()})
+        return base.with_overrides(overrides)
+
+    def build(self, scenario: Scenario, estimate: RobotModel) -> Controller:
+        """The controller on ``scenario`` with the model ``estimate`` (the gains of :meth:`recipe`)."""
+        return self.recipe(CASES[0], duration=1.0).build_controller(scenario, estimate)
 
 
 CONTROLLERS: dict[str, ControllerSpec] = {
     spec.name: spec
     for spec in (
-        ControllerSpec("sliding_pd_task",
-                       lambda s, e: CartesianSlidingPD(e, s.surface, s.reference, reading="task"),
+        ControllerSpec("sliding_pd_task", "sliding_pd", {"reading": "task"},
                        "the paper's law, task reading (b) of eq. 15, sign switching"),
-        ControllerSpec("sliding_pd_joint",
-                       lambda s, e: CartesianSlidingPD(e, s.surface, s.reference, reading="joint"),
+        ControllerSpec("sliding_pd_joint", "sliding_pd", {"reading": "joint"},
                        "the paper's law, joint (literal) reading (a) of eq. 15 (package default), sign switching"),
-        ControllerSpec("sliding_pd_joint_tanh",
-                       lambda s, e: CartesianSlidingPD(e, s.surface, s.reference, reading="joint", switching="tanh"),
-                       "the paper's law, joint reading, tanh boundary layer (NOTES item 3)"),
-        ControllerSpec("computed_torque", lambda s, e: ConstrainedComputedTorque(e, s.surface, s.reference),
+        ControllerSpec("sliding_pd_joint_tanh", "sliding_pd", {"reading": "joint", "switching": "tanh"},
+                       "the paper's law, joint reading, tanh boundary layer (docs/theory.md, 'Boundary layers')"),
+        ControllerSpec("computed_torque", "computed_torque", {},
                        "constrained computed torque (McClamroch & Wang 1988), model = estimate"),
-        ControllerSpec("joint_sliding_pid", lambda s, e: JointSlidingPID(e, s.surface, s.reference),
+        ControllerSpec("joint_sliding_pid", "joint_sliding_pid", {},
                        "joint-space orthogonalized sliding PID (Parra-Vega & Arimoto 1996), q_d from IK"),
-        ControllerSpec("hybrid", lambda s, e: HybridPositionForce(e, s.surface, s.reference),
-                       "hybrid position/force (Raibert & Craig 1981), S = I - Q_X, no model"),
-        ControllerSpec("first_order_smc", lambda s, e: FirstOrderSlidingMode(e, s.surface, s.reference),
+        ControllerSpec("hybrid", "hybrid", {}, "hybrid position/force (Raibert & Craig 1981), S = I - Q_X, no model"),
+        ControllerSpec("first_order_smc", "first_order_smc", {},
                        "first-order sliding mode, K_s = 10 N tangential sgn, with model gravity"),
-        ControllerSpec("first_order_smc_model_free",
-                       lambda s, e: FirstOrderSlidingMode(e, s.surface, s.reference, Ks=70.0,
-                                                          gravity_compensation=False),
+        ControllerSpec("first_order_smc_model_free", "first_order_smc", {"Ks": 70.0, "gravity_compensation": False},
                        "first-order sliding mode, K_s = 70 N, no model (does not reach sliding)"),
-        ControllerSpec("impedance", lambda s, e: ImpedanceControl(e, s.surface, s.reference),
-                       "impedance (Hogan 1985), K = 5000 N/m, D = 300 N s/m, model gravity"),
+        ControllerSpec("impedance", "impedance", {}, "impedance (Hogan 1985), K = 5000 N/m, D = 300 N s/m, model gravity"),
     )
 }
 
@@ -231,67 +235,29 @@ class TimedController(Controller):
 # -- one run ----------------------------------------------------------------------------
 
 
-@dataclass(frozen=True)
-class ComparisonRow:
-    """Metrics of one controller in one case (one row of ``comparison.csv``).
-
-    Errors and the torque total variation are over the window ``[t_from, end]``
-    (``t_from = min(1 s, duration / 2)``); ``time_to_1mm_s`` is the time after
-    which the tangential error stays below 1 mm (NaN: never); ``us_per_call``
-    the mean wall time of one ``torque`` + ``state_derivative`` evaluation.
-    """
-
-    controller: str
-    case: str
-    jacobian_scale: float
-    payload_kg: float
-    control: str
-    period_s: float
-    duration_s: float
-    t_from_s: float
-    status: str
-    simulated_s: float
-    tangential_rms_m: float
-    tangential_peak_m: float
-    force_rms_N: float
-    force_peak_N: float
-    time_to_1mm_s: float
-    torque_tv_per_s: float
-    torque_hf_fraction: float
-    peak_abs_tau_Nm: float
-    min_lambda_N: float
-    us_per_call: float
-    ik_iterations_per_solve: float
-    needs_model: bool
-    needs_ik: bool
-    wall_time_s: float
-
-
-CSV_COLUMNS = tuple(f.name for f in dataclasses.fields(ComparisonRow))
 
 
 def run_case(spec: ControllerSpec, case: Case, *, scenario: Scenario | None = None, duration: float = 5.0,
-             dt: float = 1e-4) -> tuple[SimulationResult, ComparisonRow]:
+             dt: float | None = None) -> tuple[SimulationResult, ComparisonRow]:
     """Run one controller in one case.
 
     Args:
         spec: The controller (see :data:`CONTROLLERS`).
         case: The condition.
-        scenario: The task (default :func:`~sliding_force.scenarios.paper_wall`).
+        scenario: The task, built from the paper recipe (default: built here).
         duration: Simulated time [s].
-        dt: Integration step [s] (RK4); the control period must be a multiple of it.
+        dt: Integration step [s] (RK4; default: the recipe's rule); the control period must be a multiple of it.
 
     Returns:
         The run's result (``status`` says whether it reached the end) and its row.
     """
-    scenario = paper_wall() if scenario is None else scenario
-    estimate = scaled_link_lengths(scenario.robot, case.jacobian_scale)
-    plant = scenario if not case.payload_kg else dataclasses.replace(
-        scenario, robot=with_payload(scenario.robot, case.payload_kg))
-    inner = spec.build(scenario, estimate)
+    recipe = spec.recipe(case, duration=duration, dt=dt)
+    built = recipe.build(scenario)
+    plant = built.scenario if not case.payload_kg else dataclasses.replace(
+        built.scenario, robot=with_payload(built.scenario.robot, case.payload_kg))
+    inner = built.controller
     ctrl = TimedController(inner)
-    result = simulate(plant, ctrl, duration=duration, control=case.control, period=case.period, dt=dt,
-                      on_failure="return")
+    result = recipe.run(built=dataclasses.replace(built, scenario=plant), controller=ctrl)
     t_from = min(1.0, 0.5 * duration)
     m = _metrics.summary(result, t_from=t_from)
     ik = (inner.ik_iterations / inner.ik_solves) if getattr(inner, "ik_solves", 0) else math.nan
@@ -311,16 +277,17 @@ def run_case(spec: ControllerSpec, case: Case, *, scenario: Scenario | None = No
 
 
 def run_comparison(out_dir: str | Path, *, duration: float = 5.0, controllers: Sequence[str] | None = None,
-                   cases: Sequence[str] | None = None, dt: float = 1e-4, figures: bool = True,
+                   cases: Sequence[str] | None = None, dt: float | None = None, figures: bool = True,
                    command: str = "", progress: Callable[[str], None] | None = None) -> list[ComparisonRow]:
     """Every controller in every case; writes ``comparison.csv``, ``comparison.md``, ``overlay_<case>.png``.
 
     Args:
         out_dir: Output folder (created).
         duration: Simulated time of each run [s].
-        controllers: Names from :data:`CONTROLLERS` (default: all).
+        controllers: Names from :data:`CONTROLLERS`, or any registered controller
+            (with its default gains); default: every entry of :data:`CONTROLLERS`.
         cases: Names from :data:`CASES` (default: all).
-        dt: Integration step [s].
+        dt: Integration step [s] (default: the recipe's rule).
         figures: Write one overlay figure per case.
         command: The command line, recorded in ``comparison.md``.
         progress: Called with one line per finished run.
@@ -328,11 +295,16 @@ def run_comparison(out_dir: str | Path, *, duration: float = 5.0, controllers: S
     Raises:
         ValueError: For an unknown controller or case name.
     """
-    specs = _select(controllers, CONTROLLERS, "controller")
+    from ..controllers import registry
+
+    extra = {n: ControllerSpec(n, n, {}, registry.get(n).description) for n in registry.names() if n not in CONTROLLERS}
+    specs = _select(controllers, CONTROLLERS if controllers is None else {**CONTROLLERS, **extra}, "controller")
     chosen = _select(cases, {c.name: c for c in CASES}, "case")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    scenario = paper_wall()
+    from ..recipe import Recipe
+
+    scenario = Recipe.from_file("paper").build_scenario()
     rows: list[ComparisonRow] = []
     for case in chosen:
         results = []
@@ -363,89 +335,8 @@ def _select(names, available: dict, what: str) -> list:
 def _overlay(results, labels, case: Case, path: Path) -> None:
     import matplotlib.pyplot as plt
 
-    from .plots import overlay
+    from ..viz.plots import overlay
 
     fig = overlay(results, labels, title=f"{case.name}: {case.description}")
     fig.savefig(path, dpi=100)
     plt.close(fig)
-
-
-# -- reports ----------------------------------------------------------------------------
-
-
-def write_csv(rows: Sequence[ComparisonRow], path: str | Path) -> Path:
-    """One line per row, columns :data:`CSV_COLUMNS` (NaN written as ``nan``)."""
-    path = Path(path)
-    with path.open("w", newline="") as fh:
-        writer = csv.writer(fh)
-        writer.writerow(CSV_COLUMNS)
-        for row in rows:
-            writer.writerow([getattr(row, c) for c in CSV_COLUMNS])
-    return path
-
-
-def read_csv(path: str | Path) -> list[ComparisonRow]:
-    """The rows of a ``comparison.csv`` written by :func:`write_csv`."""
-    types = {f.name: f.type for f in dataclasses.fields(ComparisonRow)}
-    rows = []
-    with Path(path).open(newline="") as fh:
-        for raw in csv.DictReader(fh):
-            values = {}
-            for key, text in raw.items():
-                kind = types[key]
-                values[key] = (text == "True") if kind == "bool" else text if kind == "str" else float(text)
-            rows.append(ComparisonRow(**values))
-    return rows
-
-
-def _fmt(x: float, unit_scale: float = 1.0, digits: int = 3) -> str:
-    if x is None or (isinstance(x, float) and not math.isfinite(x)):
-        return "—"
-    return f"{x * unit_scale:.{digits}g}"
-
-
-def write_markdown(rows: Sequence[ComparisonRow], path: str | Path, *, command: str = "") -> Path:
-    """``comparison.md``: the table (rows controller × case) and the chattering comparison."""
-    path = Path(path)
-    lines = ["# Baselines on the paper's wall task", ""]
-    if command:
-        lines += [f"Made by `{command}`.", ""]
-    if rows:
-        r0 = rows[0]
-        lines += [f"Each run: {r0.duration_s:g} s simulated, RK4; errors over [{r0.t_from_s:g} s, end]; "
-                  "time to 1 mm: after which the tangential error stays below 1 mm; "
-                  "torque TV: Σ‖τ_{k+1} − τ_k‖₁ over the 1 ms output samples of the same window, per second; "
-                  "µs/call: one torque + state-derivative evaluation, timed inside the run.", ""]
-    lines += ["| case | controller | status | tan RMS [mm] | tan peak [mm] | force RMS [N] | force peak [N] "
-              "| t to 1 mm [s] | torque TV [N·m/s] | µs/call | IK it/solve | model? | IK? |",
-              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    for r in rows:
-        status = "ok" if r.status == "ok" else f"stopped at {r.simulated_s:.3g} s: {r.status}"
-        lines.append(
-            f"| {r.case} | {r.controller} | {status} | {_fmt(r.tangential_rms_m, 1e3)} | "
-            f"{_fmt(r.tangential_peak_m, 1e3)} | {_fmt(r.force_rms_N)} | {_fmt(r.force_peak_N)} | "
-            f"{_fmt(r.time_to_1mm_s)} | {_fmt(r.torque_tv_per_s, digits=4)} | {_fmt(r.us_per_call)} | "
-            f"{_fmt(r.ik_iterations_per_solve)} | {'yes' if r.needs_model else 'no'} | "
-            f"{'yes' if r.needs_ik else 'no'} |")
-    lines += ["", "## Chattering: torque TV per second, first-order sliding mode vs the paper's law", "",
-              "Same case, same window; `*`: the run stopped before the end (TV up to the stop).", "",
-              "| case | first_order_smc | sliding_pd_task | sliding_pd_joint | smc / sliding_pd_task | smc / sliding_pd_joint |",
-              "|---|---|---|---|---|---|"]
-    by = {(r.case, r.controller): r for r in rows}
-
-    def tv(r):
-        return r.torque_tv_per_s if r is not None else math.nan
-
-    def cell(r):
-        text = _fmt(tv(r), digits=4)
-        return text + ("*" if r is not None and r.status != "ok" and text != "—" else "")
-
-    for case in dict.fromkeys(r.case for r in rows):
-        smc, pd, pdj = (by.get((case, n)) for n in ("first_order_smc", "sliding_pd_task", "sliding_pd_joint"))
-        if smc is None or (pd is None and pdj is None):
-            continue
-        lines.append(f"| {case} | {cell(smc)} | {cell(pd)} | {cell(pdj)} | {_fmt(tv(smc) / tv(pd))} | "
-                     f"{_fmt(tv(smc) / tv(pdj))} |")
-    lines += ["", "A dash: the run stopped before the window (see its status) or the metric is undefined.", ""]
-    path.write_text("\n".join(lines))
-    return path
