@@ -1,4 +1,4 @@
-"""The compiled law equals its numpy statement (CartesianSlidingPD) to 1e-12, every option, three arms."""
+"""The compiled law equals its numpy statement (tests/oracle.py) to 1e-12, every option, three arms."""
 
 from __future__ import annotations
 
@@ -11,8 +11,10 @@ import pytest
 from sliding_force import _core
 from sliding_force.controllers import CartesianSlidingPD
 from sliding_force.controllers.base import Measurement
-from sliding_force.scenario_file import load_scenario_file, shipped_scenario
-from sliding_force.uncertainty import make_estimate
+from sliding_force.task.scenario_file import load_scenario_file, shipped_scenario
+from sliding_force.model.uncertainty import make_estimate
+
+from oracle import NumpySlidingPD
 
 RTOL = 1e-12
 
@@ -53,10 +55,10 @@ def estimates(robot):
 OPTIONS = list(itertools.product(("sign", "tanh", "sat"), ("joint", "task"), (True, False)))
 
 
-def compare_law(sc, est, rng, n_states=4, **kw):
-    py = CartesianSlidingPD(est, sc.surface, sc.reference, **kw)
+def compare_law(sc, est, rng, n_states=4, callback=False, **kw):
+    py = NumpySlidingPD(est, sc.surface, sc.reference, **kw)
     cc = _core.controller(CartesianSlidingPD(est, sc.surface, sc.reference, **kw))
-    assert not cc.is_python
+    assert cc.is_python == callback
     y0 = random_measurement(rng, sc, 0.0)
     z0_py = py.reset(0.0, y0)
     z0_cc = cc.reset(0.0, y0.q, y0.v, y0.X, y0.Xdot, y0.force)
@@ -133,6 +135,43 @@ def test_a_python_controller_is_a_callback(paper):
     py = ImpedanceControl(paper.robot.copy(), paper.surface, paper.reference)
     np.testing.assert_array_equal(tau, py.torque(0.1, np.zeros(0), Measurement(0.1, paper.q0, np.zeros(2), kin.X,
                                                                                  kin.Xdot, np.array([20.0]))))
+
+
+def test_the_package_controller_is_the_compiled_law(paper, rng):
+    """CartesianSlidingPD's methods return the engine's numbers; its pieces equal the oracle's."""
+    est = make_estimate(paper.robot, "scale", scale=1.25)
+    kw = {"switching": "tanh", "reading": "task"}
+    ctrl, ref = CartesianSlidingPD(est, paper.surface, paper.reference, **kw), NumpySlidingPD(est, paper.surface,
+                                                                                              paper.reference, **kw)
+    y0 = random_measurement(rng, paper, 0.0)
+    np.testing.assert_array_equal(ctrl.reset(0.0, y0), ref.reset(0.0, y0))
+    assert close(ctrl.S_p0, ref.S_p0) and close(ctrl.posture, ref.posture)
+    y = random_measurement(rng, paper, 0.3)
+    z = 0.01 * rng.standard_normal(4)
+    for got, want in zip(ctrl.position_surface(0.3, y), ref.position_surface(0.3, y), strict=True):
+        assert close(got, want)
+    for got, want in zip(ctrl.nominal_reference(0.3, z, y), ref.nominal_reference(0.3, z, y), strict=True):
+        assert close(got, want)
+    J = ctrl.nominal_reference(0.3, z, y)[2]
+    assert close(ctrl.constraint_projector(J), ref.constraint_projector(J))
+    assert close(ctrl.torque(0.3, z, y), ref.torque(0.3, z, y))
+    ctrl.alpha = 30.0  # a changed gain rebuilds the compiled law (keeping the reset)
+    ref.alpha = 30.0
+    assert close(ctrl.torque(0.3, z, y), ref.torque(0.3, z, y))
+
+
+def test_a_model_overriding_the_jacobian_is_called_back(paper, rng):
+    from sliding_force.model.robot import RobotModel
+
+    class Rotated(RobotModel):
+        def jacobian(self, q):
+            c, s = np.cos(0.2), np.sin(0.2)
+            return np.array([[c, -s], [s, c]]) @ super().jacobian(q)
+
+    est = paper.robot.copy()
+    est.__class__ = Rotated
+    worst = compare_law(paper, est, rng, callback=True)
+    assert worst <= RTOL
 
 
 def test_a_python_error_in_a_callback_reaches_python(paper):

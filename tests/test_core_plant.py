@@ -6,11 +6,12 @@ import numpy as np
 import pytest
 
 from sliding_force import _core
-from sliding_force.paths import CirclePath, ProjectedPath
-from sliding_force.robot import RobotModel
-from sliding_force.scenario_file import load_scenario_file, shipped_scenario
-from sliding_force.scenarios import SinusoidalForce, SinusoidalPath, urdf_path
-from sliding_force.surfaces import Cylinder, ImplicitSurface, Plane, Sphere
+from sliding_force.task.paths import CirclePath, ProjectedPath
+from sliding_force.model.robot import RobotModel
+from sliding_force.task.scenario_file import load_scenario_file, shipped_scenario
+from sliding_force.task.reference import SinusoidalForce, SinusoidalPath
+from sliding_force.task.scenario import urdf_path
+from sliding_force.task.surfaces import Cylinder, ImplicitSurface, Plane, Sphere
 
 
 def python_plant(robot, surface, q, v, tau, w):

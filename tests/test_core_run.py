@@ -8,17 +8,20 @@ import pytest
 import sliding_force as sf
 from sliding_force import _core
 from sliding_force.controllers import ImpedanceControl
-from sliding_force.scenario_file import load_scenario_file, shipped_scenario
-from sliding_force.surfaces import ImplicitSurface
-from sliding_force.uncertainty import make_estimate
+from sliding_force.task.scenario_file import load_scenario_file, shipped_scenario
+from sliding_force.task.surfaces import ImplicitSurface
+from sliding_force.model.uncertainty import make_estimate
+
+import oracle
 
 
 def python_run(sc, ctrl, duration, **options):
-    """The Python simulator's own loop (the oracle of these tests)."""
+    """The Python loop and the numpy law of tests/oracle.py (the oracle of these tests)."""
     run_keys = {"on_failure", "t0"}
     run_opts = {k: options.pop(k) for k in list(options) if k in run_keys}
     sim = sf.Simulator(sc.robot, sc.surface, ctrl, sc.reference, **options)
-    return sim.run(sc.q0, sc.v0, duration, **run_opts)
+    twin = oracle.numpy_twin(ctrl) if type(ctrl) is sf.CartesianSlidingPD else ctrl
+    return oracle.python_run(sim, sc.q0, sc.v0, duration, controller=twin, **run_opts)
 
 
 def engine_run(sc, ctrl, duration, **options):
@@ -111,6 +114,7 @@ def test_a_python_exception_in_a_run_is_raised(paper):
 
     with pytest.raises(KeyError, match="broken on purpose"):
         engine_run(paper, Broken(paper.robot.copy(), paper.surface, paper.reference), 0.1)
+    assert Broken.calls == 21
 
     class Singular(sf.CartesianSlidingPD):
         def torque(self, t, z, y):
@@ -138,7 +142,7 @@ def test_a_run_does_not_depend_on_its_batch_or_the_thread_count(paper):
     single = engine_run(paper, pd(paper, make_estimate(paper.robot, "per_link", delta=0.25, seed=4), switching="sign"),
                         0.3, control="sampled", period=1e-3, dt=1e-3)
     np.testing.assert_array_equal(alone.q, single.q)
-    assert among[0].info["batch_size"] == 7
+    assert {k: v for k, v in alone.info.items()} == single.info
 
 
 def test_a_diverging_run_stops_alone_in_a_batch(paper):
@@ -149,6 +153,26 @@ def test_a_diverging_run_stops_alone_in_a_batch(paper):
     single = python_run(paper, pd(paper, make_estimate(paper.robot, "per_link", delta=0.25, seed=1), switching="sign",
                                   beta=20.0), 0.3, control="sampled", period=1e-3, dt=1e-3, on_failure="return")
     assert res[1].status == single.status and res[1].t[-1] == single.t[-1]
+
+
+@pytest.mark.parametrize("control", ["continuous", "sampled"])
+def test_scipy_checking_path_agrees_with_rk4(paper, control):
+    """A scipy method stepped from Python on the engine's right-hand side tracks the engine's RK4."""
+    kw = {"switching": "tanh", "eps_p": 0.01, "eps_f": 0.01}
+    opts = {"control": control, "period": 1e-3, "dt": 1e-3 if control == "sampled" else 1e-4}
+    a = engine_run(paper, pd(paper, **kw), 0.02, **opts)
+    b = sf.simulate(paper, pd(paper, **kw), duration=0.02, integrator="RK45", **opts)
+    assert b.info["engine"].startswith("scipy")
+    np.testing.assert_allclose(b.q, a.q, atol=1e-8)
+    np.testing.assert_allclose(b.lam, a.lam, rtol=1e-5, atol=1e-5)
+
+
+def test_progress_bar_and_observer_are_called(paper):
+    seen = []
+    sim = sf.Simulator(paper.robot, paper.surface, pd(paper), paper.reference, dt=1e-4,
+                       observer=lambda t, q, lam, X: seen.append(t))
+    res = sim.run(paper.q0, paper.v0, 0.01, progress=True)
+    np.testing.assert_array_equal(np.array(seen), res.t)
 
 
 def test_batch_settings_must_agree(paper):

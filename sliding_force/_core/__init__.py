@@ -36,7 +36,7 @@ import pinocchio as _pin  # loads libpinocchio before the extension needs it
 from ._build_info import PINOCCHIO_VERSION as BUILT_FOR_PINOCCHIO
 
 __all__ = [
-    "BUILT_FOR_PINOCCHIO", "engine", "arm", "surface", "path", "force", "reference", "controller", "plant",
+    "BUILT_FOR_PINOCCHIO", "engine", "arm", "surface", "path", "force", "reference", "controller", "compiled_law", "plant",
     "run_simulator", "run_simulators", "default_threads",
 ]
 
@@ -74,7 +74,7 @@ def arm(robot) -> engine.Arm:
 
 def surface(s) -> engine.Surface:
     """A closed-form surface in C++ (``Plane``, ``Sphere``, ``Cylinder``), any other through callbacks."""
-    from ..surfaces import Cylinder, Plane, Sphere
+    from ..task.surfaces import Cylinder, Plane, Sphere
 
     kind = type(s)
     if kind is Plane:
@@ -88,9 +88,9 @@ def surface(s) -> engine.Surface:
 
 def path(p, surface_handle=None) -> engine.Path:
     """``SinusoidalPath``, ``CirclePath`` and ``ProjectedPath`` on a closed-form surface in C++; others by callback."""
-    from ..paths import CirclePath, ProjectedPath
-    from ..scenarios import SinusoidalPath
-    from ..surfaces import Cylinder, Plane, Sphere
+    from ..task.paths import CirclePath, ProjectedPath
+    from ..task.reference import SinusoidalPath
+    from ..task.surfaces import Cylinder, Plane, Sphere
 
     kind = type(p)
     if kind is SinusoidalPath:
@@ -106,7 +106,7 @@ def path(p, surface_handle=None) -> engine.Path:
 
 def force(f) -> engine.Force:
     """``SinusoidalForce`` in C++; any other ``t -> λ_d`` by callback."""
-    from ..scenarios import SinusoidalForce
+    from ..task.reference import SinusoidalForce
 
     if type(f) is SinusoidalForce:
         return engine.sinusoidal_force(float(f.mean), float(f.amplitude), float(f.omega))
@@ -121,25 +121,35 @@ def reference(ref) -> engine.Reference:
 def controller(ctrl, *, surface_handle=None, reference_handle=None) -> engine.Controller:
     """The compiled law for a :class:`~sliding_force.controllers.CartesianSlidingPD`; any other controller by callback.
 
-    ``CartesianSlidingPD`` whose Jacobian model overrides ``jacobian()`` other
-    than ``Ĵ = (I + Δ) J`` also goes through callbacks.
+    A subclass of ``CartesianSlidingPD`` is a Python controller (it may
+    override any method): it is called back, and its base methods run the
+    compiled law themselves.
     """
     from ..controllers.sliding_pd import CartesianSlidingPD
 
     if type(ctrl) is CartesianSlidingPD:
-        pre = _premultiplier(ctrl.model)
-        if pre is not None:
-            return engine.sliding_pd(
-                arm(ctrl.model), pre, surface_handle or surface(ctrl.surface),
-                reference_handle or reference(ctrl.reference),
-                alpha=ctrl.alpha, Kd=ctrl.Kd, eta=ctrl.eta, gamma_p=ctrl.gamma_p, gamma_F=ctrl.gamma_F,
-                beta=ctrl.beta, kappa_p=ctrl.kappa_p, kappa_f=ctrl.kappa_f, mu=ctrl.mu, switching=ctrl.switching,
-                eps_p=ctrl.eps_p, eps_f=ctrl.eps_f, reading=ctrl.reading,
-                tangent_projection=ctrl.tangent_projection, damping=ctrl.damping,
-                null_damping=ctrl.null_damping, posture_gain=ctrl.posture_gain,
-                posture=ctrl.posture if ctrl._fixed_posture else None,
-            )
+        return compiled_law(ctrl, surface_handle=surface_handle, reference_handle=reference_handle)
     return engine.py_controller(_PyController(ctrl), int(ctrl.n_states))
+
+
+def compiled_law(ctrl, *, surface_handle=None, reference_handle=None) -> engine.Controller:
+    """The engine's sliding PD law with the gains and options of ``ctrl`` (a ``CartesianSlidingPD``).
+
+    ``Ĵ`` comes from the controller's model in C++ (a plain model, or
+    ``Ĵ = (I + Δ) J``); a model overriding ``jacobian()`` otherwise is called back.
+    """
+    pre = _premultiplier(ctrl.model)
+    return engine.sliding_pd(
+        arm(ctrl.model), np.zeros((0, 0)) if pre is None else pre, surface_handle or surface(ctrl.surface),
+        reference_handle or reference(ctrl.reference),
+        alpha=ctrl.alpha, Kd=ctrl.Kd, eta=ctrl.eta, gamma_p=ctrl.gamma_p, gamma_F=ctrl.gamma_F,
+        beta=ctrl.beta, kappa_p=ctrl.kappa_p, kappa_f=ctrl.kappa_f, mu=ctrl.mu, switching=ctrl.switching,
+        eps_p=ctrl.eps_p, eps_f=ctrl.eps_f, reading=ctrl.reading,
+        tangent_projection=ctrl.tangent_projection, damping=ctrl.damping,
+        null_damping=ctrl.null_damping, posture_gain=ctrl.posture_gain,
+        posture=ctrl.posture if ctrl._fixed_posture else None,
+        jacobian=None if pre is not None else (lambda q: np.asarray(ctrl.model.jacobian(q), dtype=float)),
+    )
 
 
 def plant(robot, surface_obj, baumgarte: float, *, surface_handle=None) -> engine.Plant:
@@ -149,8 +159,8 @@ def plant(robot, surface_obj, baumgarte: float, *, surface_handle=None) -> engin
 
 def _premultiplier(model):
     """``(I + Δ)`` of ``Ĵ = (I + Δ) J`` (empty for a plain model), or ``None`` if ``jacobian()`` is overridden otherwise."""
-    from ..robot import RobotModel
-    from ..uncertainty import MultiplicativeJacobianError
+    from ..model.robot import RobotModel
+    from ..model.uncertainty import MultiplicativeJacobianError
 
     kind = type(model).jacobian
     if kind is RobotModel.jacobian:
@@ -239,7 +249,7 @@ def _handles(sim):
 
 
 def _result(sim, out: dict, duration: float, t0: float, wall: float, extra_info=None):
-    from ..simulator import SimulationResult, divergence_cause
+    from ..sim.simulator import SimulationResult, divergence_cause
 
     status = out["status"]
     if status == "ok":
@@ -269,8 +279,24 @@ def _result(sim, out: dict, duration: float, t0: float, wall: float, extra_info=
     return result, out["t_end"]
 
 
+def _observer(observer, n_steps: int, steps_per_output: int, progress: bool):
+    """The observer the engine calls at output instants: the simulator's, and a progress bar's update."""
+    if not progress:
+        return observer, None
+    from ..sim.simulator import _progress_bar
+
+    bar = _progress_bar(n_steps, True)
+
+    def watch(t, q, lam, X):
+        bar.update(steps_per_output)
+        if observer is not None:
+            observer(t, q, lam, X)
+
+    return watch, bar
+
+
 def run_simulator(sim, q0, v0=None, duration: float = 5.0, *, t0: float = 0.0, on_failure: str = "raise",
-                  consistency_tolerance: float = 1e-3):
+                  progress: bool = False, consistency_tolerance: float = 1e-3):
     """A :class:`~sliding_force.simulator.Simulator`'s whole run in the engine (``rk4`` or ``midpoint``).
 
     Same arguments, result and errors as :meth:`Simulator.run`.
@@ -280,7 +306,7 @@ def run_simulator(sim, q0, v0=None, duration: float = 5.0, *, t0: float = 0.0, o
         InconsistentInitialState: If the start cannot be made consistent.
     """
     from ..errors import SimulationDiverged
-    from ..simulator import _whole_multiple
+    from ..sim.simulator import _whole_multiple
 
     if on_failure not in ("raise", "return"):
         raise ValueError(f"on_failure must be 'raise' or 'return'; got {on_failure!r}")
@@ -289,7 +315,12 @@ def run_simulator(sim, q0, v0=None, duration: float = 5.0, *, t0: float = 0.0, o
     q, v = sim.consistent_state(q0, v0, tolerance=consistency_tolerance)
     p, c, ref = _handles(sim)
     sim._engine_python_controller = c.is_python
-    out = engine.run(p, c, ref, q, v, **_config(sim, n_steps, t0), observer=sim.observer)
+    observer, bar = _observer(sim.observer, n_steps, sim.steps_per_output, progress)
+    try:
+        out = engine.run(p, c, ref, q, v, **_config(sim, n_steps, t0), observer=observer)
+    finally:
+        if bar is not None:
+            bar.close()
     result, t_end = _result(sim, out, duration, t0, _time.perf_counter() - wall0)
     if not result.ok and on_failure == "raise":
         raise SimulationDiverged(t_end, result.status, result)
@@ -314,7 +345,7 @@ def run_simulators(sims, q0s, v0s, duration: float, *, t0: float = 0.0, threads:
         ``B`` :class:`~sliding_force.simulator.SimulationResult`, in order; a
         diverged run has its cause in ``status`` (nothing is raised).
     """
-    from ..simulator import _whole_multiple
+    from ..sim.simulator import _whole_multiple
 
     if not sims:
         return []
@@ -343,4 +374,4 @@ def run_simulators(sims, q0s, v0s, duration: float, *, t0: float = 0.0, threads:
         runs.append((p, c, ref, q, v))
     outs = engine.run_batch(runs, **cfg, threads=threads or default_threads())
     wall = (_time.perf_counter() - wall0) / len(sims)
-    return [_result(s, out, duration, t0, wall, {"batch_size": len(sims)})[0] for s, out in zip(sims, outs)]
+    return [_result(s, out, duration, t0, wall)[0] for s, out in zip(sims, outs)]

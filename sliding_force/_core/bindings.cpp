@@ -445,6 +445,15 @@ NB_MODULE(_engine, m) {
              return d;
            },
            "Every intermediate quantity of eqs. 9-19 at one state (the compiled law only).")
+      .def("restore",
+           [](ControllerHandle& c, double t0, const Vec& S_p0, const Vec& posture) {
+             auto* pd = dynamic_cast<sf::SlidingPD*>(c.ptr.get());
+             if (pd == nullptr) throw std::invalid_argument("restore: not the compiled sliding PD law");
+             if (S_p0.size() != pd->m() || posture.size() != pd->posture().size())
+               throw std::invalid_argument("restore: S_p0 or posture of the wrong size");
+             pd->restore(t0, S_p0, posture);
+           },
+           "t0"_a, "S_p0"_a, "posture"_a, "Set what reset() stores (t0, S_p(t0), the posture).")
       .def_prop_ro("S_p0",
                    [](const ControllerHandle& c) {
                      auto* pd = dynamic_cast<sf::SlidingPD*>(c.ptr.get());
@@ -472,7 +481,8 @@ NB_MODULE(_engine, m) {
       [](const ArmHandle& estimate, const Mat& premultiply, const SurfaceHandle& surface, const ReferenceHandle& ref,
          double alpha, const Mat& Kd, double eta, double gamma_p, double gamma_F, double beta, double kappa_p,
          double kappa_f, double mu, const std::string& switching, double eps_p, double eps_f, const std::string& reading,
-         bool tangent_projection, double damping, double null_damping, double posture_gain, nb::object posture) {
+         bool tangent_projection, double damping, double null_damping, double posture_gain, nb::object posture,
+         nb::object jacobian) {
         sf::SlidingPDGains g;
         g.alpha = alpha;
         g.Kd = Kd;
@@ -497,11 +507,21 @@ NB_MODULE(_engine, m) {
           g.fixed_posture = true;
           g.posture = nb::cast<Vec>(posture);
         }
-        return ControllerHandle{std::make_shared<sf::SlidingPD>(estimate.arm, premultiply, surface.ptr, ref.ptr, g), false};
+        sf::SlidingPD::JacobianFn jac;
+        if (!jacobian.is_none()) {
+          auto holder = std::shared_ptr<nb::object>(new nb::object(jacobian), [](nb::object* o) {
+            nb::gil_scoped_acquire gil;
+            delete o;
+          });
+          jac = [holder](const sf::CRef& q, Mat& J) { with_gil([&] { J = nb::cast<Mat>((*holder)(np_vec(q))); }); };
+        }
+        return ControllerHandle{
+            std::make_shared<sf::SlidingPD>(estimate.arm, premultiply, surface.ptr, ref.ptr, g, jac), !jacobian.is_none()};
       },
       "estimate"_a, "premultiply"_a, "surface"_a, "reference"_a, "alpha"_a, "Kd"_a, "eta"_a, "gamma_p"_a, "gamma_F"_a,
       "beta"_a, "kappa_p"_a, "kappa_f"_a, "mu"_a, "switching"_a, "eps_p"_a, "eps_f"_a, "reading"_a,
-      "tangent_projection"_a, "damping"_a, "null_damping"_a, "posture_gain"_a, "posture"_a = nb::none());
+      "tangent_projection"_a, "damping"_a, "null_damping"_a, "posture_gain"_a, "posture"_a.none() = nb::none(),
+      "jacobian"_a.none() = nb::none());
   m.def(
       "py_controller",
       [](nb::object adapter, int n_states) { return ControllerHandle{std::make_shared<PyController>(adapter, n_states), true}; },
@@ -542,10 +562,11 @@ NB_MODULE(_engine, m) {
                const Vec hold = nb::cast<Vec>(tau_hold);
                sf::evaluate(p.get(), *c.ptr, t, q, v, z, &hold, force_prev, e);
              }
-             return std::make_tuple(e.a, e.zdot, e.tau, e.lam);
+             const auto& ps = *p.state;
+             return std::make_tuple(e.a, e.zdot, e.tau, e.lam, ps.X, ps.Xdot, ps.dist);
            },
-           "controller"_a, "t"_a, "q"_a, "v"_a, "z"_a, "tau_hold"_a, "force_prev"_a,
-           "Simulator._evaluate: (q̈, ż, τ, λ) at one state (for checking integrators driven from Python).")
+           "controller"_a, "t"_a, "q"_a, "v"_a, "z"_a, "tau_hold"_a.none(), "force_prev"_a,
+           "(q̈, ż, τ, λ, X, Ẋ, d) at one state (for integrators driven from Python).")
       .def("time_evaluation",
            [](PlantHandle& p, const Vec& q, const Vec& v, const Vec& tau, int repeats) {
              check_state(p.plant, q, v);
@@ -616,7 +637,7 @@ NB_MODULE(_engine, m) {
         }
         return log_to_dict(log);
       },
-      "plant"_a, "controller"_a, "reference"_a, "q0"_a, "v0"_a, nb::kw_only(), RUN_CONFIG_ARGS, "observer"_a = nb::none(),
+      "plant"_a, "controller"_a, "reference"_a, "q0"_a, "v0"_a, nb::kw_only(), RUN_CONFIG_ARGS, "observer"_a.none() = nb::none(),
       "One whole run, GIL released (Python callbacks take it). Returns a dict of arrays (N rows).");
 
   m.def(

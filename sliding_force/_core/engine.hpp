@@ -277,8 +277,10 @@ class SlidingPD final : public Controller {
  public:
   // estimate: the controller's model (J-hat); premultiply: (I + Delta) of J-hat = (I + Delta) J,
   // empty for none.
+  // jacobian: optional J-hat(q) from elsewhere (a Python model that overrides jacobian()).
+  using JacobianFn = std::function<void(const CRef& q, Mat& J)>;
   SlidingPD(std::shared_ptr<const Arm> estimate, Mat premultiply, std::shared_ptr<const Surface> surface,
-            std::shared_ptr<const Reference> reference, SlidingPDGains gains);
+            std::shared_ptr<const Reference> reference, SlidingPDGains gains, JacobianFn jacobian = nullptr);
   int n_states() const override { return m_ + 2 * r_; }
   std::unique_ptr<Controller> clone() const override;
   void reset(double t0, const Measurement& y0, Vec& z0) override;
@@ -294,6 +296,13 @@ class SlidingPD final : public Controller {
     Mat Q_X, Jh, Jphi;
   };
   void pieces(double t, const CRef& z, const Measurement& y, Pieces& out);
+  // What reset() stores, set directly (a rebuilt law keeps a run's start).
+  void restore(double t0, const Vec& S_p0, const Vec& posture) {
+    t0_ = t0;
+    S_p0_ = S_p0;
+    posture_ = posture;
+    desired_.valid = false;
+  }
   const Vec& S_p0() const { return S_p0_; }
   double t0() const { return t0_; }
   const Vec& posture() const { return posture_; }
@@ -311,6 +320,7 @@ class SlidingPD final : public Controller {
 
   std::shared_ptr<const Arm> arm_;
   Mat premultiply_;
+  JacobianFn jacobian_fn_;
   std::shared_ptr<const Surface> surface_;
   std::shared_ptr<const Reference> reference_;
   SlidingPDGains g_;

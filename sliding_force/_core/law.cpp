@@ -200,9 +200,10 @@ void Reference::sample(double t, Desired& out) const {
 // The paper's law
 
 SlidingPD::SlidingPD(std::shared_ptr<const Arm> estimate, Mat premultiply, std::shared_ptr<const Surface> surface,
-                     std::shared_ptr<const Reference> reference, SlidingPDGains gains)
+                     std::shared_ptr<const Reference> reference, SlidingPDGains gains, JacobianFn jacobian)
     : arm_(std::move(estimate)),
       premultiply_(std::move(premultiply)),
+      jacobian_fn_(std::move(jacobian)),
       surface_(std::move(surface)),
       reference_(std::move(reference)),
       g_(std::move(gains)) {
@@ -230,7 +231,7 @@ SlidingPD::SlidingPD(std::shared_ptr<const Arm> estimate, Mat premultiply, std::
 }
 
 std::unique_ptr<Controller> SlidingPD::clone() const {
-  return std::make_unique<SlidingPD>(arm_, premultiply_, surface_, reference_, g_);
+  return std::make_unique<SlidingPD>(arm_, premultiply_, surface_, reference_, g_, jacobian_fn_);
 }
 
 void SlidingPD::switch_fn(const Vec& x, double eps, Eigen::Ref<Vec> out) const {
@@ -305,7 +306,10 @@ void SlidingPD::nominal_reference(double t, const CRef& z, const Measurement& y,
   S_qf_ = dF - dF0_ * std::exp(-g_.kappa_f * (t - t0_));
   S_vf_ = S_qf_ + g_.gamma_F * I_f;
   surface_->normal(y.X, N_);
-  if (premultiply_.size() != 0) {
+  if (jacobian_fn_) {
+    jacobian_fn_(y.q, Jh_);
+    if (Jh_.rows() != m_ || Jh_.cols() != n_) throw std::runtime_error("the Jacobian callback gave a wrong shape");
+  } else if (premultiply_.size() != 0) {
     data_->jacobian(y.q, Jraw_);
     Jh_.noalias() = premultiply_ * Jraw_;
   } else {

@@ -7,12 +7,8 @@ robots under Jacobian uncertainty", IFAC 2005, in the reading of ``docs/theory.m
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
-import pinocchio as pin
 
-from .._linalg import solve
 from ..model.robot import RobotModel
 from ..task.reference import Reference
 from ..task.surfaces import Surface
@@ -74,6 +70,10 @@ class CartesianSlidingPD(Controller):
     Neither term exists for a square arm.
 
     Internal states ``z = (∫ sw(S_qp), ΔF, ∫ sw(S_qf))``, sizes ``(m, r, r)``.
+
+    The law is computed by the compiled engine (:mod:`sliding_force._core`), the
+    same code the simulator runs; its numpy statement is the tests' oracle
+    (``tests/oracle.py``).
 
     Args:
         jacobian_model: The controller's model; its Jacobian is ``Ĵ``
@@ -168,8 +168,8 @@ class CartesianSlidingPD(Controller):
         self.switching = switching
         self.eps_p = float(eps_p)
         self.eps_f = float(eps_f)
-        self._sw_p = switching_function(switching, eps_p)
-        self._sw_f = switching_function(switching, eps_f)
+        switching_function(switching, eps_p)  # validates the widths
+        switching_function(switching, eps_f)
         self.reading = reading
         self.tangent_projection = bool(tangent_projection)
         self.damping = float(damping)
@@ -184,18 +184,44 @@ class CartesianSlidingPD(Controller):
                 raise ValueError(f"posture has shape {posture.shape}; the arm has nq = {jacobian_model.nq}")
         self.posture = posture
         self.redundant = n > m
-        self._damp2 = self.damping**2 * np.eye(m)
-        self._eye_n = np.eye(n)
-        self._zdot = np.zeros(self.n_states)
         # Set by reset():
         self.t0 = 0.0
         self.S_p0 = np.zeros(m)
         self.dF0 = np.zeros(r)
+        self._start = False  # reset() has run
 
     @property
     def force_integral_index(self) -> int:
         """Index of ``ΔF`` in the states ``z`` (see :mod:`sliding_force.analysis.force_loop`)."""
         return self.m
+
+    # -- the compiled law ------------------------------------------------------------
+
+    #: Attributes that reset() sets; changing any other attribute rebuilds the compiled law.
+    _STATE_ATTRIBUTES = frozenset({"t0", "S_p0", "dF0", "posture"})
+
+    def __setattr__(self, name, value):
+        super().__setattr__(name, value)
+        if not name.startswith("_") and name not in self._STATE_ATTRIBUTES:
+            self.__dict__.pop("_compiled", None)
+
+    def __getstate__(self):
+        state = dict(self.__dict__)
+        state.pop("_compiled", None)
+        return state
+
+    @property
+    def law(self):
+        """The compiled law (:func:`sliding_force._core.controller` of this controller), built on first use."""
+        law = self.__dict__.get("_compiled")
+        if law is None:
+            from .. import _core
+
+            law = _core.compiled_law(self)
+            if self._start:  # keep the last reset's start: t0, S_p(t0), posture
+                law.restore(self.t0, np.asarray(self.S_p0, dtype=float), np.asarray(self.posture, dtype=float))
+            self.__dict__["_compiled"] = law
+        return law
 
     # -- pieces of the law (public so that tests can check each) ----------------------
 
@@ -204,102 +230,53 @@ class CartesianSlidingPD(Controller):
         m, r = self.m, self.r
         return z[:m], z[m : m + r], z[m + r :]
 
+    def pieces(self, t: float, z: np.ndarray, y: Measurement) -> dict:
+        """Every intermediate quantity of eqs. 9-19 at ``(t, z, y)``, from the compiled law.
+
+        Keys: ``S_p, S_dp, S_qp, dX, Q_X`` (eq. 10), ``qdot_r, Jh, Jphi, S_qf, S_vf``
+        (eqs. 9, 14, 15), ``tau`` (eq. 19), ``zdot``.
+        """
+        return self.law.pieces(t, z, y.q, y.v, y.X, y.Xdot, y.force)
+
     def position_surface(self, t: float, y: Measurement):
         """``(S_p, S_dp, S_qp, ΔX, Q_X)`` at ``t``: eq. 10 and its sliding surfaces."""
-        d = self.reference.sample(t)
-        dX = y.X - d.X
-        S_p = (y.Xdot - d.Xdot) + self.alpha * dX
-        Q_X = self.surface.tangent_projector(y.X)
-        if self.tangent_projection:
-            S_p = Q_X @ S_p
-        S_dp = self.decaying_surface(t)
-        return S_p, S_dp, S_p - S_dp, dX, Q_X
-
-    def decaying_surface(self, t: float) -> np.ndarray:
-        """``S_dp = S_p(t₀) e^{−κ_p (t − t₀)}`` (eq. 10)."""
-        return self.S_p0 * math.exp(-self.kappa_p * (t - self.t0))
-
-    def force_surface(self, t: float, dF: np.ndarray) -> np.ndarray:
-        """``S_qf = ΔF − ΔF(t₀) e^{−κ_f (t − t₀)}`` (eq. 9's force sliding surface)."""
-        return dF - self.dF0 * math.exp(-self.kappa_f * (t - self.t0))
-
-    def inverse_jacobian(self, Jh: np.ndarray, x: np.ndarray) -> np.ndarray:
-        """``Ĵ⁻¹ x`` (square, undamped) or ``Ĵᵀ(Ĵ Ĵᵀ + d² I)⁻¹ x``."""
-        if not self.redundant and self.damping == 0.0:
-            return solve(Jh, x)
-        return Jh.T @ solve(Jh @ Jh.T + self._damp2, x)
+        p = self.pieces(t, np.zeros(self.n_states), y)
+        return p["S_p"], p["S_dp"], p["S_qp"], p["dX"], p["Q_X"]
 
     def constraint_projector(self, Jphi: np.ndarray) -> np.ndarray:
         """Joint-space ``Q = I − J_φᵀ(J_φ J_φᵀ)⁻¹ J_φ`` (eq. 6), shape ``(n, n)``."""
-        return self._eye_n - Jphi.T @ solve(Jphi @ Jphi.T, Jphi)
+        from .. import _core
+
+        return _core.engine.constraint_projector(np.asarray(Jphi, dtype=float))
 
     def nominal_reference(self, t: float, z: np.ndarray, y: Measurement):
         """``(q̇_r, Ĵ, Ĵ_φ, S_qf)``: eq. 15 in the chosen reading."""
-        m, r = self.m, self.r
-        I_p, dF, I_f = z[:m], z[m : m + r], z[m + r :]
-        d = self.reference.sample(t)
-        dX = y.X - d.X
-        v_p = d.Xdot - self.alpha * dX + self.decaying_surface(t) - self.gamma_p * I_p
-        if self.tangent_projection:
-            v_p = self.surface.tangent_projector(y.X) @ v_p
-        S_qf = self.force_surface(t, dF)
-        S_vf = S_qf + self.gamma_F * I_f
-        N = self.surface.normal_jacobian(y.X)
-        Jh = self.model.jacobian(y.q)
-        Jphi = N @ Jh
-        if self.reading == "task":
-            qdot_r = self.inverse_jacobian(Jh, v_p + self.beta * (N.T @ S_vf))
-        else:
-            qdot_r = self.constraint_projector(Jphi) @ self.inverse_jacobian(Jh, v_p) + self.beta * (Jphi.T @ S_vf)
-        if self.redundant and self.posture_gain > 0:
-            qdot_r = qdot_r + self.posture_velocity(y.q, Jh)
-        return qdot_r, Jh, Jphi, S_qf
-
-    def posture_velocity(self, q: np.ndarray, Jh: np.ndarray) -> np.ndarray:
-        """``−k_n (I − Ĵ⁺Ĵ)(q ⊖ q_ref)`` [rad/s], shape ``(n,)`` (redundant arms)."""
-        dq = pin.difference(self.model.model, self.posture, q)
-        return -self.posture_gain * (self.null_space_projector(Jh) @ dq)
-
-    def null_space_projector(self, Jh: np.ndarray) -> np.ndarray:
-        """``I − Ĵ⁺Ĵ`` with the (damped) pseudo-inverse of :meth:`inverse_jacobian`, shape ``(n, n)``."""
-        return self._eye_n - Jh.T @ solve(Jh @ Jh.T + self._damp2, Jh)
+        p = self.pieces(t, z, y)
+        return p["qdot_r"], p["Jh"], p["Jphi"], p["S_qf"]
 
     # -- Controller interface ---------------------------------------------------------
 
     def reset(self, t0: float, y0: Measurement) -> np.ndarray:
         """Store ``t₀``, ``S_p(t₀)`` and ``ΔF(t₀) = 0``; return ``z(t₀) = 0``."""
+        law = self.law
+        z0 = law.reset(float(t0), y0.q, y0.v, y0.X, y0.Xdot, y0.force)
+        self._start = True
         self.t0 = float(t0)
-        if not self._fixed_posture:
-            self.posture = np.array(y0.q, dtype=float)
-        self.S_p0 = np.zeros(self.m)
+        self.S_p0 = law.S_p0
         self.dF0 = np.zeros(self.r)
-        S_p, *_ = self.position_surface(t0, y0)
-        self.S_p0 = S_p.copy()
-        return np.zeros(self.n_states)
+        if not self._fixed_posture:
+            self.posture = law.posture
+        return z0
 
     def torque(self, t: float, z: np.ndarray, y: Measurement) -> np.ndarray:
         """Eq. 19."""
-        qdot_r, Jh, Jphi, S_qf = self.nominal_reference(t, z, y)
-        m, r = self.m, self.r
-        dF, I_f = z[m : m + r], z[m + r :]
-        lam_d = self.reference.sample(t).force
-        tau = self.Kd @ (qdot_r - y.v) + Jphi.T @ (
-            self.eta * dF - lam_d + self.gamma_F * (np.tanh(self.mu * S_qf) + self.eta * I_f)
-        )
-        if self.redundant:
-            tau -= self.null_damping * (self.null_space_projector(Jh) @ y.v)
-        return tau
+        law = self.__dict__.get("_compiled") or self.law
+        return law.torque(t, z, y.q, y.v, y.X, y.Xdot, y.force)
 
     def state_derivative(self, t: float, z: np.ndarray, y: Measurement) -> np.ndarray:
         """``(sw(S_qp), λ − λ_d, sw(S_qf))``."""
-        m, r = self.m, self.r
-        _, _, S_qp, _, _ = self.position_surface(t, y)
-        S_qf = self.force_surface(t, z[m : m + r])
-        out = self._zdot
-        out[:m] = self._sw_p(S_qp)
-        out[m : m + r] = y.force - self.reference.sample(t).force
-        out[m + r :] = self._sw_f(S_qf)
-        return out.copy()
+        law = self.__dict__.get("_compiled") or self.law
+        return law.state_derivative(t, z, y.q, y.v, y.X, y.Xdot, y.force)
 
     def parameters(self) -> dict:
         Kd = self.Kd

@@ -19,9 +19,9 @@ row: the parameters, the seed, every metric of ``metrics.json``, the
 :func:`run_sweep` runs the pending runs on local processes (all cores by
 default) or on a Dask cluster (``scheduler="tcp://host:port"``) and appends the
 rows to ``rows.csv`` (:mod:`sliding_force.experiments.sweep_store`) the moment
-their task finishes.  Sampled runs with one plant step per period go in tasks
-of several runs simulated in lockstep (:func:`run_batch`,
-:mod:`sliding_force.sim.batch`); others one by one.  A restart with the same
+their task finishes.  Runs that share a scenario and simulation settings go in
+tasks of several runs, each task one call of the compiled engine's batch
+(:func:`run_batch`, :func:`sliding_force._core.run_simulators`, on threads).  A restart with the same
 spec and output folder skips the runs already there, so a killed sweep loses
 at most the tasks in flight.
 
@@ -275,46 +275,53 @@ def run_one(params: Mapping[str, Any], save_dir: str | Path | None = None) -> di
 
 
 def _batch_key(params: dict):
-    """Runs with equal keys may share a batch (:func:`sliding_force.sim.batch.simulate_batch`); ``None``: never."""
-    if params.get("control") != "sampled" or params.get("dt") is None or abs(params["dt"] - params["period"]) > 1e-15:
-        return None
-    shared = ("scenario", "controller", "period", "duration", "integrator", "switching", "reading",
-              "tangent_projection")
+    """Runs with equal keys share one call of the engine's batch (:func:`sliding_force._core.run_simulators`).
+
+    They need the same scenario and simulation settings; controllers, gains
+    and estimates may differ (each run brings its own).
+    """
+    shared = ("scenario", "control", "period", "dt", "duration", "integrator")
     extra = sorted((k, repr(v)) for k, v in params.items() if "." in k and not k.startswith(("estimate.", "controller.")))
     return tuple(params.get(k) for k in shared) + tuple(extra)
 
 
-def run_batch(param_list: list[Mapping[str, Any]], save_dir: str | Path | None = None) -> list[dict]:
-    """Rows of several runs that share a :func:`_batch_key`, simulated in lockstep.
+def run_batch(param_list: list[Mapping[str, Any]], save_dir: str | Path | None = None, *,
+              threads: int = 1) -> list[dict]:
+    """Rows of several runs that share a :func:`_batch_key`, in one call of the compiled engine.
 
-    Falls back to :func:`run_one` for runs that cannot be batched. A run's row
-    does not depend on which runs share its batch.
+    The runs go to :func:`sliding_force._core.run_simulators` (``threads``
+    threads, the GIL released); a run's row does not depend on which runs share
+    its batch.  Falls back to :func:`run_one` when the runs cannot be built
+    together (or use a scipy integrator).
     """
     import dataclasses
 
-    from ..sim.batch import batchable, simulate_batch
+    from .. import _core
+    from ..sim.simulator import Simulator
 
     params = [dict(p) for p in param_list]
     keys = {_batch_key(p) for p in params}
-    if len(keys) != 1 or None in keys:
+    if len(params) == 1 or len(keys) != 1:
         return [run_one(p, save_dir) for p in params]
     t0 = time.perf_counter()
     try:
         recipes = [recipe_for(p) for p in params]
+        if recipes[0].sim.integrator not in ("rk4", "midpoint"):
+            return [run_one(p, save_dir) for p in params]
         scenario = recipes[0].build_scenario()
-        controllers = [r.build(scenario).controller for r in recipes]
+        builts = [r.build(scenario) for r in recipes]
+        sims = [Simulator(scenario.robot, scenario.surface, b.controller, scenario.reference, **b.simulator_options)
+                for b in builts]
     except Exception:
         return [run_one(p, save_dir) for p in params]
-    if not batchable(scenario, controllers):
-        return [run_one(p, save_dir) for p in params]
     try:
-        sim = recipes[0].sim
-        results = simulate_batch(scenario, controllers, period=sim.period, duration=sim.duration,
-                                 integrator=sim.integrator)
+        results = _core.run_simulators(sims, [scenario.q0] * len(sims), [scenario.v0] * len(sims),
+                                       builts[0].duration, threads=threads)
     except Exception as exc:
         return [_row(p, error=exc, wall=(time.perf_counter() - t0) / len(params)) for p in params]
-    for p, r, rec in zip(params, results, recipes):
-        _save(dataclasses.replace(r, recipe=rec), save_dir, p)
+    results = [dataclasses.replace(r, recipe=rec) for r, rec in zip(results, recipes)]
+    for p, r in zip(params, results):
+        _save(r, save_dir, p)
     return [_row(p, r) for p, r in zip(params, results)]
 
 
@@ -354,8 +361,8 @@ def run_sweep(
         progress: Show a progress bar (runs done, failures, time left).
         max_runs: Run at most this many pending runs, then return (for tests
             and staged sweeps).
-        batch_size: Runs simulated together in one task (sampled runs with one
-            plant step per period; :mod:`sliding_force.sim.batch`); default: enough
+        batch_size: Runs simulated together in one task (runs with one
+            scenario and simulation settings; :func:`run_batch`); default: enough
             tasks for four per worker, at most 64 runs each.
         save_runs: Also save every run (recipe, trajectory, metrics; no figures)
             to ``out_dir/runs/RUN_ID/`` (:func:`sliding_force.io.save_run`).

@@ -219,19 +219,6 @@ class RobotModel:
         pin.forwardKinematics(self.model, self.data, q)
         return pin.updateFramePlacement(self.model, self.data, self.frame_id).translation[self._rows]
 
-    @staticmethod
-    def batch_jacobians(robots, Q: np.ndarray) -> np.ndarray:
-        """``J`` of each robot (different models allowed) at its configuration, shape ``(B, m, n)``.
-
-        A robot whose class overrides :meth:`jacobian` (an uncertainty model
-        such as ``Ĵ = (I + Δ) J``) is asked through it.
-        """
-        cfj, plain = pin.computeFrameJacobian, RobotModel.jacobian
-        return np.array([
-            cfj(r.model, r.data, q, r.frame_id, _LWA)[r._rows] if type(r).jacobian is plain else r.jacobian(q)
-            for r, q in zip(robots, Q)
-        ])
-
     def jacobian(self, q: np.ndarray) -> np.ndarray:
         """Task Jacobian ``J(q) = ∂f/∂q``, shape ``(m, n)``."""
         return pin.computeFrameJacobian(self.model, self.data, q, self.frame_id, _LWA)[self._rows]
@@ -271,56 +258,13 @@ class RobotModel:
             pin.getFrameClassicalAcceleration(model, data, fid, _LWA).linear[rows],
         )
 
-    def batch_task_terms(self, datas, Q: np.ndarray, V: np.ndarray):
-        """:meth:`dynamics_task_terms` for many states, each in its own ``pin.Data`` of this model.
-
-        Args:
-            datas: One ``pin.Data`` of this model per state (from ``model.createData()``).
-            Q: Configurations, shape ``(B, nq)``.
-            V: Velocities, shape ``(B, n)``.
-
-        Returns:
-            ``(X, J, J̇q̇)`` of shapes ``(B, m)``, ``(B, m, n)``, ``(B, m)``; each
-            data is left ready for :meth:`batch_constrained_acceleration`.
-        """
-        model, fid, rows = self.model, self.frame_id, self._rows
-        all_terms, placement, jacobian, acceleration = (
-            pin.computeAllTerms, pin.updateFramePlacement, pin.getFrameJacobian, pin.getFrameClassicalAcceleration)
-        X, J, A = [], [], []
-        for data, q, v in zip(datas, Q, V):
-            all_terms(model, data, q, v)
-            X.append(placement(model, data, fid).translation)
-            J.append(jacobian(model, data, fid, _LWA))
-            A.append(acceleration(model, data, fid, _LWA).linear)
-        # The task rows are taken once for the whole batch (np.array copies the views first).
-        return np.array(X)[:, rows], np.array(J)[:, rows], np.array(A)[:, rows]
-
-    def batch_constrained_acceleration(self, datas, tau: np.ndarray, Jphi: np.ndarray, gamma: np.ndarray):
-        """:meth:`constrained_acceleration` for many states (after :meth:`batch_task_terms`).
-
-        Args:
-            datas: The ``pin.Data`` of each state.
-            tau: Torques, shape ``(B, n)``.
-            Jphi: Constraint Jacobians, shape ``(B, r, n)``.
-            gamma: Constraint drifts, shape ``(B, r)``.
-
-        Returns:
-            ``(q̈, λ)`` of shapes ``(B, n)`` and ``(B, r)``.
-        """
-        model, fd = self.model, pin.forwardDynamics
-        A, L = [], []
-        for data, t, Jp, g in zip(datas, tau, Jphi, gamma):
-            A.append(fd(model, data, t, Jp, g))
-            L.append(data.lambda_c)  # a view; np.array below copies it before the data is used again
-        return np.array(A), np.array(L)
-
     def constrained_acceleration(self, tau: np.ndarray, Jphi: np.ndarray, gamma: np.ndarray):
         """Solve ``H q̈ = τ − (C q̇ + g) + J_φᵀ λ`` with ``J_φ q̈ = −γ``.
 
         Must follow :meth:`dynamics_terms` at the same state.  This is the one
-        call of ``pin.forwardDynamics(model, data, τ, J, γ)`` in the package,
-        with its batched twin :meth:`batch_constrained_acceleration` (that
-        entry point is deprecated in Pinocchio's C++ API: replace it here).
+        call of ``pin.forwardDynamics(model, data, τ, J, γ)`` in the Python
+        package; the compiled engine (:mod:`sliding_force._core`) makes the same
+        solve in C++.
 
         Returns:
             ``(q̈, λ)``: joint accelerations, shape ``(n,)``, and the contact

@@ -19,10 +19,11 @@ Two control modes:
   Euler, and the torque is held in between (zero-order hold).
 
 Integrators: fixed-step ``"rk4"`` or ``"midpoint"`` (explicit second order, two
-evaluations per step), both on the configuration manifold through
-``pin.integrate``; or any of scipy's ``solve_ivp`` methods (``"Radau"``,
+evaluations per step), both on the configuration manifold (``pinocchio::integrate``),
+run by the compiled engine (:mod:`sliding_force._core`: plant, law and loop in
+C++, one call per run); or any of scipy's ``solve_ivp`` methods (``"Radau"``,
 ``"BDF"``, ``"LSODA"``, ``"RK45"``, ...) run over each step ``dt`` with
-tolerances ``rtol``/``atol``, for checking.
+tolerances ``rtol``/``atol`` on the engine's right-hand side, for checking.
 
 The simulator never knows which controller it drives: it calls the
 :class:`~sliding_force.controllers.base.Controller` interface only.
@@ -32,15 +33,21 @@ from __future__ import annotations
 
 import math
 import time as _time
+from typing import NamedTuple
 
 import numpy as np
 
-from ..controllers.base import Controller, Measurement
+from ..controllers.base import Controller
 from ..errors import InconsistentInitialState, SimulationDiverged
 from ..model.robot import RobotModel
 from ..task.reference import Reference
 from ..task.surfaces import Surface
 from .result import ResultLog, SimulationResult
+
+
+class _Kin(NamedTuple):
+    X: np.ndarray
+    Xdot: np.ndarray
 
 __all__ = ["Simulator", "SimulationResult", "constrained_forward_dynamics", "CONTROL_MODES", "simulate"]
 
@@ -149,30 +156,6 @@ class Simulator:
         self.contact_tolerance = float(contact_tolerance)
         self.observer = observer
 
-    # -- one evaluation of the constrained dynamics -------------------------------------
-
-    def _terms(self, q, v):
-        """Plant terms at one state: ``(kinematics, d, J_φ, γ)``; leaves ``H``, ``C q̇ + g`` in the robot's data."""
-        kin = self.robot.dynamics_terms(q, v)
-        dist, Jphi, drift = self.surface.constraint_terms(kin.X, kin.Xdot, kin.J, kin.Jdot_qdot)
-        w = self.baumgarte
-        return kin, dist, Jphi, drift + (2.0 * w) * (Jphi @ v) + (w * w) * dist
-
-    def _evaluate(self, t, q, v, z, tau_hold, force_prev, terms=None):
-        """Everything at one state: ``(q̈, ż, τ, λ, kinematics, d, J_φ)``."""
-        kin, dist, Jphi, gamma = self._terms(q, v) if terms is None else terms
-        robot = self.robot
-        if tau_hold is None:
-            y = Measurement(t, q, v, kin.X, kin.Xdot, force_prev)
-            tau = self.controller.torque(t, z, y)
-            a, lam = robot.constrained_acceleration(tau, Jphi, gamma)
-            zdot = self.controller.state_derivative(t, z, Measurement(t, q, v, kin.X, kin.Xdot, lam))
-        else:
-            tau = tau_hold
-            a, lam = robot.constrained_acceleration(tau, Jphi, gamma)
-            zdot = None
-        return a, zdot, tau, lam, kin, dist, Jphi
-
     # -- initial state ----------------------------------------------------------------
 
     def consistent_state(self, q0, v0, *, tolerance: float = 1e-3):
@@ -244,6 +227,11 @@ class Simulator:
     ) -> SimulationResult:
         """Simulate from ``(q₀, q̇₀)`` at ``t₀`` for ``duration`` seconds.
 
+        ``"rk4"`` and ``"midpoint"`` run the whole loop in the compiled engine
+        (:mod:`sliding_force._core`, the GIL released; a controller or surface
+        written in Python is called back); a scipy method is stepped from
+        Python on the engine's right-hand side.
+
         Args:
             q0: Initial configuration (made consistent, see :meth:`consistent_state`).
             v0: Initial joint velocity (default zero).
@@ -260,24 +248,38 @@ class Simulator:
                 contact, with ``on_failure="raise"``.
             InconsistentInitialState: If the start cannot be made consistent.
         """
+        if self.integrator in _FIXED_STEP:
+            from .._core import run_simulator
+
+            return run_simulator(self, q0, v0, duration, t0=t0, on_failure=on_failure, progress=progress,
+                                 consistency_tolerance=consistency_tolerance)
+        return self._run_scipy(q0, v0, duration, t0=t0, on_failure=on_failure, progress=progress,
+                               consistency_tolerance=consistency_tolerance)
+
+    def _run_scipy(self, q0, v0, duration, *, t0, on_failure, progress, consistency_tolerance) -> SimulationResult:
+        """The checking path: scipy's ``solve_ivp`` over each step, on the engine's plant and controller.
+
+        Same force-sensor timing as the engine: the first force is the one under
+        ``τ = 0``; sampled, the sensor reads the force under the torque still
+        held; continuous, ``torque()`` gets the previous evaluation's force and
+        ``state_derivative()`` the consistent one.
+        """
+        from .. import _core
+
         if on_failure not in ("raise", "return"):
             raise ValueError(f"on_failure must be 'raise' or 'return'; got {on_failure!r}")
         n_steps = _whole_multiple(duration, self.dt, "duration")
         wall0 = _time.perf_counter()
-        robot, ctrl = self.robot, self.controller
+        robot = self.robot
         q, v = self.consistent_state(q0, v0, tolerance=consistency_tolerance)
-        kin = robot.kinematics(q, v)
-        # Force "sensed" before any torque is applied: the force with τ = 0.
-        _, _, _, force, _, _, _ = self._evaluate(t0, q, v, None, np.zeros(robot.nv), None)
-        z = np.asarray(ctrl.reset(t0, Measurement(t0, q, v, kin.X, kin.Xdot, force)), dtype=float).copy()
+        plant, ctrl, _ = _core._handles(self)
+        evaluate = plant.step_evaluate  # (q̈, ż, τ, λ, X, Ẋ, d)
+        zero = np.zeros(robot.nv)
+        _, _, _, force, X, Xdot, _ = evaluate(ctrl, t0, q, v, np.zeros(ctrl.n_states), zero, zero[:0])
+        z = np.asarray(ctrl.reset(t0, q, v, X, Xdot, force), dtype=float).copy()
         sampled = self.control == "sampled"
-
-        n_out = n_steps // self.steps_per_output + 1
-        log = ResultLog(n_out, robot, self.surface, z.size)
-        status = "ok"
-        tau_hold = None
-        zdot_hold = None
-        force_prev = force
+        log = ResultLog(n_steps // self.steps_per_output + 1, robot, self.surface, z.size)
+        status, tau_hold, zdot_hold, force_prev = "ok", None, None, force
         dt = self.dt
         bar = _progress_bar(n_steps, progress)
         k = 0
@@ -287,34 +289,30 @@ class Simulator:
                 if sampled and k % self.steps_per_sample == 0:
                     if zdot_hold is not None:
                         z = z + self.period * zdot_hold
-                    terms = self._terms(q, v)
-                    kin = terms[0]
+                    at = plant.evaluate(q, v, zero if tau_hold is None else tau_hold)
                     if tau_hold is not None:
-                        # The force sensor reads the force under the torque still held.
-                        force_prev = robot.constrained_acceleration(tau_hold, terms[2], terms[3])[1]
-                    y = Measurement(t, q, v, kin.X, kin.Xdot, force_prev)
-                    tau_hold = np.asarray(ctrl.torque(t, z, y), dtype=float)
-                    zdot_hold = np.asarray(ctrl.state_derivative(t, z, y), dtype=float)
-                    first = self._evaluate(t, q, v, z, tau_hold, force_prev, terms)
-                else:
-                    first = self._evaluate(t, q, v, z, tau_hold, force_prev)
-                force_prev = first[3]
+                        force_prev = at["lam"]  # the force under the torque still held
+                    tau_hold = ctrl.torque(t, z, q, v, at["X"], at["Xdot"], force_prev)
+                    zdot_hold = ctrl.state_derivative(t, z, q, v, at["X"], at["Xdot"], force_prev)
+                first = evaluate(ctrl, t, q, v, z, tau_hold, force_prev)
+                a, _, tau, lam, X, Xdot, dist = first
+                force_prev = lam
                 if k % self.steps_per_output == 0:
-                    log.record(t, q, v, z, first, self.reference.sample(t))
+                    log.record(t, q, v, z, (a, None, tau, lam, _Kin(X, Xdot), dist, None), self.reference.sample(t))
                     if self.observer is not None:
-                        self.observer(t, q, first[3], first[4].X)
-                cause = self._check(q, v, z, first)
+                        self.observer(t, q, lam, X)
+                cause = divergence_cause(
+                    math.isfinite(q.sum() + v.sum() + z.sum() + tau.sum() + a.sum()),
+                    float(np.abs(v).max()), float(np.abs(dist).max()), float(lam.min()),
+                    max_velocity=self.max_velocity, max_constraint_error=self.max_constraint_error,
+                    contact_tolerance=self.contact_tolerance,
+                )
                 if cause is not None:
                     status = cause
                     break
                 if k == n_steps:
                     break
-                if self.integrator == "rk4":
-                    q, v, z, force_prev = self._rk4(t, q, v, z, tau_hold, first)
-                elif self.integrator == "midpoint":
-                    q, v, z, force_prev = self._midpoint(t, q, v, z, tau_hold, first)
-                else:
-                    q, v, z, force_prev = self._scipy(t, q, v, z, tau_hold, force_prev)
+                q, v, z, force_prev = self._scipy(evaluate, ctrl, t, q, v, z, tau_hold, force_prev)
                 k += 1
                 if bar is not None and k % 1000 == 0:
                     bar.update(1000)
@@ -326,55 +324,13 @@ class Simulator:
         result = log.result(
             axes=robot.axes_names, joint_names=tuple(robot.joint_names), status=status,
             wall_time_s=_time.perf_counter() - wall0,
-            info=self._info(ctrl, duration, t0),
+            info={**self._info(self.controller, duration, t0), "engine": "scipy on the compiled right-hand side"},
         )
         if status != "ok" and on_failure == "raise":
             raise SimulationDiverged(t0 + k * dt, status, result)
         return result
 
-    def _check(self, q, v, z, first):
-        a, _, tau, lam, _, dist, _ = first
-        # One sum per array: it is finite iff every entry is (cheaper than np.isfinite(...).all()).
-        return divergence_cause(
-            math.isfinite(q.sum() + v.sum() + z.sum() + tau.sum() + a.sum()),
-            float(np.abs(v).max()), float(np.abs(dist).max()), float(lam.min()),
-            max_velocity=self.max_velocity, max_constraint_error=self.max_constraint_error,
-            contact_tolerance=self.contact_tolerance,
-        )
-
-    def _rk4(self, t, q, v, z, tau_hold, first):
-        dt, h2 = self.dt, 0.5 * self.dt
-        integ = self.robot.integrate
-        ev = self._evaluate
-        a1, zd1 = first[0], first[1]
-        f = first[3]
-        cont = tau_hold is None
-        q2, v2 = integ(q, h2 * v), v + h2 * a1
-        z2 = z + h2 * zd1 if cont else z
-        a2, zd2, _, f, *_ = ev(t + h2, q2, v2, z2, tau_hold, f)
-        q3, v3 = integ(q, h2 * v2), v + h2 * a2
-        z3 = z + h2 * zd2 if cont else z
-        a3, zd3, _, f, *_ = ev(t + h2, q3, v3, z3, tau_hold, f)
-        q4, v4 = integ(q, dt * v3), v + dt * a3
-        z4 = z + dt * zd3 if cont else z
-        a4, zd4, _, f, *_ = ev(t + dt, q4, v4, z4, tau_hold, f)
-        s = dt / 6.0
-        q_new = integ(q, s * (v + 2.0 * v2 + 2.0 * v3 + v4))
-        v_new = v + s * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-        z_new = z + s * (zd1 + 2.0 * zd2 + 2.0 * zd3 + zd4) if cont else z
-        return q_new, v_new, z_new, f
-
-    def _midpoint(self, t, q, v, z, tau_hold, first):
-        """Explicit midpoint (second-order Runge-Kutta): two evaluations per step."""
-        dt, h2 = self.dt, 0.5 * self.dt
-        a1, zd1, f = first[0], first[1], first[3]
-        cont = tau_hold is None
-        q2, v2 = self.robot.integrate(q, h2 * v), v + h2 * a1
-        z2 = z + h2 * zd1 if cont else z
-        a2, zd2, _, f, *_ = self._evaluate(t + h2, q2, v2, z2, tau_hold, f)
-        return (self.robot.integrate(q, dt * v2), v + dt * a2, z + dt * zd2 if cont else z, f)
-
-    def _scipy(self, t, q, v, z, tau_hold, force_prev):
+    def _scipy(self, evaluate, ctrl, t, q, v, z, tau_hold, force_prev):
         from scipy.integrate import solve_ivp
 
         nq, nv = self.robot.nq, self.robot.nv
@@ -382,8 +338,9 @@ class Simulator:
         state = {"f": force_prev}
 
         def rhs(s, x):
+            x = np.ascontiguousarray(x)
             qq, vv, zz = x[:nq], x[nq : nq + nv], x[nq + nv :]
-            a, zd, _, f, *_ = self._evaluate(s, qq, vv, zz, tau_hold, state["f"])
+            a, zd, _, f, *_ = evaluate(ctrl, s, qq, vv, zz, tau_hold, state["f"])
             state["f"] = f
             return np.concatenate((vv, a, zd if cont else np.zeros(zz.size)))
 
@@ -392,7 +349,8 @@ class Simulator:
         if not sol.success:
             raise RuntimeError(f"scipy {self.integrator} failed: {sol.message}")
         x = sol.y[:, -1]
-        return x[:nq], x[nq : nq + nv], x[nq + nv :], state["f"]
+        return (np.ascontiguousarray(x[:nq]), np.ascontiguousarray(x[nq : nq + nv]),
+                np.ascontiguousarray(x[nq + nv :]), state["f"])
 
     def _info(self, ctrl, duration, t0) -> dict:
         return {
