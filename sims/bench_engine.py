@@ -10,10 +10,12 @@ Figures (issue 10's acceptance targets in brackets):
 * the law inside the engine (torque + ż), 2-DOF arm                       [≤ 0.5 µs]
 * µs per plant and per law evaluation, paper arm / UR5 / Panda, beside raw Pinocchio
 
-The Python loop (``Simulator``'s own RK4 and the numpy law) is slow, so it is
-timed over a shorter simulated time (``--python-duration``) and scaled to the
-full duration (it is linear in the number of steps); the sweep's Python figure
-is ``simulate_batch`` over ``--python-runs`` runs, scaled to 1000.
+The Python figures are the tests' oracle (``tests/oracle.py``: the numpy law and
+the former Python loop, RK4 on the manifold with Pinocchio's Python calls).  That
+loop is slow, so it is timed over a shorter simulated time (``--python-duration``)
+and scaled to the full duration (it is linear in the number of steps); the
+sweep's Python figure is the oracle loop over ``--python-runs`` runs, scaled to
+the sweep's size.
 
     python sims/bench_engine.py                   # everything (about 2 min)
     python sims/bench_engine.py --quick           # fewer repetitions
@@ -35,8 +37,11 @@ import numpy as np
 
 import sliding_force as sf
 from sliding_force import _core
-from sliding_force.scenario_file import load_scenario_file, shipped_scenario
-from sliding_force.uncertainty import make_estimate
+from sliding_force.model.uncertainty import make_estimate
+from sliding_force.task.scenario_file import load_scenario_file, shipped_scenario
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+import oracle  # noqa: E402  (the numpy law and the Python loop)
 
 
 def median_time(fn, repeats: int) -> float:
@@ -72,7 +77,11 @@ def run_pair(sc, make_ctrl, duration, python_duration, repeats, **options):
     t_engine = median_time(engine, repeats)
     if not results[-1].ok:
         print(f"  note: the engine run stopped: {results[-1].status}")
-    t_py = median_time(lambda: sim().run(sc.q0, sc.v0, python_duration), 1) * duration / python_duration
+    def python():
+        s = sim()
+        oracle.python_run(s, sc.q0, sc.v0, python_duration, controller=oracle.numpy_twin(s.controller))
+
+    t_py = median_time(python, 1) * duration / python_duration
     return t_engine, t_py
 
 
@@ -106,7 +115,7 @@ def arm_figures(name, sc, make_ctrl, repeats):
 
     kin = robot.kinematics(q, v)
     force = np.array([20.0])
-    py = make_ctrl()
+    py = oracle.numpy_twin(make_ctrl())
     y0 = sf.Measurement(0.0, q, v, kin.X, kin.Xdot, force)
     z = py.reset(0.0, y0) + 1e-3
     cc = _core.controller(make_ctrl())
@@ -123,8 +132,9 @@ def arm_figures(name, sc, make_ctrl, repeats):
     t_py_law = statistics.median(per_call(py_law, 2000) for _ in range(repeats))
     line(f"{name}: law inside the engine (torque + zdot)", t_law, t_py_law, "us",
          "[<= 0.5 us, 2-DOF]" if n == 2 else "")
-    t_call = statistics.median(per_call(lambda: cc.torque(0.1, z, q, v, kin.X, kin.Xdot, force), 20000)
-                               for _ in range(repeats))
+    pkg = make_ctrl()  # CartesianSlidingPD: its torque() is the compiled law
+    pkg.reset(0.0, y0)
+    t_call = statistics.median(per_call(lambda: pkg.torque(0.1, z, y), 20000) for _ in range(repeats))
     t_py_torque = statistics.median(per_call(lambda: py.torque(0.1 + 1e-9 * rng.random(), z, y), 2000)
                                     for _ in range(repeats))
     line(f"{name}: torque law called from Python", t_call, t_py_torque, "us", "[<= 3 us, 2-DOF]" if n == 2 else "")
@@ -143,18 +153,30 @@ def sweep_figures(paper, runs: int, python_runs: int, threads: int):
     res = _core.run_simulators(batch, [paper.q0] * runs, [paper.v0] * runs, 5.0, threads=threads)
     t_engine = time.perf_counter() - t0
     ok = sum(r.ok for r in res)
-    t_py = None
-    try:
-        from sliding_force.batch import simulate_batch
-
-        ctrls = [s.controller for s in sims(range(10_000, 10_000 + python_runs))]
-        t0 = time.perf_counter()
-        simulate_batch(paper, ctrls, period=1e-3, duration=5.0, integrator="rk4")
-        t_py = (time.perf_counter() - t0) * runs / python_runs
-    except ImportError:  # the numpy batch has left the package
-        pass
-    line(f"{runs}-run sweep ({threads} threads, {ok} ok; python: numpy batch)", t_engine, t_py, "s",
+    t0 = time.perf_counter()
+    for s in sims(range(10_000, 10_000 + python_runs)):
+        oracle.python_run(s, paper.q0, paper.v0, 5.0, controller=oracle.numpy_twin(s.controller))
+    t_py = (time.perf_counter() - t0) * runs / python_runs
+    line(f"{runs}-run batch ({threads} threads, {ok} ok; python: oracle loop, 1 core)", t_engine, t_py, "s",
          "[<= 10 s on 2 cores]")
+
+
+def sweep_command(runs: int, workers: int):
+    """The same runs through run_sweep (recipes, rows.csv), as ``sliding-force sweep`` runs them."""
+    from sliding_force.experiments.sweep import SweepSpec, run_sweep
+
+    spec = SweepSpec(
+        name="bench-engine",
+        base={"uncertainty": "per_link", "delta": 0.1, "control": "sampled", "period": 1e-3, "dt": 1e-3, "duration": 5.0,
+              "switching": "tanh", "gain_eps_p": 0.01, "gain_eps_f": 0.01, "integrator": "rk4"},
+        grid={"seed": list(range(runs))},
+    )
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        rows = run_sweep(spec, tmp, workers=workers, progress=False)
+        wall = time.perf_counter() - t0
+    ok = sum(r["status"] == "ok" for r in rows)
+    line(f"{runs}-run sweep via run_sweep ({workers} workers, {ok} ok)", wall, None, "s", "[<= 10 s on 2 cores]")
 
 
 def build_figures() -> None:
@@ -175,7 +197,7 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="fewer repetitions")
     parser.add_argument("--python-duration", type=float, default=0.5, help="simulated time of the Python loop [s]")
     parser.add_argument("--sweep-runs", type=int, default=1000)
-    parser.add_argument("--python-runs", type=int, default=20, help="runs of the numpy batch, scaled to --sweep-runs")
+    parser.add_argument("--python-runs", type=int, default=4, help="runs of the oracle loop, scaled to --sweep-runs")
     parser.add_argument("--threads", type=int, default=_core.default_threads())
     parser.add_argument("--build", action="store_true", help="also time a clean build of the extension")
     args = parser.parse_args()
@@ -201,6 +223,7 @@ def main() -> None:
     arm_figures("Panda", panda.scenario, lambda: panda.make_controller(estimate=panda.estimate.copy()), reps)
 
     sweep_figures(paper, args.sweep_runs, args.python_runs, args.threads)
+    sweep_command(args.sweep_runs, args.threads)
     if args.build:
         build_figures()
 
