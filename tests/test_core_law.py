@@ -7,14 +7,13 @@ import zlib
 
 import numpy as np
 import pytest
+from oracle import NumpySlidingPD
 
 from sliding_force import _core
 from sliding_force.controllers import CartesianSlidingPD
 from sliding_force.controllers.base import Measurement
-from sliding_force.task.scenario_file import load_scenario_file, shipped_scenario
 from sliding_force.model.uncertainty import make_estimate
-
-from oracle import NumpySlidingPD
+from sliding_force.task.scenario_file import load_scenario_file, shipped_scenario
 
 RTOL = 1e-12
 

@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from sliding_force import _core
-from sliding_force.task.paths import CirclePath, ProjectedPath
 from sliding_force.model.robot import RobotModel
-from sliding_force.task.scenario_file import load_scenario_file, shipped_scenario
+from sliding_force.task.paths import CirclePath, ProjectedPath
 from sliding_force.task.reference import SinusoidalForce, SinusoidalPath
 from sliding_force.task.scenario import urdf_path
+from sliding_force.task.scenario_file import load_scenario_file, shipped_scenario
 from sliding_force.task.surfaces import Cylinder, ImplicitSurface, Plane, Sphere
 
 
@@ -117,3 +117,14 @@ def test_bad_states_are_refused(ur5):
     plant = _core.plant(ur5, SURFACES_3D["plane"], 50.0)
     with pytest.raises(ValueError, match="the arm needs 6, 6"):
         plant.evaluate(np.zeros(5), np.zeros(6), np.zeros(6))
+
+
+def test_a_different_pinocchio_is_refused_at_import_with_a_clear_message():
+    import subprocess
+    import sys
+
+    code = ("import pinocchio; pinocchio.__version__ = '0.0.1'\n"
+            "try:\n    import sliding_force._core\nexcept ImportError as e:\n    print(e)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert "built against Pinocchio 4.1.0" in out.stdout and "0.0.1" in out.stdout

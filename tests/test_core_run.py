@@ -3,16 +3,15 @@
 from __future__ import annotations
 
 import numpy as np
+import oracle
 import pytest
 
 import sliding_force as sf
 from sliding_force import _core
 from sliding_force.controllers import ImpedanceControl
+from sliding_force.model.uncertainty import make_estimate
 from sliding_force.task.scenario_file import load_scenario_file, shipped_scenario
 from sliding_force.task.surfaces import ImplicitSurface
-from sliding_force.model.uncertainty import make_estimate
-
-import oracle
 
 
 def python_run(sc, ctrl, duration, **options):
