@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import itertools
+import math
 import os
 from concurrent.futures import ProcessPoolExecutor
 
@@ -25,6 +26,8 @@ from sliding_force.recipe import paper_controller
 
 def window_rms(res, t_a, t_b):
     m = (res.t >= t_a) & (res.t <= t_b)
+    if not m.any():  # the run stopped before the window
+        return math.nan, math.nan, math.nan
     etan = metrics.tangential_error_norm(res)[m]
     df = (res.lam - res.lam_d)[m]
     return float(np.sqrt(np.mean(etan**2))), float(np.max(etan)), float(np.sqrt(np.mean(df**2)))
