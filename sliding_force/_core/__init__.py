@@ -248,7 +248,14 @@ def _handles(sim):
     return plant(sim.robot, sim.surface, sim.baumgarte, surface_handle=s), ctrl, ref
 
 
-def _result(sim, out: dict, duration: float, t0: float, wall: float, extra_info=None):
+def _engine_label(ctrl_handle, sim) -> str:
+    from ..task.surfaces import Cylinder, Plane, Sphere
+
+    python = ctrl_handle.is_python or type(sim.surface) not in (Plane, Sphere, Cylinder)
+    return "compiled+callbacks" if python else "compiled"
+
+
+def _result(sim, out: dict, duration: float, t0: float, wall: float, label: str):
     from ..sim.simulator import SimulationResult, divergence_cause
 
     status = out["status"]
@@ -271,9 +278,7 @@ def _result(sim, out: dict, duration: float, t0: float, wall: float, extra_info=
     for a in arrays.values():
         a.setflags(write=False)
     info = sim._info(sim.controller, duration, t0)
-    info["engine"] = "compiled" if not getattr(sim, "_engine_python_controller", False) else "compiled+callbacks"
-    if extra_info:
-        info.update(extra_info)
+    info["engine"] = label
     result = SimulationResult(**arrays, axes=sim.robot.axes_names, joint_names=tuple(sim.robot.joint_names),
                               status=cause, wall_time_s=wall, info=info)
     return result, out["t_end"]
@@ -314,14 +319,13 @@ def run_simulator(sim, q0, v0=None, duration: float = 5.0, *, t0: float = 0.0, o
     wall0 = _time.perf_counter()
     q, v = sim.consistent_state(q0, v0, tolerance=consistency_tolerance)
     p, c, ref = _handles(sim)
-    sim._engine_python_controller = c.is_python
     observer, bar = _observer(sim.observer, n_steps, sim.steps_per_output, progress)
     try:
         out = engine.run(p, c, ref, q, v, **_config(sim, n_steps, t0), observer=observer)
     finally:
         if bar is not None:
             bar.close()
-    result, t_end = _result(sim, out, duration, t0, _time.perf_counter() - wall0)
+    result, t_end = _result(sim, out, duration, t0, _time.perf_counter() - wall0, _engine_label(c, sim))
     if not result.ok and on_failure == "raise":
         raise SimulationDiverged(t_end, result.status, result)
     return result
@@ -359,19 +363,19 @@ def run_simulators(sims, q0s, v0s, duration: float, *, t0: float = 0.0, threads:
     s_handle = surface(first.surface)
     shared_plant = plant_handle or plant(first.robot, first.surface, first.baumgarte, surface_handle=s_handle)
     ref_cache = {}
-    runs = []
+    runs, labels = [], []
     for s, q0, v0 in zip(sims, q0s, v0s, strict=True):
         q, v = s.consistent_state(q0, v0, tolerance=consistency_tolerance)
         key = id(s.reference)
         if key not in ref_cache:
             ref_cache[key] = (s.reference, reference(s.reference))
         ref = ref_cache[key][1]
-        same_surface = s.surface is first.surface
+        same_plant = s.surface is first.surface and s.baumgarte == first.baumgarte and s.robot.model == first.robot.model
         c = controller(s.controller, surface_handle=s_handle if _shares(s.controller, "surface", first.surface) else None,
                        reference_handle=ref if _shares(s.controller, "reference", s.reference) else None)
-        p = shared_plant if same_surface and s.robot.model == first.robot.model else plant(s.robot, s.surface,
-                                                                                              s.baumgarte)
+        p = shared_plant if same_plant else plant(s.robot, s.surface, s.baumgarte)
         runs.append((p, c, ref, q, v))
+        labels.append(_engine_label(c, s))
     outs = engine.run_batch(runs, **cfg, threads=threads or default_threads())
     wall = (_time.perf_counter() - wall0) / len(sims)
-    return [_result(s, out, duration, t0, wall)[0] for s, out in zip(sims, outs)]
+    return [_result(s, out, duration, t0, wall, label)[0] for s, out, label in zip(sims, outs, labels)]
