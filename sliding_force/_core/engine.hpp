@@ -13,11 +13,18 @@
 // surface phi(X) = 0 with r scalar constraints, unit normals N = J_phiX (r x m),
 // plant H qdd + C qd + g = tau + J_phi^T lambda, lambda > 0 pushes the arm out.
 //
-// Extension points kept in mind (future issues): joint friction and torque saturation
-// belong to Plant::forward (the torque actually applied), force-sensor noise / bias /
-// filtering and encoder quantisation to Sensor::measure, delays of whole samples to the
-// sampled loop's hold buffer, a compliant contact beside the rigid KKT solve to Plant,
-// an orientation channel to Arm (6-row Jacobians) and the law.
+// Where the next options slot in (not implemented yet):
+//   * joint friction (viscous + smoothed Coulomb), torque saturation: the torque the plant
+//     receives, between the controller's tau and PlantState::solve (an actuator stage);
+//   * force-sensor noise / bias / low-pass filter, encoder quantisation: the Measurement that
+//     the loop builds for the controller (law.cpp, evaluate_at and the sampled branch of
+//     Loop::run), which today passes the plant's q, v, X, Xdot, lambda through unchanged;
+//     a filter's states would join the controller's z;
+//   * delays of whole samples: the sampled branch's hold (tau_hold, zdot_hold) becomes a
+//     queue of held samples;
+//   * a compliant penalty contact lambda = max(0, k(-phi) - d phidot) beside the rigid one:
+//     another PlantState::solve (no KKT: H qdd = tau - (C qd + g) + J_phi^T lambda);
+//   * an orientation channel (6-row J-hat, log3 error): Arm's rows and the law's task size m.
 #pragma once
 
 #include <Eigen/Core>
