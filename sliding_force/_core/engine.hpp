@@ -82,6 +82,11 @@ class ArmData {
   void dynamics_terms(const CRef& q, const CRef& v, Vec& X, Mat& J, Vec& Jdq);
   // After dynamics_terms: H a = tau - (C qd + g) + Jphi^T lambda with Jphi a = -gamma.
   void constrained_acceleration(const Vec& tau, const Mat& Jphi, const Vec& gamma, Vec& a, Vec& lam);
+  // The same KKT solve in two parts, as Pinocchio's constrained forwardDynamics does it:
+  // factorise H = U D U^T and J_phi H^-1 J_phi^T once per state, then solve for any torque
+  // (the sampled loop solves twice at a sample: under the held torque and the new one).
+  void factorise_constraint(const Mat& Jphi);
+  void solve_constrained(const Vec& tau, const Mat& Jphi, const Vec& gamma, Vec& a, Vec& lam);
   // The task Jacobian alone (computeFrameJacobian), for a controller's estimate.
   void jacobian(const CRef& q, Mat& J);
   // Task position alone.

@@ -439,9 +439,10 @@ void PlantState::terms(const CRef& q, const CRef& v) {
   surface_->constraint_terms(X, Xdot, J, Jdq, dist, Jphi, gamma);
   gamma.noalias() += (2.0 * w_) * (Jphi * v);
   gamma += (w_ * w_) * dist;
+  data_.factorise_constraint(Jphi);
 }
 
-void PlantState::solve(const Vec& tau, Vec& a, Vec& lam) { data_.constrained_acceleration(tau, Jphi, gamma, a, lam); }
+void PlantState::solve(const Vec& tau, Vec& a, Vec& lam) { data_.solve_constrained(tau, Jphi, gamma, a, lam); }
 
 // ---------------------------------------------------------------------------------------
 // The closed loop

@@ -4,6 +4,7 @@
 
 #include <pinocchio/multibody.hpp>
 #include <pinocchio/serialization.hpp>
+#include <pinocchio/algorithm/cholesky.hpp>
 #include <pinocchio/algorithm/compute-all-terms.hpp>
 #include <pinocchio/algorithm/crba.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
@@ -44,6 +45,10 @@ struct ArmData::Impl {
   std::shared_ptr<const Arm> arm;
   pinocchio::Data data;
   pinocchio::Data::Matrix6x J6;
+  // KKT workspace (factorise_constraint / solve_constrained)
+  Mat sDUiJt, JMinvJt;
+  Eigen::LLT<Mat> llt;
+  Vec residual;
   explicit Impl(std::shared_ptr<const Arm> a) : arm(std::move(a)), data(arm->model), J6(6, arm->model.nv) {
     J6.setZero();
   }
@@ -73,8 +78,7 @@ void ArmData::dynamics_terms(const CRef& q, const CRef& v, Vec& X, Mat& J, Vec& 
   const auto j = model.frames[fid].parentJoint;
   data.a[j] = data.a_gf[j] + data.oMi[j].actInv(model.gravity);
   const auto& oMf = pinocchio::updateFramePlacement(model, data, fid);
-  impl_->J6.setZero();
-  pinocchio::getFrameJacobian(model, data, fid, pinocchio::LOCAL_WORLD_ALIGNED, impl_->J6);
+  pinocchio::getFrameJacobian(model, data, fid, pinocchio::LOCAL_WORLD_ALIGNED, impl_->J6);  // J6's other columns stay 0
   const auto acc = pinocchio::getFrameClassicalAcceleration(model, data, fid, pinocchio::LOCAL_WORLD_ALIGNED);
   for (int i = 0; i < m_; ++i) {
     X[i] = oMf.translation()[rows[i]];
@@ -87,6 +91,32 @@ void ArmData::constrained_acceleration(const Vec& tau, const Mat& Jphi, const Ve
   auto& data = impl_->data;
   a = pinocchio::forwardDynamics(impl_->arm->model, data, tau, Jphi, gamma, 0.0);
   lam = data.lambda_c;
+}
+
+void ArmData::factorise_constraint(const Mat& Jphi) {
+  const auto& model = impl_->arm->model;
+  auto& data = impl_->data;
+  pinocchio::cholesky::decompose(model, data);  // H = U D U^T
+  auto& S = impl_->sDUiJt;
+  S = Jphi.transpose();
+  pinocchio::cholesky::Uiv(model, data, S);  // U^-1 J^T
+  for (Eigen::Index k = 0; k < model.nv; ++k) S.row(k) /= std::sqrt(data.D[k]);
+  impl_->JMinvJt.noalias() = S.transpose() * S;  // J H^-1 J^T
+  impl_->llt.compute(impl_->JMinvJt);
+}
+
+void ArmData::solve_constrained(const Vec& tau, const Mat& Jphi, const Vec& gamma, Vec& a, Vec& lam) {
+  const auto& model = impl_->arm->model;
+  auto& data = impl_->data;
+  auto& res = impl_->residual;
+  res = tau - data.nle;
+  pinocchio::cholesky::solve(model, data, res);  // H^-1 (tau - b)
+  lam.noalias() = -(Jphi * res);
+  lam -= gamma;
+  impl_->llt.solveInPlace(lam);
+  a.noalias() = Jphi.transpose() * lam;
+  pinocchio::cholesky::solve(model, data, a);
+  a += res;
 }
 
 void ArmData::jacobian(const CRef& q, Mat& J) {
