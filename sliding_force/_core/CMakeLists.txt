@@ -17,17 +17,21 @@ endif()
 find_package(Python 3.10 REQUIRED COMPONENTS Interpreter Development.Module)
 
 # Where the cmeel packages (pin, libpinocchio, coal, boost, eigen) put their CMake configs:
-# the cmeel.prefix folder above the `pinocchio` Python package of the build environment.
+# the cmeel.prefix folder above the `pinocchio` Python package, then every other
+# cmeel.prefix on sys.path.  A build in a venv that already holds `pin` finds Pinocchio there
+# but Eigen (a build requirement only) in pip's isolated build environment, so one prefix
+# is not enough.
 execute_process(
   COMMAND "${Python_EXECUTABLE}" -c
-    "import importlib.util as u, pathlib, sys; p = pathlib.Path(u.find_spec('pinocchio').origin).resolve(); sys.stdout.write(str(next(d for d in p.parents if d.name == 'cmeel.prefix')))"
+    "import importlib.util as u, pathlib, sys; p = pathlib.Path(u.find_spec('pinocchio').origin).resolve(); first = next(d for d in p.parents if d.name == 'cmeel.prefix'); rest = [q for q in (pathlib.Path(s) / 'cmeel.prefix' for s in sys.path if s) if q.is_dir() and q.resolve() != first]; sys.stdout.write(';'.join(str(d) for d in [first, *rest]))"
   RESULT_VARIABLE _cmeel_rc
-  OUTPUT_VARIABLE CMEEL_PREFIX)
+  OUTPUT_VARIABLE CMEEL_PREFIXES)
+list(GET CMEEL_PREFIXES 0 CMEEL_PREFIX)
 if(NOT _cmeel_rc EQUAL 0 OR NOT EXISTS "${CMEEL_PREFIX}/lib/cmake/pinocchio")
   message(FATAL_ERROR "Pinocchio's CMake config not found (cmeel prefix '${CMEEL_PREFIX}'): install the `pin` "
                       "wheel (a build requirement in pyproject.toml) into the build environment")
 endif()
-list(PREPEND CMAKE_PREFIX_PATH "${CMEEL_PREFIX}")
+list(PREPEND CMAKE_PREFIX_PATH ${CMEEL_PREFIXES})
 
 execute_process(
   COMMAND "${Python_EXECUTABLE}" -m nanobind --cmake_dir
