@@ -400,10 +400,15 @@ def open_study(storage: str, name: str | None = None, spec: TuneSpec | None = No
             study.enqueue_trial(first)
         return study, spec
     stored_spec = TuneSpec.from_dict(stored)
-    if spec is not None and json.loads(json.dumps(spec.to_dict())) != stored:
-        diff = [k for k in stored if stored[k] != json.loads(json.dumps(spec.to_dict())).get(k)]
-        raise ValueError(f"study {name!r} in {storage} was started with another spec (differs in: {', '.join(diff)}); "
-                         "use another output folder, or the same options")
+    if spec is not None:
+        given = json.loads(json.dumps(spec.to_dict()))
+        diff = [k for k in stored if stored[k] != given.get(k) and k != "n_trials"]
+        if diff:
+            raise ValueError(f"study {name!r} in {storage} was started with another spec (differs in: {', '.join(diff)}); "
+                             "use another output folder, or the same options")
+        if given["n_trials"] != stored["n_trials"]:  # going on (or stopping earlier): the only change allowed
+            study.set_user_attr("spec", given)
+            return study, spec
     return study, stored_spec
 
 
@@ -543,7 +548,20 @@ def check(spec: TuneSpec, gains: Mapping[str, Any] | None, out_dir: str | Path, 
     tables = spec.check_spec(gains, name)
     toml = out / f"{name}.toml"
     write_spec_toml(tables, toml)
-    return run_sweep(load_spec(toml), out / name, workers=workers, progress=progress)
+    sweep = load_spec(toml)
+    _clear_if_other(sweep, out / name)
+    return run_sweep(sweep, out / name, workers=workers, progress=progress)
+
+
+def _clear_if_other(sweep: SweepSpec, folder: Path) -> None:
+    """Remove a check's sweep folder that holds another sweep (the best gains changed when the study went on)."""
+    import shutil
+
+    from .sweep import run_id
+
+    spec_file = folder / "spec.json"
+    if spec_file.is_file() and json.loads(spec_file.read_text()).get("run_ids") != [run_id(r) for r in sweep.runs()]:
+        shutil.rmtree(folder)
 
 
 def period_study(spec: TuneSpec, gains: Mapping[str, Any] | None, periods: Sequence[float], out_dir: str | Path,
@@ -563,10 +581,13 @@ def period_study(spec: TuneSpec, gains: Mapping[str, Any] | None, periods: Seque
     found = {}
     for p in sorted(float(x) for x in periods):
         tag = f"p{p * 1e3:g}ms"
-        base = {**spec.run_base(duration=spec.test_duration, gains=gains, period=p), "delta": float(spec.delta)}
+        base = {**spec.run_base(duration=spec.test_duration, gains=gains, period=p), "delta": float(spec.delta),
+                "sim.output_period": p}  # the log's period must be a whole multiple of the step
         toml = out / f"{tag}.toml"
         write_spec_toml({"name": f"{name}_{tag}", "base": base, "grid": {"seed": list(range(seeds))}}, toml)
-        found[p] = run_sweep(load_spec(toml), out / tag, workers=workers, progress=progress)
+        sweep = load_spec(toml)
+        _clear_if_other(sweep, out / tag)
+        found[p] = run_sweep(sweep, out / tag, workers=workers, progress=progress)
     return found
 
 
