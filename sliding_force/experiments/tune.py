@@ -581,8 +581,9 @@ def period_study(spec: TuneSpec, gains: Mapping[str, Any] | None, periods: Seque
     found = {}
     for p in sorted(float(x) for x in periods):
         tag = f"p{p * 1e3:g}ms"
-        base = {**spec.run_base(duration=spec.test_duration, gains=gains, period=p), "delta": float(spec.delta),
-                "sim.output_period": p}  # the log's period must be a whole multiple of the step
+        steps = math.ceil(spec.test_duration / p - 1e-9)  # the duration and the log's period: whole periods
+        base = {**spec.run_base(duration=steps * p, gains=gains, period=p), "delta": float(spec.delta),
+                "sim.output_period": p}
         toml = out / f"{tag}.toml"
         write_spec_toml({"name": f"{name}_{tag}", "base": base, "grid": {"seed": list(range(seeds))}}, toml)
         sweep = load_spec(toml)
