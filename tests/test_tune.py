@@ -123,6 +123,7 @@ def test_a_tiny_study_improves_on_bad_gains(tmp_path):
         tn.tune(tiny(delta=0.2), tmp_path, workers=1, run_check=False)
 
 
+@pytest.mark.filterwarnings("ignore:Heartbeat of storage")  # the test's own ask() stands for a killed worker
 def test_resume_after_an_interrupt_gives_the_same_study(tmp_path):
     spec = tiny(n_trials=4, startup_trials=2)
     tn.tune(spec, tmp_path / "straight", workers=1, run_check=False)
