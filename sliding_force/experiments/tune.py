@@ -5,7 +5,11 @@ A :class:`TuneSpec` names a base recipe (a scenario file or a saved
 model and level ``δ``, the training and held-out seeds, and the gains to
 search (:data:`DEFAULT_SPACE`: ``α``, ``K_d`` per inertia or as a scalar,
 ``η, γ_p, γ_F, β, κ_p, κ_f`` and the boundary-layer widths ``ε_p, ε_f``,
-each on a log scale).  :func:`tune` runs the study, writes ``gains.toml``, and
+each on a log scale, plus the choices ``Kd_inertia`` and ``reading``).
+The training runs are the training seeds and, for a per-link error on a small
+arm, the corners of the error box.  A trial whose gains break the predicted
+sampled-loop bounds (:func:`bound_check`: ``T_s·G``, ``T_s·ρ(M_c D)``) is
+refused unsimulated.  :func:`tune` runs the study, writes ``gains.toml``, and
 (:func:`check`) runs the held-out seeds as two sweeps (the base recipe's
 gains and the tuned ones) and writes ``report.md`` with the plots.
 
