@@ -221,3 +221,19 @@ def test_the_one_period_map_has_the_force_loop_roots():
     z = ev[0]
     assert abs(z) > 1.0
     assert abs(z * z - z + a) < 0.1 * a  # the root of the force-loop model
+
+
+def test_kd_inertia_full_is_the_whole_estimate_inertia(tmp_path):
+    from sliding_force.recipe import Recipe
+
+    r = Recipe.from_file("paper_wall").with_overrides({"controller.Kd_inertia_rate": 40.0, "controller.Kd_inertia": "full"})
+    b = r.build()
+    H = b.estimate_model.mass_matrix(b.scenario.q0)
+    assert np.allclose(b.controller.Kd, 40.0 * H)
+    r.to_toml(tmp_path / "r.toml")
+    back = Recipe.from_toml(tmp_path / "r.toml")
+    assert back.controller.Kd_inertia == "full" and back.to_dict()["controller"] == r.to_dict()["controller"]
+    diag = r.with_overrides({"controller.Kd_inertia": "diag"}).build()
+    assert np.allclose(diag.controller.Kd, 40.0 * np.diag(np.diag(H)))
+    with pytest.raises(ValueError, match="Kd_inertia must be 'diag' or 'full'"):
+        r.with_overrides({"controller.Kd_inertia": "half"})
