@@ -134,7 +134,7 @@ def test_resume_after_an_interrupt_gives_the_same_study(tmp_path):
     study.sampler = tn._sampler(spec, 2)
     killed = study.ask()
     study._storage.record_heartbeat(killed._trial_id)
-    time.sleep(1.5)
+    time.sleep(2.5)  # > grace, with the storage's one-second timestamps
     # ... then resumed by rerunning with the full budget (same spec but for n_trials: its stored copy is used)
     tn.work(cut_url, n_trials=4, grace=1)
     a, _ = tn.open_study(tn.storage_url(tmp_path / "straight"))
