@@ -3,6 +3,11 @@
 Every error the package raises on purpose derives from :class:`SlidingForceError`;
 those about bad input also derive from :class:`ValueError`, so that
 ``except ValueError`` keeps working for callers that do not know this package.
+
+One exception to the root: :class:`SimulationInterrupted` is a
+:class:`KeyboardInterrupt` (Ctrl-C, or SIGTERM mapped to it by the command
+line), not an error, so that ``except Exception`` never swallows a request to
+stop; it carries the partial result.
 """
 
 from __future__ import annotations
@@ -21,6 +26,11 @@ __all__ = [
     "InconsistentInitialState",
     "SingularConfiguration",
     "SimulationDiverged",
+    "SimulationInterrupted",
+    "OutputError",
+    "FolderInUse",
+    "WorkTooLarge",
+    "ConnectionTimeout",
 ]
 
 
@@ -93,3 +103,63 @@ class SimulationDiverged(SlidingForceError):
         self.cause = cause
         self.result = result
         super().__init__(f"simulation stopped at t = {time:.6g} s: {cause}")
+
+
+class SimulationInterrupted(KeyboardInterrupt):
+    """A run stopped by Ctrl-C (or SIGTERM, which the command line maps to it); the partial run is kept.
+
+    Raised by :meth:`Simulator.run <sliding_force.sim.simulator.Simulator.run>`
+    whatever its ``on_failure``: the caller must stop too.  A compiled engine
+    that runs with the GIL released must poll for signals (take the GIL every
+    few steps and call ``PyErr_CheckSignals``), stop when it reports one, and
+    hand back its log so far; the Python side then raises this exception.
+
+    Attributes:
+        time: Simulated time of the last step taken [s].
+        result: Everything computed up to ``time``; its ``status`` is ``"interrupted"``.
+    """
+
+    def __init__(self, time: float, result: SimulationResult | None = None):
+        self.time = float(time)
+        self.result = result
+        super().__init__(f"simulation interrupted at t = {time:.6g} s")
+
+
+class OutputError(SlidingForceError, OSError):
+    """An output folder or file cannot be used or written (the message names it).
+
+    Attributes:
+        path: The folder or file.
+    """
+
+    def __init__(self, message: str, path=None):
+        self.path = path
+        super().__init__(message)
+
+
+class FolderInUse(SlidingForceError):
+    """Another process holds the folder's lock (a second sweep on one folder).
+
+    Attributes:
+        holder: What the lock file says about the holder (pid, host, command).
+    """
+
+    def __init__(self, message: str, holder: str = ""):
+        self.holder = holder
+        super().__init__(message)
+
+
+class WorkTooLarge(SlidingForceError, ValueError):
+    """A job's estimated work is above the limit (run it anyway with ``--yes``).
+
+    Attributes:
+        estimate: The :class:`~sliding_force.sim.work.Work` estimate.
+    """
+
+    def __init__(self, message: str, estimate=None):
+        self.estimate = estimate
+        super().__init__(message)
+
+
+class ConnectionTimeout(SlidingForceError, TimeoutError):
+    """A server (Meshcat, a Dask scheduler) did not answer in time."""

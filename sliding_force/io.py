@@ -11,23 +11,111 @@ A run folder holds:
   :func:`load_run` restores it exactly;
 * ``metrics.json``: :func:`sliding_force.analysis.metrics.summary` and the settings;
 * the figures, unless switched off.
+
+Every file is written whole or not at all (to a temporary file in the same
+folder, then renamed over the target), so a kill or a full disk never leaves
+a torn file; on a write error :class:`~sliding_force.errors.OutputError` names
+the file and the files written before it stay.  :func:`prepare_run_dir`
+checks an output folder before anything is simulated and refuses one that
+holds another run unless told to replace it.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import os
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
 from .analysis import metrics as _metrics
+from .errors import OutputError
 from .sim.result import SimulationResult
 
-__all__ = ["save_run", "load_run", "load_trajectory", "to_jsonable", "read_toml", "write_toml", "RESULT_ARRAYS"]
+__all__ = ["save_run", "load_run", "load_trajectory", "to_jsonable", "read_toml", "write_toml", "RESULT_ARRAYS",
+           "RUN_FILES", "FIGURES", "atomic_write", "prepare_run_dir", "check_writable_dir"]
 
 #: The array fields of a SimulationResult, as stored in ``result.npz``.
 RESULT_ARRAYS = ("t", "q", "v", "X", "Xdot", "X_d", "Xdot_d", "lam", "lam_d", "tau", "phi", "z", "normal")
+#: The figures :func:`save_run` draws.
+FIGURES = ("fig1_cartesian_errors.png", "fig2_joint_torques.png", "fig3_force.png")
+#: Every file :func:`save_run` writes, in the order it writes them (the result first).
+RUN_FILES = ("result.npz", "result.json", "metrics.json", "recipe.toml", "trajectory.units.json", "trajectory.csv",
+             *FIGURES)
+
+
+def atomic_write(path: str | Path, write: Callable, *, binary: bool = False) -> Path:
+    """Write ``path`` whole or not at all: ``write(fh)`` fills a temporary file that then replaces ``path``.
+
+    Raises:
+        OutputError: If the file cannot be written (disk full, no permission, ...);
+            ``path`` is then untouched and the temporary file removed.
+    """
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        with open(tmp, "wb" if binary else "w", **({} if binary else {"encoding": "utf-8", "newline": ""})) as fh:
+            write(fh)
+        os.replace(tmp, path)
+    except OSError as exc:
+        try:
+            tmp.unlink()
+        except OSError:
+            pass
+        raise OutputError(f"could not write {path}: {exc.strerror or exc}; the files written before it are kept",
+                          path) from exc
+    return path
+
+
+def check_writable_dir(path: str | Path, what: str = "--out") -> Path:
+    """Create the folder ``path`` if needed and check that files can be written in it.
+
+    Raises:
+        OutputError: If ``path`` is a file, lies under a file, or cannot be created or written.
+    """
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise OutputError(f"{what} {out} is a file, not a folder; give a folder", out)
+    for parent in out.parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise OutputError(f"{what} {out} cannot be created: {parent} is a file", out)
+            break
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / f".write-test.{os.getpid()}"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as exc:
+        raise OutputError(f"{what} {out} cannot be written: {exc.strerror or exc}", out) from exc
+    return out
+
+
+def prepare_run_dir(path: str | Path, *, overwrite: bool = False) -> Path:
+    """Check the output folder of one run before it is simulated (created if needed).
+
+    Args:
+        path: The folder.
+        overwrite: Replace a run already there: its files (:data:`RUN_FILES`) are deleted first,
+            so that no old figure stays beside new data.
+
+    Raises:
+        OutputError: If the folder cannot be written (see :func:`check_writable_dir`), or holds
+            another run and ``overwrite`` is false.
+    """
+    out = check_writable_dir(path)
+    held = [name for name in RUN_FILES if (out / name).exists()]
+    if held and not overwrite:
+        raise OutputError(f"--out {out} holds another run ({', '.join(held[:3])}{', ...' if len(held) > 3 else ''}); "
+                          "give another folder, or --overwrite to replace it", out)
+    for name in held:
+        try:
+            (out / name).unlink()
+        except OSError as exc:
+            raise OutputError(f"could not remove the old {out / name}: {exc.strerror or exc}", out) from exc
+    return out
 
 
 def read_toml(path: str | Path, what: str, error: type[Exception] = ValueError) -> dict:
@@ -81,7 +169,7 @@ def write_toml(data: dict, path: str | Path | None = None) -> str:
             lines += [f"{k} = {_toml_value(v, f'{key}.{k}')}" for k, v in table.items() if v is not None]
     text = "\n".join(lines) + "\n"
     if path is not None:
-        Path(path).write_text(text, encoding="utf-8")
+        atomic_write(path, lambda fh: fh.write(text))
     return text
 
 
@@ -115,22 +203,31 @@ def save_run(result: SimulationResult, out_dir: str | Path, *, recipe=None, titl
         extra: More settings for ``metrics.json``.
     """
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"cannot create the output folder {out}: {exc.strerror or exc}", out) from exc
     recipe = result.recipe if recipe is None else recipe
-    if recipe is not None:
-        recipe.to_toml(out / "recipe.toml")
-    result.save_csv(out / "trajectory.csv")
-    (out / "trajectory.units.json").write_text(json.dumps(result.csv_units(), indent=1, ensure_ascii=False) + "\n")
-    np.savez(out / "result.npz", **{k: getattr(result, k) for k in RESULT_ARRAYS})
+
+    def text(obj, indent):
+        return lambda fh: fh.write(json.dumps(obj, indent=indent, ensure_ascii=False) + "\n")
+
+    # The result first: a full disk or a kill later on still leaves a loadable run.
+    atomic_write(out / "result.npz", lambda fh: np.savez(fh, **{k: getattr(result, k) for k in RESULT_ARRAYS}),
+                 binary=True)
     meta = {"axes": result.axes, "joint_names": list(result.joint_names), "status": result.status,
             "wall_time_s": result.wall_time_s, "info": to_jsonable(result.info)}
-    (out / "result.json").write_text(json.dumps(meta, indent=1, ensure_ascii=False) + "\n")
+    atomic_write(out / "result.json", text(meta, 1))
     summary = _metrics.summary(result)
     payload = dict(summary)
     payload["settings"] = {**result.info, **(extra or {})}
     if recipe is not None:
         payload["settings"]["estimate"] = recipe.estimate.label()
-    (out / "metrics.json").write_text(json.dumps(to_jsonable(payload), indent=2) + "\n")
+    atomic_write(out / "metrics.json", text(to_jsonable(payload), 2))
+    if recipe is not None:
+        recipe.to_toml(out / "recipe.toml")
+    atomic_write(out / "trajectory.units.json", text(result.csv_units(), 1))
+    atomic_write(out / "trajectory.csv", result.write_csv)
     if figures and len(result.t) > 1:
         from .viz.plots import paper_figures
 

@@ -53,6 +53,7 @@ import numpy as np
 
 from .controllers import registry
 from .model.uncertainty import MODELS
+from .errors import SimulationInterrupted
 from .sim.simulator import Simulator
 
 __all__ = [
@@ -145,9 +146,13 @@ class EstimateRecipe:
     def __post_init__(self):
         if self.model not in MODELS:
             raise ValueError(f"estimate.model is {self.model!r}; choose one of {', '.join(MODELS)}")
-        if self.model == "scale" and not np.all(np.asarray(self.scale, dtype=float) > 0):
+        scale = _numbers(self.scale, "estimate.scale", "finite numbers > 0")
+        if self.model == "scale" and not np.all(scale > 0):
             raise ValueError(f"estimate.scale {self.scale} makes a link length non-positive (an uncertainty "
                              "u <= -1 does); give scales > 0")
+        delta = _numbers(self.delta, "estimate.delta", "a finite number >= 0")
+        if delta.ndim != 0 or not delta >= 0:
+            raise ValueError(f"estimate.delta must be a finite number >= 0; got {self.delta!r}")
 
     def label(self) -> str:
         """``"exact"``, ``"links x1.25"``, ``"per-link delta 0.1 (seed 3)"``, ... for summaries."""
@@ -215,6 +220,23 @@ class SimOptions:
     duration: float = 5.0
     output_period: float = _sim_default("output_period")
     baumgarte: float = _sim_default("baumgarte")
+
+    def __post_init__(self):
+        from .sim.simulator import CONTROL_MODES, INTEGRATORS
+
+        if self.control not in CONTROL_MODES:
+            raise ValueError(f"sim.control is {self.control!r}; choose one of {', '.join(CONTROL_MODES)}")
+        if self.integrator not in INTEGRATORS:
+            raise ValueError(f"sim.integrator is {self.integrator!r}; choose one of {', '.join(INTEGRATORS)}")
+        for name in ("period", "dt", "duration", "output_period"):
+            value = getattr(self, name)
+            if name == "dt" and value is None:
+                continue
+            if _numbers(value, f"sim.{name}", "a finite number > 0 [s]").ndim != 0 or not 0 < value < math.inf:
+                raise ValueError(f"sim.{name} must be a finite number > 0 [s]; got {value!r}")
+        if _numbers(self.baumgarte, "sim.baumgarte", "a finite number >= 0 [rad/s]").ndim != 0 or not (
+                0 <= self.baumgarte < math.inf):
+            raise ValueError(f"sim.baumgarte must be a finite number >= 0 [rad/s]; got {self.baumgarte!r}")
 
     @property
     def step(self) -> float:
@@ -509,8 +531,30 @@ class Recipe:
         sc = b.scenario
         sim = Simulator(sc.robot, sc.surface, b.controller if controller is None else controller, sc.reference,
                         observer=observer, **b.simulator_options)
-        result = sim.run(sc.q0, sc.v0, b.duration, on_failure=on_failure, progress=progress)
+        try:
+            result = sim.run(sc.q0, sc.v0, b.duration, on_failure=on_failure, progress=progress)
+        except SimulationInterrupted as exc:  # the partial run carries its recipe too
+            if exc.result is not None:
+                exc.result = dataclasses.replace(exc.result, recipe=self)
+            raise
         return dataclasses.replace(result, recipe=self)
+
+    def work(self, scenario=None, *, runs: int = 1):
+        """The estimated work of this run (:func:`sliding_force.sim.work.estimate`), before it starts.
+
+        Args:
+            scenario: The built scenario (its arm's size prices a step); default: a 2-joint arm.
+            runs: Number of runs like this one.
+        """
+        from .sim.work import estimate
+
+        sim = self.sim
+        robot = None if scenario is None else scenario.robot
+        n = 2 if robot is None else robot.nv
+        m = 2 if robot is None else robot.m
+        floats = 1 + (n if robot is None else robot.nq) + 2 * n + 5 * m + 4 + 8
+        return estimate(duration=sim.duration, dt=sim.step, output_period=sim.output_period, control=sim.control,
+                        integrator=sim.integrator, n_joints=n, row_floats=floats, runs=runs)
 
 
 #: The sections of a :class:`Recipe`, in order: its fields and their dataclasses.  A new section
@@ -624,6 +668,19 @@ def _like(value, like, key: str):
     if isinstance(like, str) and not isinstance(value, str):
         return str(value)
     return value
+
+
+def _numbers(value, key: str, allowed: str) -> np.ndarray:
+    """``value`` as a float array; ``ValueError`` naming ``key`` and what is ``allowed`` for text, NaN or inf."""
+    if isinstance(value, (str, bool)) or value is None:
+        raise ValueError(f"{key} must be {allowed}; got {value!r}")
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{key} must be {allowed}; got {value!r}") from None
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{key} must be {allowed}; got {value!r}")
+    return a
 
 
 def _is_number(text: str) -> bool:

@@ -11,7 +11,7 @@ import argparse
 import importlib
 import sys
 
-__all__ = ["main", "build_parser"]
+__all__ = ["main", "build_parser", "error_line"]
 
 #: Sub-command modules, in the order ``--help`` lists them.
 COMMANDS = [
@@ -37,16 +37,39 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def error_line(exc: BaseException) -> str:
+    """The one line ``sliding-force: error: ...`` that stands for ``exc`` (its message on one line)."""
+    text = " ".join(str(exc).split()) or type(exc).__name__
+    return f"sliding-force: error: {text}"
+
+
 def main(argv=None) -> int:
-    """Entry point of ``sliding-force``; returns the exit code (2 for bad input)."""
+    """Entry point of ``sliding-force``; returns the exit code.
+
+    Exit codes: 0 done, 1 a run stopped early (diverged) or a sweep left runs
+    undone, 2 refused input (one ``error:`` line, no traceback: any
+    :class:`~sliding_force.errors.SlidingForceError`, ``ValueError`` or
+    ``OSError``), 130 / 143 interrupted by Ctrl-C / SIGTERM (what was computed
+    is saved first; SIGTERM is handled as Ctrl-C).
+    """
+    from .._process import interrupt_signal, restore_handlers, sigterm_as_interrupt
     from ..errors import SlidingForceError
 
     args = build_parser().parse_args(argv)
+    handlers = sigterm_as_interrupt()
     try:
         return int(args.func(args) or 0)
-    except (SlidingForceError, ValueError, FileNotFoundError) as exc:
-        print(f"sliding-force: error: {exc}", file=sys.stderr)
+    except (SlidingForceError, ValueError, OSError) as exc:
+        print(error_line(exc), file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        import signal
+
+        sig = interrupt_signal()
+        print(f"sliding-force: interrupted ({signal.Signals(sig).name})", file=sys.stderr)
+        return 128 + sig
+    finally:
+        restore_handlers(handlers)
 
 
 if __name__ == "__main__":  # pragma: no cover

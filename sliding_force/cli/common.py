@@ -7,18 +7,34 @@ names the value the recipe gives, so the defaults it shows are the ones that run
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 
-__all__ = ["SWITCHING_CHOICES", "positive", "add_recipe_options", "overrides_from_args", "run_recipe",
+__all__ = ["SWITCHING_CHOICES", "positive", "finite", "add_recipe_options", "add_yes_option", "add_host_option", "warn_if_exposed", "overrides_from_args", "run_recipe",
            "print_summary", "parse_assignment"]
 
 SWITCHING_CHOICES = {"sign": "sign", "smooth": "tanh", "tanh": "tanh", "sat": "sat"}
 
 
 def positive(text: str) -> float:
-    value = float(text)
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"must be positive; got {text}")
+    """A finite number > 0 (argparse type)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number; got {text!r}") from None
+    if not 0 < value < math.inf:
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0; got {text}")
+    return value
+
+
+def finite(text: str) -> float:
+    """A finite number (argparse type)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number; got {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"must be a finite number; got {text}")
     return value
 
 
@@ -52,7 +68,7 @@ def add_recipe_options(p: argparse.ArgumentParser, base=None, *, where: str = "t
     u_text = "exact" if u.model == "exact" else (f"{u.scale - 1:g}" if u.model == "scale" and isinstance(
         u.scale, float) else u.label())
     p.add_argument("--out", type=Path, required=True, help="output folder (created)")
-    p.add_argument("--uncertainty", type=float, default=None,
+    p.add_argument("--uncertainty", type=finite, default=None,
                    help=f"Jacobian error: link lengths in J-hat scaled by 1 + u (negative allowed) {default(u_text)}")
     p.add_argument("--estimate-urdf", help="second URDF as the model behind J-hat (instead of --uncertainty)")
     p.add_argument("--controller", choices=registry.names(), default=None,
@@ -79,20 +95,53 @@ def add_recipe_options(p: argparse.ArgumentParser, base=None, *, where: str = "t
                    help=f"boundary-layer width for S_qp in m/s, smooth switching {default(g.get('eps_p'))}")
     p.add_argument("--eps-f", type=positive, default=None,
                    help=f"boundary-layer width for S_qf in N·s, smooth switching {default(g.get('eps_f'))}")
-    p.add_argument("--Kd", type=float, help=f"K_d gain (scalar) in N·m·s/rad {default(g.get('Kd'))}")
-    p.add_argument("--Kd-inertia-rate", type=float,
+    p.add_argument("--Kd", type=finite, help=f"K_d gain (scalar) in N·m·s/rad {default(g.get('Kd'))}")
+    p.add_argument("--Kd-inertia-rate", type=finite,
                    help="K_d = rate * diag(H-hat(q0)), rate in 1/s (light or 7-DOF arms) "
                         + default(shown.controller.Kd_inertia_rate or "unset"))
-    p.add_argument("--posture-gain", type=float,
+    p.add_argument("--posture-gain", type=finite,
                    help=f"null-space posture gain k_n in 1/s, redundant arms {default(g.get('posture_gain'))}")
-    p.add_argument("--null-damping", type=float,
+    p.add_argument("--null-damping", type=finite,
                    help=f"null-space damping in N·m·s/rad, redundant arms {default(g.get('null_damping'))}")
     p.add_argument("--set", type=parse_assignment, action="append", default=[], metavar="KEY=VALUE",
                    help="any recipe key, e.g. controller.mu=2 or sim.output_period=0.002 (repeatable)")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace a run already in --out (its files are deleted first); without it such a folder "
+                        "is refused")
+    add_yes_option(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
     p.add_argument("--view", action="store_true",
                    help="show the run live in Meshcat (URL printed; needs pip install 'sliding-force[viewer]')")
+    add_host_option(p)
+
+
+def warn_if_exposed(host) -> None:
+    """Print a warning when the viewer is asked to listen beyond this machine."""
+    import sys
+
+    from ..viz.server import is_loopback
+
+    if host is not None and not is_loopback(host):
+        print(f"sliding-force: warning: the viewer listens on {host}: anyone who can reach its ports (7000, 6000) "
+              "can watch the run and send commands to the page", file=sys.stderr, flush=True)
+
+
+def add_yes_option(p: argparse.ArgumentParser) -> None:
+    """``--yes``: run a job whose estimated work is above the limit (:mod:`sliding_force.sim.work`)."""
+    from ..sim.work import LIMIT_BYTES, LIMIT_S
+
+    p.add_argument("--yes", action="store_true",
+                   help=f"run even if the estimated work is above {LIMIT_S / 3600:g} h of CPU or "
+                        f"{LIMIT_BYTES / 2**30:g} GiB of log per run (the estimate is printed before the run)")
+
+
+def add_host_option(p: argparse.ArgumentParser) -> None:
+    """``--host``: the address the viewer's server listens on (loopback unless widened on purpose)."""
+    p.add_argument("--host", default=None,
+                   help="address the viewer listens on (default 127.0.0.1, this machine only); e.g. 0.0.0.0 to let "
+                        "other machines connect (a warning is printed: anyone who can reach the port sees the run "
+                        "and can send it commands)")
 
 
 def overrides_from_args(args) -> dict:
@@ -129,25 +178,50 @@ def run_recipe(recipe, args, *, extra: dict | None = None) -> int:
     Returns:
         The exit code: 0 if the run reached its end, 1 if it stopped early.
     """
-    from ..io import save_run
+    import sys
+
+    from ..errors import SimulationInterrupted
+    from ..io import prepare_run_dir, save_run
+    from ..sim.work import check
 
     built = recipe.build()
+    work = check(recipe.work(built.scenario), yes=args.yes)
+    if not args.quiet:
+        print(f"work: {work.describe()}", file=sys.stderr, flush=True)
+    prepare_run_dir(args.out, overwrite=args.overwrite)
     controller = built.controller
     if args.view:
         from ..viz.live import live_controller
 
-        controller = live_controller(built.scenario, controller, duration=built.duration, wait=True)
-    result = recipe.run(built=built, controller=controller, progress=not args.quiet)
+        warn_if_exposed(args.host)
+        controller = live_controller(built.scenario, controller, duration=built.duration, wait=True, host=args.host)
+    try:
+        result = recipe.run(built=built, controller=controller, progress=not args.quiet)
+    except SimulationInterrupted as exc:
+        if exc.result is None:
+            raise
+        _save(exc.result, recipe, built, args, extra)
+        print(f"interrupted at t = {exc.time:.6g} s; the partial run is in {args.out}/ (status interrupted)",
+              file=sys.stderr, flush=True)
+        raise
+    summary = _save(result, recipe, built, args, extra)
+    if not args.quiet:
+        print_summary(summary, args.out, recipe=recipe)
+    return 0 if result.ok else 1
+
+
+def _save(result, recipe, built, args, extra) -> dict:
+    from ..io import save_run
+
     sim = recipe.sim
     mode = sim.control + (f" {sim.period * 1e3:g} ms" if sim.control == "sampled" else "")
     switching = recipe.controller.resolved_gains().get("switching", "")
     title = f"{built.scenario.name}: Ĵ {recipe.estimate.label()}, {mode}" + (f", {switching}" if switching else "")
-    summary = save_run(result, args.out, recipe=recipe, title=title, figures=not args.no_figures,
+    figures = not args.no_figures and result.status != "interrupted"  # an interrupted run exits at once
+    summary = save_run(result, args.out, recipe=recipe, title=title, figures=figures,
                        extra={"scenario": built.scenario.name, "robot": built.scenario.robot.name,
                               "frame": built.scenario.robot.frame, **(extra or {})})
-    if not args.quiet:
-        print_summary(summary, args.out, recipe=recipe)
-    return 0 if result.ok else 1
+    return summary
 
 
 def _controller_label(recipe) -> str:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .common import positive
+from .common import add_host_option, positive, warn_if_exposed
 
 __all__ = ["register", "run"]
 
@@ -22,7 +22,11 @@ def register(sub) -> None:
     p.add_argument("--speed", type=positive, default=1.0, help="playback speed, 1 = real time, 0.5 = half (default 1)")
     p.add_argument("--fps", type=positive, default=30.0, help="frames per second of the playback (default 30)")
     p.add_argument("--no-wait", action="store_true", help="play at once instead of waiting for a browser")
-    p.add_argument("--zmq-url", default=None, help="join a running meshcat-server instead of starting one")
+    p.add_argument("--zmq-url", default=None,
+                   help="join a running meshcat-server instead of starting one (it must answer within --timeout)")
+    p.add_argument("--timeout", type=positive, default=10.0,
+                   help="seconds to wait for the viewer's server to start or answer (default 10)")
+    add_host_option(p)
     p.add_argument("--urdf", type=Path, default=None,
                    help="URDF of the run's robot, for folders written before recipe.toml existed")
     p.add_argument("--frame", default=None, help="task frame of that robot")
@@ -40,7 +44,8 @@ def run(args) -> int:
         path = viewer.export_html(frames, args.html, fps=args.fps)
         print(f"wrote {path} ({path.stat().st_size / 1e6:.2f} MB): open it in a browser, no server needed")
         return 0
-    viewer = Viewer(robot, surface, live=True, zmq_url=args.zmq_url)  # meshcat prints the URL too
+    warn_if_exposed(args.host)
+    viewer = Viewer(robot, surface, live=True, zmq_url=args.zmq_url, host=args.host, timeout=args.timeout)
     print(f"viewer: {viewer.url}", flush=True)
     viewer.draw(frames)
     if not args.no_wait:

@@ -89,6 +89,7 @@ class FirstOrderSlidingMode(Controller):
     """
 
     name = "first_order_smc"
+    gain_choices = {"switching_space": SWITCHING_SPACES}
     needs_model = True
     needs_ik = False
 

@@ -74,6 +74,7 @@ class JointSlidingPID(Controller):
     """
 
     name = "joint_sliding_pid"
+    gain_choices = {"switching": SWITCHING}
     needs_model = False
     needs_ik = True
 

@@ -10,7 +10,13 @@ class, so that nothing is written twice:
 * the gain names and their defaults are the keyword-only parameters of
   ``__init__`` (:func:`inspect.signature`);
 * the units are the first ``[...]`` of each gain's line in the class
-  docstring's ``Args:`` section.
+  docstring's ``Args:`` section;
+* the allowed words of a text gain are the class attribute ``gain_choices``
+  (``{"switching": ("sign", "tanh", "sat")}``).
+
+:meth:`ControllerInfo.check_gains` refuses a gain by name or by value before
+anything runs: a number gain (default a float) must be finite and ``>= 0``,
+a text gain one of its choices, a flag ``true`` or ``false``.
 
 Adding a controller is its own file plus one :func:`register` line at the end
 of this one.
@@ -20,7 +26,9 @@ from __future__ import annotations
 
 import inspect
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+
+import numpy as np
 
 from .base import Controller
 from .computed_torque import ConstrainedComputedTorque
@@ -45,6 +53,7 @@ class ControllerInfo:
         needs_model: The controller uses ``H``, ``C`` or ``g`` of its model.
         needs_ik: The controller solves inverse kinematics.
         description: First line of the class docstring.
+        choices: Allowed values of each text gain (the class's ``gain_choices``).
     """
 
     name: str
@@ -54,13 +63,43 @@ class ControllerInfo:
     needs_model: bool
     needs_ik: bool
     description: str
+    choices: dict = field(default_factory=dict)
 
     def check_gains(self, gains) -> None:
-        """Raise ``ValueError`` naming the first gain this controller does not take."""
-        for key in gains:
+        """Refuse a gain this controller does not take, or a value it cannot take.
+
+        Raises:
+            ValueError: Naming the gain, the value and what is allowed: number
+                gains finite and ``>= 0`` (scalars, or arrays of them), text
+                gains one of :attr:`choices`, flags ``True``/``False``.
+        """
+        for key, value in gains.items():
             if key not in self.defaults:
                 raise ValueError(f"controller {self.name!r} has no gain {key!r}; its gains are: "
                                  f"{', '.join(self.defaults)}")
+            self.check_value(key, value)
+
+    def check_value(self, key: str, value) -> None:
+        """Refuse ``value`` for the gain ``key`` (see :meth:`check_gains`)."""
+        default = self.defaults[key]
+        where = f"controller.{key}" + (f" [{self.units[key]}]" if self.units.get(key) else "")
+        if key in self.choices:
+            if value not in self.choices[key]:
+                raise ValueError(f"{where} is {value!r}; choose one of {', '.join(self.choices[key])}")
+        elif isinstance(default, bool):
+            if not isinstance(value, (bool, np.bool_)):
+                raise ValueError(f"{where} takes true or false; got {value!r}")
+        elif isinstance(default, (int, float)):
+            if isinstance(value, (str, bool)) or value is None:
+                raise ValueError(f"{where} takes a finite number >= 0; got {value!r}")
+            try:
+                a = np.asarray(value, dtype=float)
+            except (TypeError, ValueError):
+                raise ValueError(f"{where} takes a finite number >= 0 (or a matrix of them); got {value!r}") from None
+            signed = np.diag(a) if a.ndim == 2 else a  # a matrix gain: its diagonal (off-diagonals may be < 0)
+            if not np.all(np.isfinite(a)) or not np.all(signed >= 0):
+                shown = value if a.ndim == 0 else a.tolist()
+                raise ValueError(f"{where} must be finite and >= 0; got {shown}")
 
     def build(self, model, surface, reference, **gains) -> Controller:
         """``cls(model, surface, reference, **gains)``.
@@ -107,8 +146,10 @@ def register(cls: type, *, name: str | None = None) -> ControllerInfo:
         raise ValueError(f"a controller named {name!r} is already registered ({REGISTRY[name].cls.__name__})")
     units = _units(cls)
     doc = (inspect.getdoc(cls) or "").split("\n", 1)[0]
+    choices = {k: tuple(v) for k, v in dict(getattr(cls, "gain_choices", {})).items() if k in defaults}
     info = ControllerInfo(name, cls, defaults, {k: units.get(k, "") for k in defaults},
-                          bool(getattr(cls, "needs_model", False)), bool(getattr(cls, "needs_ik", False)), doc)
+                          bool(getattr(cls, "needs_model", False)), bool(getattr(cls, "needs_ik", False)), doc,
+                          choices)
     REGISTRY[name] = info
     return info
 

@@ -111,6 +111,7 @@ class CartesianSlidingPD(Controller):
     """
 
     name = "sliding_pd"
+    gain_choices = {"switching": SWITCHING, "reading": READINGS}
     needs_model = False
     needs_ik = False
 

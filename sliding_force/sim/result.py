@@ -106,22 +106,40 @@ class SimulationResult:
         Floats are written at full (``repr``) precision; :meth:`csv_units` names the units.
         """
         path = Path(path)
+        with path.open("w", newline="") as fh:
+            self.write_csv(fh)
+        return path
+
+    def write_csv(self, fh) -> None:
+        """Write what :meth:`save_csv` writes to the open text file ``fh``."""
         N = len(self.t)
         data = np.column_stack([self.t, self.q, self.v, self.X, self.X_d, self.lam, self.lam_d, self.tau, self.phi,
                                 self.Xdot, self.Xdot_d, self.normal.reshape(N, -1), self.z.reshape(N, -1)])
-        with path.open("w", newline="") as fh:
-            writer = csv.writer(fh)
-            writer.writerow(self.csv_columns())
-            writer.writerows(data.tolist())
-        return path
+        writer = csv.writer(fh)
+        writer.writerow(self.csv_columns())
+        writer.writerows(data.tolist())
+
+
+_FIELDS = ("t", "q", "v", "X", "Xdot", "X_d", "Xdot_d", "lam", "lam_d", "tau", "phi", "z", "normal")
 
 
 class ResultLog:
-    """Preallocated output buffers of a run; :meth:`result` makes the :class:`SimulationResult`."""
+    """Output buffers of a run; :meth:`result` makes the :class:`SimulationResult`.
+
+    The buffers start at ``min(n, 4096)`` rows and double when full, so that a
+    run asks for memory in proportion to what it has logged, never to the
+    duration it was given (an unchecked ``duration = 1e9`` would otherwise ask
+    for terabytes before the first step).
+
+    Args:
+        n: Number of output instants the run expects.
+    """
 
     def __init__(self, n, robot, surface, nz: int):
         m, r, nv = robot.m, surface.r, robot.nv
         self.n = 0
+        self.expected = int(n)
+        n = max(1, min(int(n), 4096))
         self.t = np.empty(n)
         self.q = np.empty((n, robot.nq))
         self.v = np.empty((n, nv))
@@ -137,8 +155,19 @@ class ResultLog:
         self.normal = np.empty((n, r, m))
         self.surface = surface
 
+    def _grow(self) -> None:
+        size = len(self.t)
+        new = max(1, min(2 * size, max(self.expected, size + 1)))
+        for k in _FIELDS:
+            old = getattr(self, k)
+            buf = np.empty((new, *old.shape[1:]))
+            buf[:size] = old
+            setattr(self, k, buf)
+
     def record(self, t, q, v, z, first, desired):
         i = self.n
+        if i == len(self.t):
+            self._grow()
         _, _, tau, lam, kin, dist, _ = first
         self.t[i] = t
         self.q[i] = q
@@ -157,8 +186,7 @@ class ResultLog:
 
     def result(self, **meta) -> SimulationResult:
         n = self.n
-        arrays = {k: getattr(self, k)[:n].copy() for k in
-                  ("t", "q", "v", "X", "Xdot", "X_d", "Xdot_d", "lam", "lam_d", "tau", "phi", "z", "normal")}
+        arrays = {k: getattr(self, k)[:n].copy() for k in _FIELDS}
         for a in arrays.values():
             a.setflags(write=False)
         return SimulationResult(**arrays, **meta)

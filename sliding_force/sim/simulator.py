@@ -36,17 +36,21 @@ import time as _time
 import numpy as np
 
 from ..controllers.base import Controller, Measurement
-from ..errors import InconsistentInitialState, SimulationDiverged
+from ..errors import InconsistentInitialState, SimulationDiverged, SimulationInterrupted
 from ..model.robot import RobotModel
 from ..task.reference import Reference
 from ..task.surfaces import Surface
 from .result import ResultLog, SimulationResult
 
-__all__ = ["Simulator", "SimulationResult", "constrained_forward_dynamics", "CONTROL_MODES", "simulate"]
+__all__ = ["Simulator", "SimulationResult", "constrained_forward_dynamics", "CONTROL_MODES", "INTEGRATORS", "simulate"]
 
 CONTROL_MODES = ("continuous", "sampled")
 _SCIPY_METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
 _FIXED_STEP = ("rk4", "midpoint")
+#: Status of a run stopped by Ctrl-C or SIGTERM (:class:`~sliding_force.errors.SimulationInterrupted`).
+INTERRUPTED = "interrupted"
+#: Every integrator name the simulator takes.
+INTEGRATORS = _FIXED_STEP + _SCIPY_METHODS
 
 
 def constrained_forward_dynamics(robot: RobotModel, q, v, tau, Jphi, gamma):
@@ -122,8 +126,8 @@ class Simulator:
             raise ValueError(
                 f"unknown integrator {integrator!r}; choose 'rk4', 'midpoint' or one of {', '.join(_SCIPY_METHODS)}"
             )
-        if not dt > 0:
-            raise ValueError(f"integration step dt must be positive; got {dt}")
+        if not 0 < dt < math.inf:
+            raise ValueError(f"integration step dt must be a finite number > 0 [s]; got {dt}")
         if surface.dim != robot.m:
             raise ValueError(
                 f"the surface lives in {surface.dim}-D task space but the robot's task has {robot.m} axes "
@@ -258,6 +262,9 @@ class Simulator:
         Raises:
             SimulationDiverged: On NaN, blow-up, constraint failure or loss of
                 contact, with ``on_failure="raise"``.
+            SimulationInterrupted: On Ctrl-C (a ``KeyboardInterrupt`` during the
+                loop), whatever ``on_failure``; its ``result`` is the partial
+                run, status ``"interrupted"``.
             InconsistentInitialState: If the start cannot be made consistent.
         """
         if on_failure not in ("raise", "return"):
@@ -320,6 +327,8 @@ class Simulator:
                     bar.update(1000)
         except (np.linalg.LinAlgError, FloatingPointError, RuntimeError) as exc:
             status = f"numerical failure ({type(exc).__name__}: {exc})"
+        except KeyboardInterrupt:  # Ctrl-C, or SIGTERM mapped to it: keep what was computed
+            status = INTERRUPTED
         finally:
             if bar is not None:
                 bar.close()
@@ -328,6 +337,8 @@ class Simulator:
             wall_time_s=_time.perf_counter() - wall0,
             info=self._info(ctrl, duration, t0),
         )
+        if status == INTERRUPTED:
+            raise SimulationInterrupted(t0 + k * dt, result)
         if status != "ok" and on_failure == "raise":
             raise SimulationDiverged(t0 + k * dt, status, result)
         return result
@@ -448,8 +459,8 @@ def divergence_cause(finite: bool, vmax: float, dmax: float, lmin: float, *, max
 
 
 def _whole_multiple(value: float, step: float, what: str) -> int:
-    if not value > 0:
-        raise ValueError(f"{what} must be positive; got {value}")
+    if not 0 < value < math.inf:
+        raise ValueError(f"{what} must be a finite number > 0 [s]; got {value}")
     ratio = value / step
     k = int(round(ratio))
     if k < 1 or abs(ratio - k) > 1e-9 * max(1.0, ratio):

@@ -143,15 +143,16 @@ class _Watched(Controller):
 
 
 def live_controller(scenario, controller: Controller, *, duration: float | None = None, fps: float = 15.0,
-                    zmq_url: str | None = None, wait: bool = False) -> Controller:
+                    zmq_url: str | None = None, wait: bool = False, host: str | None = None) -> Controller:
     """Start a live viewer of ``scenario`` (its URL printed) and return ``controller`` watched by it.
 
     For ``--view`` on the command line: ``simulate(scenario, live_controller(scenario, ctrl))``.
 
     Args:
         wait: Block until a browser has opened the viewer's page (so that it sees the whole run).
+        host: Address the viewer's server listens on (default loopback, see :class:`Viewer`).
     """
-    viewer = Viewer(scenario.robot, scenario.surface, live=True, zmq_url=zmq_url)
+    viewer = Viewer(scenario.robot, scenario.surface, live=True, zmq_url=zmq_url, host=host)
     print(f"viewer: {viewer.url}", flush=True)
     viewer.draw(Frames.from_scenario(scenario, duration))
     if wait:

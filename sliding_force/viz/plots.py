@@ -12,6 +12,7 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
+from ..io import atomic_write
 from ..sim.simulator import SimulationResult
 
 __all__ = ["cartesian_errors", "joint_torques", "contact_force", "paper_figures", "overlay"]
@@ -80,8 +81,10 @@ def paper_figures(result: SimulationResult, out_dir: str | Path, title: str = ""
     ):
         fig = fn(result, title=f"{label}{' — ' + title if title else ''}")
         path = out / name
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
+        try:
+            atomic_write(path, lambda fh, fig=fig: fig.savefig(fh, dpi=110, format="png"), binary=True)
+        finally:
+            plt.close(fig)
         paths.append(path)
     return paths
 

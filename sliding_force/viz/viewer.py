@@ -91,7 +91,12 @@ class Viewer:
         surface: The surface in task coordinates, or ``None``.
         live: ``True`` starts (or, with ``zmq_url``, joins) a Meshcat server
             on localhost; ``False`` records the scene offline (HTML export only).
-        zmq_url: Address of a running Meshcat server (``meshcat-server``).
+            The server is our child process (:mod:`sliding_force.viz.server`),
+            listening on ``host`` only, and dies with this process.
+        zmq_url: Address of a running Meshcat server (``meshcat-server``); it must
+            answer within ``timeout``.
+        host: Address the started server listens on (default ``127.0.0.1``).
+        timeout: Seconds to wait for the server to start or to answer [s].
         force_scale: Arrow length per newton [m/N].
         patch_size: Side of the drawn plane patch [m].
         package_dirs: Folders where ``package://`` mesh paths of the URDF are found
@@ -99,10 +104,12 @@ class Viewer:
 
     Raises:
         ViewerUnavailable: If meshcat is not installed.
+        ConnectionTimeout: If the server does not start, or the one at ``zmq_url`` does not answer, in time.
     """
 
     def __init__(self, robot: RobotModel, surface=None, *, live: bool = True, zmq_url: str | None = None,
-                 force_scale: float = 0.005, patch_size: float = 0.5, package_dirs=()):
+                 force_scale: float = 0.005, patch_size: float = 0.5, package_dirs=(), host: str | None = None,
+                 timeout: float = 10.0):
         mc = require_meshcat()
         if not force_scale > 0:
             raise ValueError(f"force_scale must be positive [m/N]; got {force_scale}")
@@ -114,7 +121,14 @@ class Viewer:
         self.data = robot.model.createData()
         self.geom_model = _visual_model(robot, package_dirs)
         self.geom_data = self.geom_model.createData() if self.geom_model is not None else None
+        self.server = None
         if live:
+            from .server import LOOPBACK, probe, start_server
+
+            if zmq_url is not None:
+                probe(zmq_url, timeout=timeout)
+            else:
+                self.server, zmq_url, _ = start_server(host or LOOPBACK, timeout=max(timeout, 20.0))
             self.vis = mc.Visualizer(zmq_url=zmq_url)
         else:
             self.vis = mc.Visualizer(window=OfflineWindow())
