@@ -155,7 +155,7 @@ def test_unreachable_wall_says_so():
     ({"output_period": 2.5e-4, "dt": 1e-4}, "output period"),
     ({"control": "hybrid"}, "unknown control mode"),
     ({"integrator": "euler"}, "unknown integrator"),
-    ({"dt": 0.0}, "must be positive"),
+    ({"dt": 0.0}, "must be a finite number > 0"),
 ])
 def test_bad_simulator_settings(paper, kwargs, message):
     with pytest.raises(ValueError, match=message):
