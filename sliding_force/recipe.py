@@ -237,6 +237,11 @@ class SimOptions:
         if _numbers(self.baumgarte, "sim.baumgarte", "a finite number >= 0 [rad/s]").ndim != 0 or not (
                 0 <= self.baumgarte < math.inf):
             raise ValueError(f"sim.baumgarte must be a finite number >= 0 [rad/s]; got {self.baumgarte!r}")
+        from .sim.simulator import _whole_multiple
+
+        if self.control == "sampled":
+            _whole_multiple(self.period, self.step, "control period")
+        _whole_multiple(self.output_period, self.step, "output period")
 
     @property
     def step(self) -> float:

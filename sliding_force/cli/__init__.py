@@ -55,8 +55,12 @@ def main(argv=None) -> int:
     from .._process import interrupt_signal, restore_handlers, sigterm_as_interrupt
     from ..errors import SlidingForceError
 
+    import warnings
+
     args = build_parser().parse_args(argv)
     handlers = sigterm_as_interrupt()
+    shown = warnings.showwarning
+    warnings.showwarning = _show_warning
     try:
         return int(args.func(args) or 0)
     except (SlidingForceError, ValueError, OSError) as exc:
@@ -70,6 +74,11 @@ def main(argv=None) -> int:
         return 128 + sig
     finally:
         restore_handlers(handlers)
+        warnings.showwarning = shown
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None):
+    print(f"sliding-force: warning: {message}", file=sys.stderr if file is None else file)
 
 
 if __name__ == "__main__":  # pragma: no cover

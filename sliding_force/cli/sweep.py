@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from .common import add_yes_option, positive
+
 __all__ = ["register"]
 
 
@@ -20,6 +22,9 @@ def register(sub) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--save-runs", action="store_true",
                    help="also save every run (recipe.toml, trajectory.csv, ...) to DIR/runs/RUN_ID/")
+    p.add_argument("--timeout", type=positive, default=10.0,
+                   help="seconds to wait for the Dask scheduler (default 10)")
+    add_yes_option(p)
     p.set_defaults(func=_sweep)
 
     r = sub.add_parser("sweep-report", help="plots and worst cases of a finished sweep",
@@ -38,22 +43,40 @@ def register(sub) -> None:
     x.add_argument("run_id")
     x.add_argument("--out", type=Path, required=True)
     x.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    x.add_argument("--overwrite", action="store_true", help="replace a run already in --out")
+    add_yes_option(x)
     x.set_defaults(func=_replay)
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    from ..experiments.sweep import load_spec, outcome, run_sweep
+    import sys
 
-    spec = load_spec(args.spec)
-    rows = run_sweep(spec, args.out, workers=args.workers, scheduler=args.scheduler, progress=not args.quiet,
-                     save_runs=args.save_runs)
-    counts = {}
+    from ..experiments.sweep import OUTCOMES, load_spec, outcome, read_rows, run_sweep
+    from ..sim.work import check
+
+    spec = load_spec(args.spec)  # every value checked: a typo is refused here, before any run
+    if args.workers is not None and args.workers < 1:
+        raise ValueError(f"--workers must be >= 1; got {args.workers}")
+    work = check(spec.work(), yes=args.yes)
+    print(f"work: {work.describe()} (at most)", file=sys.stderr, flush=True)
+    try:
+        rows = run_sweep(spec, args.out, workers=args.workers, scheduler=args.scheduler, progress=not args.quiet,
+                         save_runs=args.save_runs, timeout=args.timeout)
+    except KeyboardInterrupt:
+        done = len(read_rows(args.out))
+        print(f"interrupted: {done}/{spec.count()} runs are in {args.out}/rows.csv; the same command resumes",
+              file=sys.stderr, flush=True)
+        raise
+    counts = {k: 0 for k in OUTCOMES}
     for row in rows:
-        counts[outcome(row)] = counts.get(outcome(row), 0) + 1
-    total = len(spec.runs())
+        counts[outcome(row)] += 1
+    total = spec.count()
     print(f"{len(rows)}/{total} runs in {args.out}/rows.csv: "
-          + ", ".join(f"{n} {k}" for k, n in sorted(counts.items())))
-    return 0 if len(rows) == total else 1
+          + ", ".join(f"{n} {k}" for k, n in counts.items() if n or k != "error"))
+    if counts["error"]:
+        print(f"sliding-force: {counts['error']} runs raised an error (status 'error', the cause column says why); "
+              "they are not counted as diverged", file=sys.stderr)
+    return 0 if len(rows) == total and not counts["error"] else 1
 
 
 def _report(args: argparse.Namespace) -> int:
@@ -65,14 +88,27 @@ def _report(args: argparse.Namespace) -> int:
 
 
 def _replay(args: argparse.Namespace) -> int:
+    from ..errors import SimulationInterrupted
     from ..experiments.sweep import read_rows, recipe_for
     from ..io import save_run
+
+    from ..io import prepare_run_dir
+    from ..sim.work import check
 
     rows = {r["run_id"]: r for r in read_rows(args.dir)}
     if args.run_id not in rows:
         raise ValueError(f"no run {args.run_id!r} in {args.dir}/rows.csv; it has {len(rows)} runs")
     recipe = recipe_for(rows[args.run_id])
-    result = recipe.run(progress=True)
+    built = recipe.build()
+    check(recipe.work(built.scenario), yes=args.yes)
+    prepare_run_dir(args.out, overwrite=args.overwrite)
+    try:
+        result = recipe.run(built=built, progress=True)
+    except SimulationInterrupted as exc:
+        if exc.result is not None:
+            save_run(exc.result, args.out, title=f"sweep run {args.run_id}", figures=False,
+                     extra={"sweep_run_id": args.run_id, "sweep_dir": str(args.dir)})
+        raise
     summary = save_run(result, args.out, title=f"sweep run {args.run_id}", figures=not args.no_figures,
                        extra={"sweep_run_id": args.run_id, "sweep_dir": str(args.dir)})
     print(f"status {summary['status']}; Ĵ {recipe.estimate.label()}; tangential RMS {summary['tangential_rms_m']:.3g} m; "

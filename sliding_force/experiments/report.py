@@ -22,8 +22,8 @@ from .sweep import PARAMETERS, outcome, read_rows
 
 __all__ = ["write_report", "varied_parameters", "largest_converged_level"]
 
-_OUTCOME_CODE = {"converged": 0, "chatters": 1, "diverged": 2}
-_OUTCOME_COLOURS = ["#2a9d4b", "#e9a23b", "#c0392b"]
+_OUTCOME_CODE = {"converged": 0, "chatters": 1, "diverged": 2, "error": 3}
+_OUTCOME_COLOURS = ["#2a9d4b", "#e9a23b", "#c0392b", "#7f7f7f"]
 
 
 def _parameters(rows: list[dict]) -> list[str]:
@@ -46,7 +46,12 @@ def _level_key(rows: list[dict]) -> str:
 
 
 def largest_converged_level(rows: list[dict], key: str) -> float | None:
-    """Largest value of ``key`` up to which every run (at every smaller level too) converged."""
+    """Largest value of ``key`` up to which every run (at every smaller level too) converged.
+
+    Rows with outcome ``"error"`` (the run raised: it says nothing about the
+    controller) are left out; the report lists them apart.
+    """
+    rows = [r for r in rows if outcome(r) != "error"]
     levels = sorted({r[key] for r in rows})
     best = None
     for level in levels:
@@ -96,7 +101,7 @@ def _stability_map(rows, xk, yk, path: Path):
             cells[(ys.index(r[yk]), xs.index(r[xk]))].append(_OUTCOME_CODE[outcome(r)])
         for (i, j), codes in cells.items():
             grid[i, j] = max(codes)  # the worst outcome of the cell
-        ax.imshow(grid, origin="lower", cmap=cmap, vmin=-0.5, vmax=2.5, aspect="auto")
+        ax.imshow(grid, origin="lower", cmap=cmap, vmin=-0.5, vmax=3.5, aspect="auto")
         xstep, ystep = max(1, len(xs) // 12), max(1, len(ys) // 12)
         ax.set_xticks(range(0, len(xs), xstep), [f"{x:g}" for x in xs[::xstep]])
         ax.set_yticks(range(0, len(ys), ystep), [f"{y:g}" for y in ys[::ystep]])
@@ -104,7 +109,7 @@ def _stability_map(rows, xk, yk, path: Path):
         ax.set_ylabel(yk)
         ax.set_title(f"{facet_key} = {facet}" if facet_key else "outcome")
     handles = [plt.Rectangle((0, 0), 1, 1, color=c) for c in _OUTCOME_COLOURS]
-    fig.legend(handles, list(_OUTCOME_CODE), loc="lower center", ncol=3)
+    fig.legend(handles, list(_OUTCOME_CODE), loc="lower center", ncol=4)
     fig.tight_layout(rect=(0, 0.08, 1, 1))
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -139,9 +144,16 @@ def write_report(out_dir, *, x: str | None = None, stability_axes=None, n_worst:
     counts = defaultdict(int)
     for r in rows:
         counts[outcome(r)] += 1
-    lines.append("Outcomes: " + ", ".join(f"{n} {k}" for k, n in sorted(counts.items())) +
-                 " (converged: tangential RMS < 0.1 mm and force RMS < 1 N over [1 s, T]).")
+    lines.append("Outcomes: " + ", ".join(f"{counts[k]} {k}" for k in _OUTCOME_CODE if counts[k]) +
+                 " (converged: tangential RMS < 0.1 mm and force RMS < 1 N over [1 s, T]; diverged: the run "
+                 "stopped, its cause says why, e.g. contact lost).")
     lines.append("")
+    errors = [r for r in rows if outcome(r) == "error"]
+    if errors:
+        lines += [f"**{len(errors)} runs raised an error** (status `error`): they say nothing about the controller "
+                  "and are left out of the conclusions below. First causes:", ""]
+        lines += [f"* {r['run_id']}: {r['cause']}" for r in errors[:5]]
+        lines.append("")
     _boxplots(rows, key, out / "boxplots.png")
     lines.append(f"![errors against {key}](boxplots.png)")
     lines.append("")

@@ -33,6 +33,7 @@ ordered by the run index of the spec.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import hashlib
 import itertools
@@ -49,8 +50,9 @@ from typing import Any
 import numpy as np
 
 from ..analysis import metrics as _metrics
+from ..errors import ConnectionTimeout, FolderInUse, SlidingForceError
 from .sweep_params import PARAMETERS, _recipe_key, _resolve, base_recipe, parse_parameters, recipe_for
-from .sweep_store import ROWS_FILE, RowWriter, read_rows
+from .sweep_store import ROWS_FILE, RowWriter, read_rows, rewrite_rows
 
 __all__ = [
     "run_batch",
@@ -66,7 +68,22 @@ __all__ = [
     "outcome",
     "ROWS_FILE",
     "RUNS_DIR",
+    "SweepSpecError",
+    "OUTCOMES",
+    "MAX_VALUES",
+    "folder_lock",
 ]
+
+#: Outcomes of a row (:func:`outcome`), best first.
+OUTCOMES = ("converged", "chatters", "diverged", "error")
+#: Most values one ``{range = N}`` or ``{linspace = [a, b, n]}`` grid entry may give.
+MAX_VALUES = 1_000_000
+_LOCK_FILE = ".lock"
+
+
+class SweepSpecError(SlidingForceError, ValueError):
+    """A sweep spec that cannot run (the message names the entry, its value and what is allowed)."""
+
 
 #: Folder of a sweep's saved runs (``run_sweep(..., save_runs=True)``): ``DIR/runs/RUN_ID/``.
 RUNS_DIR = "runs"
@@ -123,10 +140,97 @@ class SweepSpec:
                         raise ValueError(f"{exc} (in [{where}])") from None
         for k, dist in self.random.items():
             if not isinstance(dist, (list, tuple)) or not dist or dist[0] not in ("uniform", "loguniform", "choice"):
-                raise ValueError(f"random parameter {k!r}: give ['uniform', lo, hi], ['loguniform', lo, hi] "
-                                 f"or ['choice', [values]]; got {dist!r}")
+                raise SweepSpecError(f"random parameter {k!r}: give ['uniform', lo, hi], ['loguniform', lo, hi] "
+                                     f"or ['choice', [values]]; got {dist!r}")
+        for name in ("samples", "seed"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 0:
+                raise SweepSpecError(f"{name} must be a whole number >= 0; got {v!r}")
         if self.random and self.samples < 1:
-            raise ValueError("a sweep with [random] parameters needs samples >= 1")
+            raise SweepSpecError("a sweep with [random] parameters needs samples >= 1")
+        object.__setattr__(self, "_checked", self._check_values())
+
+    def _check_values(self) -> list:
+        """Build the recipe of every value the spec names, alone over the base; refuse the first that fails.
+
+        A ``range`` grid entry is checked at its ends.  Returns the recipes (for :meth:`work`).
+
+        Raises:
+            SweepSpecError: Naming the table, the key, the value and what the recipe allows.
+        """
+        base = dict(self.base)
+        scenario = base.pop("scenario", "paper_wall")
+
+        def recipe(where: str, key: str, value, context: dict):
+            given = {"scenario": scenario, **context, **({key: value} if key else {})}
+            try:
+                return recipe_for(given), str(given["scenario"])
+            except (ValueError, FileNotFoundError, SlidingForceError) as exc:
+                shown = f"[{where}] {key} = {value!r}" if key else f"[{where}]"
+                raise SweepSpecError(f"{shown}: {exc}") from None
+
+        checked = [recipe("base", "scenario", scenario, {})]
+        for key, value in base.items():  # each alone over the scenario's recipe: the message names the culprit
+            checked.append(recipe("base", key, value, {}))
+        if base:
+            checked.append(recipe("base", "", None, base))  # then together
+        base_context = dict(base)
+        for key, values in self.grid.items():
+            if isinstance(values, (str, bytes)) or not isinstance(values, (list, tuple, range)):
+                raise SweepSpecError(f"[grid] {key} must be a list of values; got {values!r}")
+            if len(values) == 0:
+                raise SweepSpecError(f"[grid] {key} is empty; give at least one value")
+            shown = [values[0], values[-1]] if isinstance(values, range) else values
+            seen = set()
+            for value in shown:
+                if repr(value) not in seen:
+                    seen.add(repr(value))
+                    checked.append(recipe("grid", key, value, base_context))
+        for key, dist in self.random.items():
+            kind = dist[0]
+            if kind == "choice":
+                if len(dist) != 2 or not isinstance(dist[1], (list, tuple)) or not dist[1]:
+                    raise SweepSpecError(f"[random] {key}: give ['choice', [values]] with at least one value; "
+                                         f"got {list(dist)!r}")
+                values = list(dist[1])
+            else:
+                ok = len(dist) == 3 and all(isinstance(x, (int, float)) and not isinstance(x, bool)
+                                            and math.isfinite(x) for x in dist[1:])
+                if not ok or dist[1] > dist[2]:
+                    raise SweepSpecError(f"[random] {key}: give ['{kind}', lo, hi] with finite lo <= hi; "
+                                         f"got {list(dist)!r}")
+                if kind == "loguniform" and not dist[1] > 0:
+                    raise SweepSpecError(f"[random] {key}: a loguniform needs bounds > 0; got {list(dist)!r}")
+                values = [float(dist[1]), float(dist[2])]
+            for value in values:
+                checked.append(recipe("random", key, value, base_context))
+        return checked
+
+    def count(self) -> int:
+        """Number of runs, without expanding them."""
+        n = math.prod(len(v) for v in self.grid.values())
+        return n * (self.samples if self.random else 1)
+
+    def work(self):
+        """An upper bound of the sweep's work (:mod:`sliding_force.sim.work`) from the values the spec names.
+
+        Every run is priced as the longest duration over the smallest step the spec gives, on its largest arm.
+        """
+        from ..sim.work import estimate
+
+        recipes = getattr(self, "_checked", None) or self._check_values()
+        arms = {}
+        for rec, scenario in recipes:
+            if scenario not in arms:
+                arms[scenario] = base_recipe(scenario).build_scenario(check_path=False).robot.nv
+        sims = [rec.sim for rec, _ in recipes]
+        control = "continuous" if any(s.control == "continuous" for s in sims) else "sampled"
+        integrators = {s.integrator for s in sims}
+        integrator = next((i for i in integrators if i not in ("rk4", "midpoint")),
+                          "rk4" if "rk4" in integrators else "midpoint")
+        return estimate(duration=max(s.duration for s in sims), dt=min(s.step for s in sims),
+                        output_period=min(s.output_period for s in sims), control=control, integrator=integrator,
+                        n_joints=max(arms.values()), row_floats=40, runs=self.count())
 
     def extra_keys(self) -> list[str]:
         """The recipe keys the spec names that are not short parameters (extra columns of the rows)."""
@@ -210,23 +314,44 @@ def load_spec(path: str | Path) -> SweepSpec:
         raise ValueError(f"{path}: unknown top-level key {sorted(unknown)[0]!r}; keys are {', '.join(sorted(known))}")
     grid = {}
     for k, v in data.get("grid", {}).items():
-        if isinstance(v, dict) and "range" in v:
-            grid[k] = list(range(int(v["range"])))
-        elif isinstance(v, dict) and "linspace" in v:
-            a, b, n = v["linspace"]
-            grid[k] = [float(x) for x in np.linspace(a, b, int(n))]
+        if isinstance(v, dict) and set(v) == {"range"}:
+            n = v["range"]
+            if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_VALUES:
+                raise SweepSpecError(f"{path}: [grid] {k} = {{range = {n!r}}}: N must be a whole number from 1 to "
+                                     f"{MAX_VALUES}")
+            grid[k] = range(n)
+        elif isinstance(v, dict) and set(v) == {"linspace"}:
+            ls = v["linspace"]
+            ok = isinstance(ls, list) and len(ls) == 3 and all(
+                isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in ls)
+            if not ok or not isinstance(ls[2], int) or not 1 <= ls[2] <= MAX_VALUES:
+                raise SweepSpecError(f"{path}: [grid] {k} = {{linspace = {ls!r}}}: give [a, b, n] with finite a, b "
+                                     f"and a whole n from 1 to {MAX_VALUES}")
+            grid[k] = [float(x) for x in np.linspace(ls[0], ls[1], ls[2])]
         elif isinstance(v, list):
             grid[k] = v
         else:
-            raise ValueError(f"{path}: grid entry {k!r} must be a list, {{range = N}} or {{linspace = [a, b, n]}}")
+            raise SweepSpecError(f"{path}: grid entry {k!r} must be a list, {{range = N}} or "
+                                 f"{{linspace = [a, b, n]}}; got {v!r}")
     base = dict(data.get("base", {}))
     if "scenario" in base and isinstance(base["scenario"], str) and base["scenario"].endswith(".toml"):
         p = Path(base["scenario"])
         if not p.is_absolute() and not p.is_file() and (path.parent / p).is_file():
             base["scenario"] = str((path.parent / p).resolve())
-    return SweepSpec(name=data.get("name", path.stem), base=base, grid=grid,
-                     random={k: tuple(v) for k, v in data.get("random", {}).items()},
-                     samples=int(data.get("samples", 0)), seed=int(data.get("seed", 0)))
+    for name in ("base", "grid", "random"):
+        if not isinstance(data.get(name, {}), dict):
+            raise SweepSpecError(f"{path}: [{name}] must be a table; got {data[name]!r}")
+    random = {}
+    for k, v in data.get("random", {}).items():
+        if not isinstance(v, list):
+            raise SweepSpecError(f"{path}: [random] {k} must be ['uniform', lo, hi], ['loguniform', lo, hi] or "
+                                 f"['choice', [values]]; got {v!r}")
+        random[k] = tuple(v)
+    try:
+        return SweepSpec(name=str(data.get("name", path.stem)), base=base, grid=grid, random=random,
+                         samples=data.get("samples", 0), seed=data.get("seed", 0))
+    except SweepSpecError as exc:
+        raise SweepSpecError(f"{path}: {exc}") from None
 
 
 # -- one run -----------------------------------------------------------------------------
@@ -319,7 +444,11 @@ def run_batch(param_list: list[Mapping[str, Any]], save_dir: str | Path | None =
 
 
 def outcome(row: Mapping[str, Any], *, position_bound: float = 1e-4, force_bound: float = 1.0) -> str:
-    """``"converged"``, ``"chatters"`` (finished, errors above the bounds) or ``"diverged"``."""
+    """``"converged"``, ``"chatters"`` (finished, errors above the bounds), ``"diverged"`` (the run stopped:
+    contact lost, blow-up, ...; its ``cause`` says which) or ``"error"`` (the run raised before or while
+    simulating; never counted as a divergence)."""
+    if row.get("status") == "error":
+        return "error"
     if row.get("status") != "ok":
         return "diverged"
     try:
@@ -342,6 +471,7 @@ def run_sweep(
     max_runs: int | None = None,
     batch_size: int | None = None,
     save_runs: bool = False,
+    timeout: float = 10.0,
 ) -> list[dict]:
     """Run every pending run of ``spec``; return all rows of ``out_dir``, in run order.
 
@@ -359,23 +489,81 @@ def run_sweep(
             tasks for four per worker, at most 64 runs each.
         save_runs: Also save every run (recipe, trajectory, metrics; no figures)
             to ``out_dir/runs/RUN_ID/`` (:func:`sliding_force.io.save_run`).
+        timeout: Seconds to wait for the Dask scheduler [s].
+
+    The folder is locked for the whole call: a second sweep on it is refused
+    (:class:`~sliding_force.errors.FolderInUse`).  Rows that cannot be read back
+    (a torn or corrupted line) are dropped with a warning and run again.  Local
+    workers die with this process (``PR_SET_PDEATHSIG``), and are terminated if
+    the sweep stops early (Ctrl-C, SIGTERM, an error).
 
     Raises:
         ValueError: If ``out_dir`` holds a different sweep.
+        FolderInUse: If another sweep holds ``out_dir`` (its lock file ``.lock``).
+        ConnectionTimeout: If the scheduler cannot be reached within ``timeout`` seconds.
     """
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    from ..io import check_writable_dir
+
+    out = check_writable_dir(out_dir)
+    with folder_lock(out):
+        return _run_locked(spec, out, workers=workers, scheduler=scheduler, progress=progress, max_runs=max_runs,
+                           batch_size=batch_size, save_runs=save_runs, timeout=timeout)
+
+
+@contextlib.contextmanager
+def folder_lock(out: Path):
+    """Hold the exclusive lock of the sweep folder ``out`` (``out/.lock``, ``flock``; freed when the process dies).
+
+    Raises:
+        FolderInUse: If another process holds it; the message says which (pid, host, start, command).
+    """
+    import fcntl
+    import socket
+
+    path = Path(out) / _LOCK_FILE
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        holder = os.pread(fd, 4096, 0).decode(errors="replace").strip() or "another process"
+        os.close(fd)
+        raise FolderInUse(f"{out} is in use by another sweep ({holder}); wait for it to finish, or give another "
+                          "--out", holder) from None
+    try:
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, (f"pid {os.getpid()} on {socket.gethostname()}, started "
+                       f"{time.strftime('%Y-%m-%d %H:%M:%S')}: {' '.join(sys.argv)}\n").encode(), 0)
+        yield
+    finally:
+        os.ftruncate(fd, 0)
+        os.close(fd)  # closing frees the lock
+
+
+def _run_locked(spec, out: Path, *, workers, scheduler, progress, max_runs, batch_size, save_runs, timeout):
+    from ..io import atomic_write
+
     runs = spec.runs()
     ids = [run_id(p) for p in runs]
     if len(set(ids)) != len(ids):
         raise ValueError("the spec gives the same run twice (identical parameters); remove the duplicate")
     spec_file = out / "spec.json"
     spec_json = json.dumps({"name": spec.name, "run_ids": ids}, indent=1)
-    if spec_file.exists() and json.loads(spec_file.read_text())["run_ids"] != ids:
-        raise ValueError(f"{out} holds rows of a different sweep; use another --out folder or the same spec")
-    spec_file.write_text(spec_json)
+    if spec_file.exists():
+        try:
+            held = json.loads(spec_file.read_text())["run_ids"]
+        except (ValueError, KeyError, TypeError) as exc:
+            raise ValueError(f"{spec_file} is unreadable ({exc}); it was not written by this version, give "
+                             "another --out") from None
+        if held != ids:
+            raise ValueError(f"{out} holds rows of a different sweep; use another --out folder or the same spec")
+    else:
+        atomic_write(spec_file, lambda fh: fh.write(spec_json))  # whole or absent; written once
 
-    done = {r["run_id"] for r in read_rows(out)}
+    bad: list = []
+    rows_before = read_rows(out, bad=bad)
+    if bad:  # dropped with a warning by read_rows; rewrite the table without them so that they run again
+        rewrite_rows(out / ROWS_FILE, bad)
+    done = {r["run_id"] for r in rows_before}
     pending = [(i, p) for i, p in enumerate(runs) if ids[i] not in done]
     if max_runs is not None:
         pending = pending[:max_runs]
@@ -387,9 +575,10 @@ def run_sweep(
         bar = tqdm(total=len(runs), initial=len(done),
                    unit="run", desc=spec.name, file=sys.stderr)
     failures = 0
+    tasks = _execute(pending, workers=workers, scheduler=scheduler, batch_size=batch_size,
+                     save_dir=out / RUNS_DIR if save_runs else None, timeout=timeout)
     try:
-        for task_rows in _execute(pending, workers=workers, scheduler=scheduler, batch_size=batch_size,
-                                  save_dir=out / RUNS_DIR if save_runs else None):
+        for task_rows in tasks:
             for index, row in task_rows:
                 row["index"] = index
             rows = [row for _, row in task_rows]
@@ -399,6 +588,7 @@ def run_sweep(
                 bar.update(len(rows))
                 bar.set_postfix(not_converged=failures, refresh=False)
     finally:
+        tasks.close()  # ends the pool (its workers terminated) if we stop early
         writer.close()
         if bar is not None:
             bar.close()
@@ -420,19 +610,34 @@ def _chunks(pending: list, workers: int, batch_size: int | None) -> list[list]:
     return [items[i : i + size] for items in groups.values() for i in range(0, len(items), size)]
 
 
+def _connect(scheduler: str, timeout: float):
+    """A Dask client of ``scheduler``, or :class:`ConnectionTimeout` after ``timeout`` seconds."""
+    from distributed import Client
+
+    try:
+        return Client(scheduler, timeout=timeout)
+    except (OSError, TimeoutError) as exc:
+        raise ConnectionTimeout(f"cannot reach the Dask scheduler at {scheduler} within {timeout:g} s "
+                                f"({type(exc).__name__}); check the address, or run without --scheduler") from None
+
+
 def _execute(pending: list, *, workers: int | None, scheduler: str | None, batch_size: int | None = None,
-             save_dir: Path | None = None) -> Iterable:
+             save_dir: Path | None = None, timeout: float = 10.0) -> Iterable:
     if not pending:
         return
     workers = workers or os.cpu_count() or 1
     chunks = _chunks(pending, workers, batch_size)
     if scheduler:
-        from distributed import Client, as_completed
+        from distributed import as_completed
 
-        with Client(scheduler) as client:
+        with _connect(scheduler, timeout) as client:
             futures = client.map(functools.partial(_indexed_batch, save_dir=save_dir), chunks, pure=False)
-            for fut in as_completed(futures):
-                yield fut.result()
+            try:
+                for fut in as_completed(futures):
+                    yield fut.result()
+            except BaseException:
+                client.cancel(futures)
+                raise
         return
     if workers == 1:
         for chunk in chunks:
@@ -440,7 +645,24 @@ def _execute(pending: list, *, workers: int | None, scheduler: str | None, batch
         return
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
-    with ProcessPoolExecutor(max_workers=workers) as pool:
+    from .._process import worker_initializer
+
+    pool = ProcessPoolExecutor(max_workers=workers, initializer=worker_initializer, initargs=(os.getpid(),))
+    try:
         futures = [pool.submit(_indexed_batch, chunk, save_dir) for chunk in chunks]
         for fut in as_completed(futures):
             yield fut.result()
+    except BaseException:  # Ctrl-C, SIGTERM, an error, or the caller stopped early: end the workers now
+        _terminate(pool)
+        raise
+    pool.shutdown(wait=True)
+
+
+def _terminate(pool) -> None:
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in processes:
+        if proc.is_alive():
+            proc.terminate()
+    for proc in processes:
+        proc.join(timeout=5)

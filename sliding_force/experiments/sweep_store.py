@@ -10,63 +10,99 @@ from __future__ import annotations
 import csv
 import math
 import os
+import warnings
 from pathlib import Path
+
+import numpy as np
 
 from ..analysis import metrics as _metrics
 
-__all__ = ["ROWS_FILE", "RowWriter", "read_rows", "format_value"]
+__all__ = ["ROWS_FILE", "RowWriter", "RowWarning", "read_rows", "rewrite_rows", "format_value"]
 
 ROWS_FILE = "rows.csv"
 
 
 def format_value(v) -> str:
-    """CSV text of a row value: ``repr`` floats (exact), ``true``/``false``, ``""`` for NaN and ``None``."""
+    """CSV text of a row value: ``repr`` floats (exact; ``nan``, ``inf``, ``-inf`` too), ``true``/``false``,
+    ``""`` for ``None`` (the parameter does not apply)."""
     if v is None:
         return ""
-    if isinstance(v, bool):
+    if isinstance(v, (bool, np.bool_)):
         return "true" if v else "false"
-    if isinstance(v, float):
-        return "" if math.isnan(v) else repr(v)
+    if isinstance(v, (float, np.floating)):
+        return repr(float(v))  # 'nan', 'inf', '-inf' read back with float()
     return str(v)
 
 
-def read_rows(out_dir: str | Path, parse_parameters=None) -> list[dict]:
+class RowWarning(UserWarning):
+    """A line of ``rows.csv`` could not be read; it is dropped and its run runs again."""
+
+
+def read_rows(out_dir: str | Path, parse_parameters=None, *, bad: list | None = None) -> list[dict]:
     """The finished rows of a sweep folder, in run-index order.
 
-    A last line cut short by a kill is dropped.
+    A last line cut short by a kill is dropped silently; any other line that
+    cannot be read (wrong number of fields, a value that does not parse) is
+    dropped with a :class:`RowWarning` naming its line number, so that one
+    bad row never makes the folder unreadable (a restart runs it again).
 
     Args:
         out_dir: The sweep folder.
         parse_parameters: ``{column: text} -> {column: value}`` for the parameter
             columns (default: :func:`sliding_force.experiments.sweep_params.parse_parameters`).
+        bad: If given, the line numbers (1-based, the header is line 1) of the dropped lines are appended.
     """
     if parse_parameters is None:
         from .sweep_params import parse_parameters
     path = Path(out_dir) / ROWS_FILE
     if not path.is_file():
         return []
-    lines = path.read_text().split("\n")
+    text = path.read_bytes().decode("utf-8", errors="replace")
+    lines = text.split("\n")
     if lines and lines[-1] != "":
         lines = lines[:-1]  # no final newline: the last line was being written
-    reader = csv.reader(lines)
-    header = next(reader, None)
-    if header is None:
+    if not lines or not lines[0]:
         return []
+    header = next(csv.reader(lines[:1]))
     results = set(_metrics.METRIC_KEYS) | {"cause", "index", "run_id"}
     rows = []
-    for fields in reader:
-        if len(fields) != len(header):
+    for number, line in enumerate(lines[1:], start=2):
+        if line == "":
             continue
-        raw = dict(zip(header, fields))
-        row = {"index": int(raw["index"]), "run_id": raw["run_id"]}
-        row.update(parse_parameters({k: v for k, v in raw.items() if k not in results}))
-        for k in _metrics.METRIC_KEYS:
-            v = raw.get(k, "")
-            row[k] = v if k == "status" else (float(v) if v not in ("", "nan") else math.nan)
-        row["cause"] = raw.get("cause", "")
+        try:
+            fields = next(csv.reader([line]))
+            if len(fields) != len(header):
+                raise ValueError(f"{len(fields)} fields, the header has {len(header)}")
+            raw = dict(zip(header, fields))
+            if not raw["run_id"]:
+                raise ValueError("no run id")
+            row = {"index": int(raw["index"]), "run_id": raw["run_id"]}
+            row.update(parse_parameters({k: v for k, v in raw.items() if k not in results}))
+            for k in _metrics.METRIC_KEYS:
+                v = raw.get(k, "")
+                row[k] = v if k == "status" else (float(v) if v != "" else math.nan)
+            if not row.get("status"):
+                raise ValueError("no status")
+            row["cause"] = raw.get("cause", "")
+        except (ValueError, KeyError, csv.Error) as exc:
+            warnings.warn(f"{path} line {number} cannot be read ({exc}); it is dropped and its run will run "
+                          "again", RowWarning, stacklevel=2)
+            if bad is not None:
+                bad.append(number)
+            continue
         rows.append(row)
     rows.sort(key=lambda r: r["index"])
     return rows
+
+
+def rewrite_rows(path: Path, drop: list[int]) -> None:
+    """Rewrite ``rows.csv`` without the lines numbered ``drop`` (1-based), atomically."""
+    from ..io import atomic_write
+
+    lines = path.read_bytes().split(b"\n")
+    complete = lines[:-1]  # the part after the last newline is a torn line (RowWriter drops it too)
+    kept = [ln for i, ln in enumerate(complete, start=1) if i not in set(drop)]
+    atomic_write(path, lambda fh: fh.write(b"".join(ln + b"\n" for ln in kept)), binary=True)
 
 
 class RowWriter:
