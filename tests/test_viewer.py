@@ -250,7 +250,7 @@ def test_bad_inputs(scenario, result, run_dir, tmp_path):
     (tmp_path / "metrics.json").write_text(json.dumps({"settings": {"robot": "no_such_arm"}}))
     with pytest.raises(ValueError, match="cannot tell the robot.*--urdf"):
         load_saved_run(tmp_path)
-    with pytest.raises(ValueError, match="task axes are 'xz'.*--axes"):
+    with pytest.raises(ValueError, match=r"2 joints but the task has 3 axes \('xyz'\)"):  # refused by the model
         load_saved_run(run_dir, axes="xyz")
     with pytest.raises(FileNotFoundError, match="no trajectory.csv"):
         load_saved_run(tmp_path / "nothing")

@@ -58,7 +58,8 @@ def _sweep(args: argparse.Namespace) -> int:
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers must be >= 1; got {args.workers}")
     work = check(spec.work(), yes=args.yes)
-    print(f"work: {work.describe()} (at most)", file=sys.stderr, flush=True)
+    if not args.quiet:
+        print(f"work: {work.describe()} (at most)", file=sys.stderr, flush=True)
     try:
         rows = run_sweep(spec, args.out, workers=args.workers, scheduler=args.scheduler, progress=not args.quiet,
                          save_runs=args.save_runs, timeout=args.timeout)

@@ -26,6 +26,11 @@ _OUTCOME_CODE = {"converged": 0, "chatters": 1, "diverged": 2, "error": 3}
 _OUTCOME_COLOURS = ["#2a9d4b", "#e9a23b", "#c0392b", "#7f7f7f"]
 
 
+def _fmt(v) -> str:
+    """A level for labels: ``%g`` for numbers, the text for anything else (a list-valued recipe key)."""
+    return f"{v:g}" if isinstance(v, (int, float)) and not isinstance(v, bool) else str(v)
+
+
 def _parameters(rows: list[dict]) -> list[str]:
     """The parameter columns of ``rows``: the short names, then the recipe keys the spec named."""
     extra = [k for k in (rows[0] if rows else {}) if "." in k]
@@ -71,7 +76,7 @@ def _boxplots(rows, key, path: Path):
             vals = [r[metric] for r in rows if r[key] == level and outcome(r) != "diverged" and math.isfinite(r[metric])]
             n_div = sum(1 for r in rows if r[key] == level and outcome(r) == "diverged")
             data.append(vals if vals else [np.nan])
-            labels.append(f"{level:g}" + (f"\n({n_div} div.)" if n_div else ""))
+            labels.append(_fmt(level) + (f"\n({n_div} div.)" if n_div else ""))
         ax.boxplot(data, tick_labels=labels, showfliers=True)
         ax.set_yscale("log")
         ax.set_xlabel(key)
@@ -103,8 +108,8 @@ def _stability_map(rows, xk, yk, path: Path):
             grid[i, j] = max(codes)  # the worst outcome of the cell
         ax.imshow(grid, origin="lower", cmap=cmap, vmin=-0.5, vmax=3.5, aspect="auto")
         xstep, ystep = max(1, len(xs) // 12), max(1, len(ys) // 12)
-        ax.set_xticks(range(0, len(xs), xstep), [f"{x:g}" for x in xs[::xstep]])
-        ax.set_yticks(range(0, len(ys), ystep), [f"{y:g}" for y in ys[::ystep]])
+        ax.set_xticks(range(0, len(xs), xstep), [_fmt(x) for x in xs[::xstep]])
+        ax.set_yticks(range(0, len(ys), ystep), [_fmt(y) for y in ys[::ystep]])
         ax.set_xlabel(xk)
         ax.set_ylabel(yk)
         ax.set_title(f"{facet_key} = {facet}" if facet_key else "outcome")
@@ -159,7 +164,7 @@ def write_report(out_dir, *, x: str | None = None, stability_axes=None, n_worst:
     lines.append("")
     best = largest_converged_level(rows, key)
     lines.append(f"Largest {key} at which every run converged (and at every smaller {key}): "
-                 + (f"**{best:g}**." if best is not None else "**none** (the smallest level already fails)."))
+                 + (f"**{_fmt(best)}**." if best is not None else "**none** (the smallest level already fails)."))
     lines.append("")
     if stability_axes:
         xk, yk = stability_axes

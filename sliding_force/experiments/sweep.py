@@ -162,6 +162,8 @@ class SweepSpec:
         scenario = base.pop("scenario", "paper_wall")
 
         def recipe(where: str, key: str, value, context: dict):
+            if isinstance(value, float) and math.isnan(value):  # in a row NaN means "does not apply": not a value
+                raise SweepSpecError(f"[{where}] {key} = nan: nan is not a value; give a number or leave the key out")
             given = {"scenario": scenario, **context, **({key: value} if key else {})}
             try:
                 return recipe_for(given), str(given["scenario"])

@@ -21,7 +21,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import FrameNotFound, ModelError, UnreachableTarget
-from .urdf_checks import check_joints, check_urdf_joints, reduced_model
+from .urdf_checks import check_inertias, check_joints, check_task_size, check_urdf_joints, reduced_model
 
 __all__ = ["RobotModel", "Kinematics", "parse_axes", "reduced_model"]
 
@@ -74,7 +74,8 @@ class RobotModel:
         FrameNotFound: If ``frame`` is not a frame of ``model`` (the message
             lists the frames it has).
         ModelError: For a joint the controller cannot drive (floating base,
-            spherical, planar, mimic, ...).
+            spherical, planar, mimic, ...), a body with an impossible mass or
+            inertia, or a task with more axes than the arm has joints.
     """
 
     def __init__(self, model: pin.Model, frame: str, axes: str | Sequence[str] = "xyz", *, name: str | None = None):
@@ -88,6 +89,8 @@ class RobotModel:
         self.frame = frame
         self.frame_id = _frame_id(model, frame)
         check_joints(model)
+        check_inertias(model)
+        check_task_size(model.nv, self.axes_names)
         self._zero_v = np.zeros(model.nv)
         # Row selection of the task axes: a slice when the axes are evenly spaced
         # (x, z -> 0:3:2), which numpy takes without copying; else an index array.
@@ -163,6 +166,7 @@ class RobotModel:
         """
         new = _copy.copy(self)
         new.model = reduced_model(self.model, joints, q_lock)
+        check_task_size(new.model.nv, new.axes_names)
         new.data = new.model.createData()
         new._zero_v = np.zeros(new.model.nv)
         new.locked_joints = tuple(getattr(self, "locked_joints", ())) + tuple(joints)

@@ -1,7 +1,8 @@
 """What an arm must be for the controller: fixed base, independent one-axis joints; locking joints.
 
 The URDF text is checked before Pinocchio loads it (floating and planar
-joints, unlocked mimic joints), the loaded model after (joint types), and
+joints, unlocked mimic joints), the loaded model after (joint types, masses
+and inertias that a body can have, enough joints for the task), and
 :func:`reduced_model` locks joints (gripper fingers, a redundant axis).
 """
 
@@ -11,11 +12,12 @@ import warnings
 from collections.abc import Sequence
 from pathlib import Path
 
+import numpy as np
 import pinocchio as pin
 
 from ..errors import ModelError
 
-__all__ = ["reduced_model", "check_urdf_joints", "check_joints"]
+__all__ = ["reduced_model", "check_urdf_joints", "check_joints", "check_inertias", "check_task_size"]
 
 # Joint types the controller can drive: one velocity per configuration entry
 # (revolute, prismatic, helical) and the unbounded revolute joints, which
@@ -111,3 +113,50 @@ def check_joints(model: pin.Model) -> None:
             )
         if not kind.startswith(_SUPPORTED_JOINT_PREFIXES):
             warnings.warn(f"joint {name!r} has type {kind}, which sliding-force has not been tested with", stacklevel=3)
+
+
+def check_inertias(model: pin.Model) -> None:
+    """Refuse a moving body whose mass or rotational inertia no rigid body can have.
+
+    Each body moved by a joint (the links rigidly attached to it merged, as
+    Pinocchio does) needs a finite mass ``> 0`` [kg] and principal moments of
+    inertia about its centre of mass ``I₁, I₂, I₃ >= 0`` [kg·m²] that satisfy
+    the triangle inequality ``I₁ <= I₂ + I₃`` (and its permutations; for a
+    diagonal tensor ``ixx + iyy >= izz``, ...), up to a relative ``1e-6``.
+
+    Raises:
+        ModelError: Naming the joint, its links and the values found.
+    """
+    for jid in range(1, model.njoints):
+        inertia = model.inertias[jid]
+        links = [f.name for f in model.frames if f.type == pin.FrameType.BODY and f.parentJoint == jid]
+        body = f"the body moved by joint {model.names[jid]!r} (links {', '.join(links) or '?'})"
+        mass = float(inertia.mass)
+        if not np.isfinite(mass) or mass <= 0:
+            raise ModelError(f"{body} has mass {mass:g} kg; a moving body needs a finite mass > 0: "
+                             "check the <inertial><mass value=...> of its links")
+        I = np.asarray(inertia.inertia, dtype=float)
+        if not np.all(np.isfinite(I)):
+            raise ModelError(f"{body} has a non-finite inertia tensor; check the <inertia> of its links")
+        moments = np.linalg.eigvalsh(0.5 * (I + I.T))
+        tol = 1e-6 * max(float(np.sum(np.abs(moments))), 1e-300)
+        if moments.min() < -tol or 2 * moments.max() > moments.sum() + tol:
+            raise ModelError(f"{body} has principal moments of inertia {', '.join(f'{m:.4g}' for m in moments)} "
+                             "kg·m²; a rigid body's are >= 0 and each at most the sum of the other two "
+                             "(ixx + iyy >= izz, ...): check the <inertia> of its links")
+
+
+def check_task_size(nv: int, axes_names: str) -> None:
+    """Refuse a task with fewer than two axes, or more axes than the arm has joints.
+
+    Raises:
+        ModelError: Naming the sizes.
+    """
+    m = len(axes_names)
+    if m < 2:
+        raise ModelError(f"the task has {m} axis ({axes_names!r}); it needs at least 2 (the surface normal and a "
+                         "direction along the surface), e.g. axes = 'xz'")
+    if nv < m:
+        raise ModelError(f"the arm has {nv} joint{'s' if nv != 1 else ''} but the task has {m} axes "
+                         f"({axes_names!r}); the controller needs at least as many joints as task axes: "
+                         "choose fewer axes or another arm")

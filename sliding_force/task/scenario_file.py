@@ -169,9 +169,26 @@ def load_scenario_file(path: str | Path) -> ScenarioSpec:
 
 def _vec(table: dict, key: str, where: str) -> np.ndarray:
     try:
-        return np.asarray(table[key], dtype=float).reshape(-1)
+        v = np.asarray(table[key], dtype=float).reshape(-1)
     except (TypeError, ValueError) as exc:
-        raise ScenarioFileError(f"{where}.{key} must be a list of numbers; got {table[key]!r}") from exc
+        raise ScenarioFileError(f"{where}.{key} must be a list of finite numbers; got {table[key]!r}") from exc
+    if isinstance(table[key], (str, bool)) or not np.all(np.isfinite(v)):
+        raise ScenarioFileError(f"{where}.{key} must be a list of finite numbers; got {table[key]!r}")
+    return v
+
+
+def _num(table: dict, key: str, where: str, default=None) -> float:
+    """``table[key]`` (or ``default``) as a finite float; ``ScenarioFileError`` naming it otherwise."""
+    value = table.get(key, default)
+    try:
+        if isinstance(value, (str, bool)) or value is None:
+            raise TypeError
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ScenarioFileError(f"{where}.{key} must be a finite number; got {value!r}") from None
+    if not np.isfinite(x):
+        raise ScenarioFileError(f"{where}.{key} must be a finite number; got {value!r}")
+    return x
 
 
 def _check_keys(table: dict, required, optional, where: str) -> None:
@@ -205,8 +222,8 @@ def build_surface(table: dict, where: str = "[surface]") -> Surface:
     if kind == "plane":
         return Plane(_vec(table, "point", where), _vec(table, "normal", where))
     if kind == "sphere":
-        return Sphere(_vec(table, "center", where), float(table["radius"]), side)
-    return Cylinder(_vec(table, "point", where), _vec(table, "axis", where), float(table["radius"]), side)
+        return Sphere(_vec(table, "center", where), _num(table, "radius", where), side)
+    return Cylinder(_vec(table, "point", where), _vec(table, "axis", where), _num(table, "radius", where), side)
 
 
 def build_path(table: dict, surface: Surface | None = None, where: str = "[path]"):
@@ -222,20 +239,20 @@ def build_path(table: dict, surface: Surface | None = None, where: str = "[path]
         path = SinusoidalPath(
             _vec(table, "center", where),
             _vec(table, "direction", where),
-            float(table["amplitude"]),
-            float(table["omega"]),
-            float(table.get("phase", 0.0)),
+            _num(table, "amplitude", where),
+            _num(table, "omega", where),
+            _num(table, "phase", where, 0.0),
         )
     else:
         sweep = table.get("sweep")
         path = CirclePath(
             _vec(table, "center", where),
-            float(table["radius"]),
+            _num(table, "radius", where),
             _vec(table, "e1", where),
             _vec(table, "e2", where),
-            float(table["omega"]),
-            float(table.get("phase", 0.0)),
-            None if sweep is None else float(sweep),
+            _num(table, "omega", where),
+            _num(table, "phase", where, 0.0),
+            None if sweep is None else _num(table, "sweep", where),
         )
     if table.get("project", False):
         if surface is None:
@@ -307,12 +324,17 @@ def build_scenario(data: dict, *, base_dir: str | Path | None = None, source: Pa
     bad = [k for k in f if k not in ("mean", "amplitude", "omega")]
     if bad or "mean" not in f:
         raise ScenarioFileError("[force] takes mean (required), amplitude, omega [N, N, rad/s]")
-    force = SinusoidalForce(float(f["mean"]), float(f.get("amplitude", 0.0)), float(f.get("omega", 0.0)))
+    force = SinusoidalForce(_num(f, "mean", "[force]"), _num(f, "amplitude", "[force]", 0.0),
+                            _num(f, "omega", "[force]", 0.0))
     start = data.get("start", {})
     bad = [k for k in start if k != "initial_error"]
     if bad:
         raise ScenarioFileError(f"[start] has unknown key(s) {', '.join(bad)}; allowed: initial_error")
+    if "initial_error" in start:
+        _vec(start, "initial_error", "[start]")
     q_guess = data["robot"].get("q_guess")
+    if q_guess is not None:
+        _vec(data["robot"], "q_guess", "[robot]")
     return surface_scenario(
         robot,
         surface,
