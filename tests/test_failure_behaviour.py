@@ -162,8 +162,9 @@ def test_rows_round_trip_nan_and_inf_and_a_bad_row_is_rerun(tmp_path):
     lines[2] = lines[2].replace(",", ",,", 3)  # unparseable: too many fields
     lines[3] = lines[3].split(",", 1)[0] + ",,,"  # garbage
     path.write_text("\n".join(lines) + "\n")
-    with pytest.warns(RowWarning, match="line 3 cannot be read"):
+    with pytest.warns(RowWarning) as record:
         rows = read_rows(out)
+    assert sorted(str(w.message).split(" line ")[1][:1] for w in record) == ["3", "4"]
     assert len(rows) == 1 and math.isnan(rows[0]["force_rms_N"]) and rows[0]["min_lambda_N"] == -math.inf
     with pytest.warns(RowWarning):
         again = run_sweep(SMALL, out, workers=1, progress=False)  # the two bad rows run again
