@@ -51,9 +51,10 @@ from typing import Any
 
 import numpy as np
 
+from ._checks import finite_numbers
 from .controllers import registry
-from .model.uncertainty import MODELS
 from .errors import SimulationInterrupted
+from .model.uncertainty import MODELS
 from .sim.simulator import Simulator
 
 __all__ = [
@@ -146,11 +147,11 @@ class EstimateRecipe:
     def __post_init__(self):
         if self.model not in MODELS:
             raise ValueError(f"estimate.model is {self.model!r}; choose one of {', '.join(MODELS)}")
-        scale = _numbers(self.scale, "estimate.scale", "finite numbers > 0")
+        scale = finite_numbers(self.scale, "estimate.scale", "finite numbers > 0")
         if self.model == "scale" and not np.all(scale > 0):
             raise ValueError(f"estimate.scale {self.scale} makes a link length non-positive (an uncertainty "
                              "u <= -1 does); give scales > 0")
-        delta = _numbers(self.delta, "estimate.delta", "a finite number >= 0")
+        delta = finite_numbers(self.delta, "estimate.delta", "a finite number >= 0")
         if delta.ndim != 0 or not delta >= 0:
             raise ValueError(f"estimate.delta must be a finite number >= 0; got {self.delta!r}")
 
@@ -232,9 +233,9 @@ class SimOptions:
             value = getattr(self, name)
             if name == "dt" and value is None:
                 continue
-            if _numbers(value, f"sim.{name}", "a finite number > 0 [s]").ndim != 0 or not 0 < value < math.inf:
+            if finite_numbers(value, f"sim.{name}", "a finite number > 0 [s]").ndim != 0 or not 0 < value < math.inf:
                 raise ValueError(f"sim.{name} must be a finite number > 0 [s]; got {value!r}")
-        if _numbers(self.baumgarte, "sim.baumgarte", "a finite number >= 0 [rad/s]").ndim != 0 or not (
+        if finite_numbers(self.baumgarte, "sim.baumgarte", "a finite number >= 0 [rad/s]").ndim != 0 or not (
                 0 <= self.baumgarte < math.inf):
             raise ValueError(f"sim.baumgarte must be a finite number >= 0 [rad/s]; got {self.baumgarte!r}")
         from .sim.simulator import _whole_multiple
@@ -673,19 +674,6 @@ def _like(value, like, key: str):
     if isinstance(like, str) and not isinstance(value, str):
         return str(value)
     return value
-
-
-def _numbers(value, key: str, allowed: str) -> np.ndarray:
-    """``value`` as a float array; ``ValueError`` naming ``key`` and what is ``allowed`` for text, NaN or inf."""
-    if isinstance(value, (str, bool)) or value is None:
-        raise ValueError(f"{key} must be {allowed}; got {value!r}")
-    try:
-        a = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{key} must be {allowed}; got {value!r}") from None
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"{key} must be {allowed}; got {value!r}")
-    return a
 
 
 def _is_number(text: str) -> bool:

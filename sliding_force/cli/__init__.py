@@ -52,10 +52,10 @@ def main(argv=None) -> int:
     ``OSError``), 130 / 143 interrupted by Ctrl-C / SIGTERM (what was computed
     is saved first; SIGTERM is handled as Ctrl-C).
     """
+    import warnings
+
     from .._process import interrupt_signal, restore_handlers, sigterm_as_interrupt
     from ..errors import SlidingForceError
-
-    import warnings
 
     args = build_parser().parse_args(argv)
     handlers = sigterm_as_interrupt()

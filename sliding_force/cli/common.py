@@ -10,8 +10,8 @@ import argparse
 import math
 from pathlib import Path
 
-__all__ = ["SWITCHING_CHOICES", "positive", "finite", "add_recipe_options", "add_yes_option", "add_host_option", "warn_if_exposed", "overrides_from_args", "run_recipe",
-           "print_summary", "parse_assignment"]
+__all__ = ["SWITCHING_CHOICES", "positive", "finite", "add_recipe_options", "add_yes_option", "add_host_option",
+           "warn_if_exposed", "overrides_from_args", "run_recipe", "print_summary", "parse_assignment"]
 
 SWITCHING_CHOICES = {"sign": "sign", "smooth": "tanh", "tanh": "tanh", "sat": "sat"}
 
@@ -181,7 +181,7 @@ def run_recipe(recipe, args, *, extra: dict | None = None) -> int:
     import sys
 
     from ..errors import SimulationInterrupted
-    from ..io import prepare_run_dir, save_run
+    from ..io import prepare_run_dir
     from ..sim.work import check
 
     built = recipe.build()

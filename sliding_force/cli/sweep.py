@@ -91,9 +91,7 @@ def _report(args: argparse.Namespace) -> int:
 def _replay(args: argparse.Namespace) -> int:
     from ..errors import SimulationInterrupted
     from ..experiments.sweep import read_rows, recipe_for
-    from ..io import save_run
-
-    from ..io import prepare_run_dir
+    from ..io import prepare_run_dir, save_run
     from ..sim.work import check
 
     rows = {r["run_id"]: r for r in read_rows(args.dir)}

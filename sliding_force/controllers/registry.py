@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._checks import finite_numbers
 from .base import Controller
 from .computed_torque import ConstrainedComputedTorque
 from .first_order_smc import FirstOrderSlidingMode
@@ -90,16 +91,10 @@ class ControllerInfo:
             if not isinstance(value, (bool, np.bool_)):
                 raise ValueError(f"{where} takes true or false; got {value!r}")
         elif isinstance(default, (int, float)):
-            if isinstance(value, (str, bool)) or value is None:
-                raise ValueError(f"{where} takes a finite number >= 0; got {value!r}")
-            try:
-                a = np.asarray(value, dtype=float)
-            except (TypeError, ValueError):
-                raise ValueError(f"{where} takes a finite number >= 0 (or a matrix of them); got {value!r}") from None
+            a = finite_numbers(value, where, "finite and >= 0")
             signed = np.diag(a) if a.ndim == 2 else a  # a matrix gain: its diagonal (off-diagonals may be < 0)
-            if not np.all(np.isfinite(a)) or not np.all(signed >= 0):
-                shown = value if a.ndim == 0 else a.tolist()
-                raise ValueError(f"{where} must be finite and >= 0; got {shown}")
+            if not np.all(signed >= 0):
+                raise ValueError(f"{where} must be finite and >= 0; got {value!r}")
 
     def build(self, model, surface, reference, **gains) -> Controller:
         """``cls(model, surface, reference, **gains)``.

@@ -222,7 +222,7 @@ class SweepSpec:
 
         recipes = getattr(self, "_checked", None) or self._check_values()
         arms = {}
-        for rec, scenario in recipes:
+        for _, scenario in recipes:
             if scenario not in arms:
                 arms[scenario] = base_recipe(scenario).build_scenario(check_path=False).robot.nv
         sims = [rec.sim for rec, _ in recipes]

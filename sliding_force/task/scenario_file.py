@@ -61,6 +61,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._checks import finite_numbers
 from ..errors import ModelError
 from ..model.robot import RobotModel
 from .scenario import Scenario, SinusoidalForce, SinusoidalPath, urdf_path
@@ -168,27 +169,16 @@ def load_scenario_file(path: str | Path) -> ScenarioSpec:
 
 
 def _vec(table: dict, key: str, where: str) -> np.ndarray:
-    try:
-        v = np.asarray(table[key], dtype=float).reshape(-1)
-    except (TypeError, ValueError) as exc:
-        raise ScenarioFileError(f"{where}.{key} must be a list of finite numbers; got {table[key]!r}") from exc
-    if isinstance(table[key], (str, bool)) or not np.all(np.isfinite(v)):
-        raise ScenarioFileError(f"{where}.{key} must be a list of finite numbers; got {table[key]!r}")
-    return v
+    return finite_numbers(table[key], f"{where}.{key}", "a list of finite numbers", ScenarioFileError).reshape(-1)
 
 
 def _num(table: dict, key: str, where: str, default=None) -> float:
     """``table[key]`` (or ``default``) as a finite float; ``ScenarioFileError`` naming it otherwise."""
     value = table.get(key, default)
-    try:
-        if isinstance(value, (str, bool)) or value is None:
-            raise TypeError
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ScenarioFileError(f"{where}.{key} must be a finite number; got {value!r}") from None
-    if not np.isfinite(x):
+    x = finite_numbers(value, f"{where}.{key}", "a finite number", ScenarioFileError)
+    if x.ndim != 0:
         raise ScenarioFileError(f"{where}.{key} must be a finite number; got {value!r}")
-    return x
+    return float(x)
 
 
 def _check_keys(table: dict, required, optional, where: str) -> None:
