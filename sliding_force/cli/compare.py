@@ -57,7 +57,9 @@ def _command(args) -> str:
 
 def run(args) -> int:
     from ..experiments.compare import run_comparison
+    from ..io import check_writable_dir
 
+    check_writable_dir(args.out)  # before the runs, not after them
     command = _command(args)
     rows = run_comparison(args.out, duration=args.duration, controllers=args.controllers, cases=args.cases,
                           dt=args.dt, figures=not args.no_figures, command=command,
