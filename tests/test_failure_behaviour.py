@@ -281,7 +281,8 @@ def test_an_interrupted_run_is_saved(tmp_path, sig, code):
     assert json.loads((out / "metrics.json").read_text())["status"] == "interrupted"
 
 
-def test_a_killed_sweep_takes_its_workers_with_it(tmp_path):
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM])
+def test_a_killed_sweep_takes_its_workers_with_it(tmp_path, sig):
     psutil = pytest.importorskip("psutil")
     spec = spec_file(tmp_path, '[base]\nduration = 2.0\nuncertainty = "per_link"\n[grid]\ndelta = [0.0, 0.1, 0.2, 0.3]\n')
     proc = spawn(["sweep", spec, "--out", tmp_path / "s", "--workers", "2", "--quiet"])
@@ -291,9 +292,11 @@ def test_a_killed_sweep_takes_its_workers_with_it(tmp_path):
             time.sleep(0.1)
         workers = [c.pid for c in psutil.Process(proc.pid).children(recursive=True)]
         assert len(workers) >= 2
-        proc.kill()
-        proc.wait(timeout=30)
-        wait_gone(workers)
+        proc.send_signal(sig)
+        _, err = proc.communicate(timeout=30)
+        wait_gone(workers)  # SIGKILL: the kernel's parent-death signal; SIGTERM: the sweep ends its pool
+        if sig == signal.SIGTERM:
+            assert proc.returncode == 143 and "the same command resumes" in err and "Traceback" not in err
     finally:
         if proc.poll() is None:
             proc.kill()
