@@ -110,6 +110,7 @@ class RowWriter:
 
     def __init__(self, path: Path, columns: list[str]):
         self.columns = list(columns)
+        self.path = path
         new = not path.exists() or path.stat().st_size == 0
         if not new:
             with path.open() as fh:
@@ -127,10 +128,21 @@ class RowWriter:
             self._flush()
 
     def write(self, rows: list[dict]) -> None:
-        """Append rows, then flush and fsync once (a task's rows land together)."""
-        for row in rows:
-            self.writer.writerow([format_value(row.get(c, "")) for c in self.columns])
-        self._flush()
+        """Append rows, then flush and fsync once (a task's rows land together).
+
+        Raises:
+            OutputError: If the file cannot be written (disk full, ...); the rows before stay, and a
+                restart drops a torn last line and runs the missing runs.
+        """
+        from ..errors import OutputError
+
+        try:
+            for row in rows:
+                self.writer.writerow([format_value(row.get(c, "")) for c in self.columns])
+            self._flush()
+        except OSError as exc:
+            raise OutputError(f"could not write {self.path}: {exc.strerror or exc}; the rows before are kept, "
+                              "and the same command resumes", self.path) from exc
 
     def _flush(self):
         self.fh.flush()
