@@ -560,7 +560,7 @@ class Recipe:
         m = 2 if robot is None else robot.m
         floats = 1 + (n if robot is None else robot.nq) + 2 * n + 5 * m + 4 + 8
         return estimate(duration=sim.duration, dt=sim.step, output_period=sim.output_period, control=sim.control,
-                        integrator=sim.integrator, n_joints=n, row_floats=floats, runs=runs)
+                        integrator=sim.integrator, n_joints=n, row_floats=floats, runs=runs, period=sim.period)
 
 
 #: The sections of a :class:`Recipe`, in order: its fields and their dataclasses.  A new section

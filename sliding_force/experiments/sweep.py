@@ -153,7 +153,8 @@ class SweepSpec:
     def _check_values(self) -> list:
         """Build the recipe of every value the spec names, alone over the base; refuse the first that fails.
 
-        A ``range`` grid entry is checked at its ends.  Returns the recipes (for :meth:`work`).
+        A ``range`` grid entry is checked at its ends.  Returns ``(recipe, scenario)`` of the base and of
+        each grid or random value over it (for :meth:`work`).
 
         Raises:
             SweepSpecError: Naming the table, the key, the value and what the recipe allows.
@@ -171,11 +172,11 @@ class SweepSpec:
                 shown = f"[{where}] {key} = {value!r}" if key else f"[{where}]"
                 raise SweepSpecError(f"{shown}: {exc}") from None
 
-        checked = [recipe("base", "scenario", scenario, {})]
+        alone = [recipe("base", "scenario", scenario, {})]
         for key, value in base.items():  # each alone over the scenario's recipe: the message names the culprit
-            checked.append(recipe("base", key, value, {}))
-        if base:
-            checked.append(recipe("base", "", None, base))  # then together
+            alone.append(recipe("base", key, value, {}))
+        # Then together: from here on every recipe is one a run could have (what work() prices).
+        checked = [recipe("base", "", None, base)] if base else alone[:1]
         base_context = dict(base)
         for key, values in self.grid.items():
             if isinstance(values, (str, bytes)) or not isinstance(values, (list, tuple, range)):
@@ -232,7 +233,8 @@ class SweepSpec:
                           "rk4" if "rk4" in integrators else "midpoint")
         return estimate(duration=max(s.duration for s in sims), dt=min(s.step for s in sims),
                         output_period=min(s.output_period for s in sims), control=control, integrator=integrator,
-                        n_joints=max(arms.values()), row_floats=40, runs=self.count())
+                        n_joints=max(arms.values()), row_floats=40, runs=self.count(),
+                        period=min(s.period for s in sims))
 
     def extra_keys(self) -> list[str]:
         """The recipe keys the spec names that are not short parameters (extra columns of the rows)."""

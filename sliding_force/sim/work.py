@@ -5,7 +5,8 @@ million runs) should be refused in a second, not discovered after an hour.
 :func:`estimate` counts the plant evaluations of a run (steps × stages of the
 integrator) and prices them with the cost of one evaluation measured by
 ``sims/bench_step.py`` on the paper's 2-DOF arm (this 2-core machine: 42 µs
-with the controller evaluated at every stage, 12 µs with the torque held),
+with the controller evaluated at every stage, 12 µs with the torque held, plus
+30 µs per controller update of a sampled run),
 scaled with the number of joints; and the memory of its log (one row of
 float64 per output instant).  :func:`check` refuses a job above
 :data:`LIMIT_S` of CPU time or :data:`LIMIT_BYTES` of log unless it is told
@@ -22,7 +23,7 @@ from dataclasses import dataclass
 
 from ..errors import WorkTooLarge
 
-__all__ = ["Work", "estimate", "check", "LIMIT_S", "LIMIT_BYTES", "EVALUATION_COST_S"]
+__all__ = ["Work", "estimate", "check", "LIMIT_S", "LIMIT_BYTES", "EVALUATION_COST_S", "SAMPLE_COST_S"]
 
 #: Largest estimated CPU time a job may take without ``--yes`` [s].
 LIMIT_S: float = 3600.0
@@ -31,6 +32,8 @@ LIMIT_BYTES: float = 4 * 2**30
 #: Cost of one plant evaluation on a 2-joint arm [s]: controller evaluated at every stage (continuous)
 #: or torque held (sampled); ``sims/bench_step.py``.
 EVALUATION_COST_S = {"continuous": 42e-6, "sampled": 12e-6}
+#: Cost of one controller update of a sampled run on a 2-joint arm (``torque`` + ``state_derivative``) [s].
+SAMPLE_COST_S = 30e-6
 _STAGES = {"rk4": 4, "midpoint": 2}
 _SCIPY_STAGES = 12  # a few implicit stages and Jacobian columns per step: a rough figure
 
@@ -59,7 +62,8 @@ class Work:
 
 
 def estimate(*, duration: float, dt: float, output_period: float, control: str = "continuous",
-             integrator: str = "rk4", n_joints: int = 2, row_floats: int = 30, runs: int = 1) -> Work:
+             integrator: str = "rk4", n_joints: int = 2, row_floats: int = 30, runs: int = 1,
+             period: float | None = None) -> Work:
     """The work of ``runs`` runs of ``duration`` seconds at step ``dt``.
 
     Args:
@@ -71,11 +75,15 @@ def estimate(*, duration: float, dt: float, output_period: float, control: str =
         n_joints: Joints of the arm (the cost of an evaluation grows with it).
         row_floats: Floats per logged row.
         runs: Number of runs.
+        period: Control period of a sampled run [s] (each sample costs a controller update).
     """
     steps = duration / dt
     stages = _STAGES.get(integrator, _SCIPY_STAGES)
-    cost = EVALUATION_COST_S.get(control, EVALUATION_COST_S["continuous"]) * max(1.0, n_joints / 2)
+    scale = max(1.0, n_joints / 2)
+    cost = EVALUATION_COST_S.get(control, EVALUATION_COST_S["continuous"]) * scale
     seconds = runs * steps * stages * cost
+    if control == "sampled" and period:
+        seconds += runs * (duration / period) * SAMPLE_COST_S * scale
     log_bytes = (duration / output_period + 1) * row_floats * 8
     return Work(int(runs), steps, seconds, log_bytes)
 
