@@ -392,7 +392,11 @@ struct RunConfig {
 // Observer at output instants: (t, q, lambda, X).
 using Observer = std::function<void(double, const Vec&, const Vec&, const Vec&)>;
 
-enum class Status { Ok = 0, Diverged = 1, NumericalFailure = 2, CallbackError = 3 };
+enum class Status { Ok = 0, Diverged = 1, NumericalFailure = 2, CallbackError = 3, Interrupted = 4 };
+
+// Asked every few thousand steps whether to stop (Ctrl-C, SIGTERM): the binding takes the GIL
+// and runs Python's signal handlers. True stops the run with Status::Interrupted, its log kept.
+using InterruptCheck = std::function<bool()>;
 
 struct RunLog {
   int nq = 0, nv = 0, m = 0, r = 0, nz = 0;
@@ -409,7 +413,8 @@ struct RunLog {
 
 // The closed loop (sliding_force.simulator.Simulator.run from a consistent start).
 void run(const Plant& plant, Controller& ctrl, const Reference& log_reference, const Vec& q0, const Vec& v0,
-         const RunConfig& cfg, RunLog& log, const Observer* observer = nullptr);
+         const RunConfig& cfg, RunLog& log, const Observer* observer = nullptr,
+         const InterruptCheck* interrupted = nullptr);
 
 struct RunSpec {
   Plant plant;
