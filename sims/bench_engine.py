@@ -121,6 +121,7 @@ def arm_figures(name, sc, make_ctrl, repeats):
     cc = _core.controller(make_ctrl())
     cc.reset(0.0, q, v, kin.X, kin.Xdot, force)
     t_law = statistics.median(cc.time_law(0.1, z, q, v, kin.X, kin.Xdot, force, N) for _ in range(repeats))
+    t_jac = statistics.median(plant.time_raw_jacobian(q, N) for _ in range(repeats))
     y = sf.Measurement(0.1, q, v, kin.X, kin.Xdot, force)
     ts = iter(np.arange(10**6) * 1e-9 + 0.1)
 
@@ -130,7 +131,7 @@ def arm_figures(name, sc, make_ctrl, repeats):
         py.state_derivative(t, z, y)
 
     t_py_law = statistics.median(per_call(py_law, 2000) for _ in range(repeats))
-    line(f"{name}: law inside the engine (torque + zdot)", t_law, t_py_law, "us",
+    line(f"{name}: law inside the engine (raw Pinocchio J: {t_jac * 1e6:.2f} us)", t_law, t_py_law, "us",
          "[<= 0.5 us, 2-DOF]" if n == 2 else "")
     pkg = make_ctrl()  # CartesianSlidingPD: its torque() is the compiled law
     pkg.reset(0.0, y0)

@@ -597,6 +597,13 @@ NB_MODULE(_engine, m) {
            },
            "q"_a, "v"_a, "tau"_a, "repeats"_a = 10000,
            "Seconds per computeAllTerms + frame terms + constrained forwardDynamics, straight in Pinocchio.")
+      .def("time_raw_jacobian",
+           [](PlantHandle& p, const Vec& q, int repeats) {
+             check_state(p.plant, q, Vec::Zero(sf::arm_info(*p.plant.arm).nv));
+             nb::gil_scoped_release release;
+             return sf::time_raw_jacobian(*p.plant.arm, q, repeats);
+           },
+           "q"_a, "repeats"_a = 10000, "Seconds per computeFrameJacobian (the law's Pinocchio call), straight in Pinocchio.")
       .def("time_lean_pinocchio",
            [](PlantHandle& p, const Vec& q, const Vec& v, const Vec& tau, int repeats) {
              check_state(p.plant, q, v);

@@ -166,6 +166,21 @@ double time_raw_plant(const Arm& arm, const Vec& q, const Vec& v, const Vec& tau
   return std::chrono::duration<double>(stop - start).count() / repeats;
 }
 
+double time_raw_jacobian(const Arm& arm, const Vec& q, int repeats) {
+  const auto& model = arm.model;
+  pinocchio::Data data(model);
+  pinocchio::Data::Matrix6x J6 = pinocchio::Data::Matrix6x::Zero(6, model.nv);
+  double sink = 0.0;
+  const auto start = std::chrono::steady_clock::now();
+  for (int k = 0; k < repeats; ++k) {
+    pinocchio::computeFrameJacobian(model, data, q, arm.frame, pinocchio::LOCAL_WORLD_ALIGNED, J6);
+    sink += J6(0, 0);
+  }
+  const auto stop = std::chrono::steady_clock::now();
+  if (sink == 12345.678) throw std::runtime_error("unlikely");
+  return std::chrono::duration<double>(stop - start).count() / repeats;
+}
+
 double time_lean_plant(const Arm& arm, const Vec& q, const Vec& v, const Vec& tau, const Mat& Jphi, const Vec& gamma,
                        int repeats) {
   const auto& model = arm.model;
