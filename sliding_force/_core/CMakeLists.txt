@@ -17,17 +17,26 @@ endif()
 find_package(Python 3.10 REQUIRED COMPONENTS Interpreter Development.Module)
 
 # Where the cmeel packages (pin, libpinocchio, coal, boost, eigen) put their CMake configs:
-# the cmeel.prefix folder above the `pinocchio` Python package of the build environment.
+# every cmeel.prefix folder on the build interpreter's path, the build environment's first.
+# (A re-install from an existing environment may see the installed pin before the build
+# environment's; both are the pinned version, and Eigen's headers are only in the latter.)
 execute_process(
   COMMAND "${Python_EXECUTABLE}" -c
-    "import importlib.util as u, pathlib, sys; p = pathlib.Path(u.find_spec('pinocchio').origin).resolve(); sys.stdout.write(str(next(d for d in p.parents if d.name == 'cmeel.prefix')))"
+    "import pathlib, sys\nfound = []\nfor e in sys.path:\n    p = pathlib.Path(e or '.').resolve()\n    for d in [p / 'cmeel.prefix'] + [q for q in p.parents if q.name == 'cmeel.prefix'][:1]:\n        if d.is_dir() and str(d) not in found:\n            found.append(str(d))\nsys.stdout.write(';'.join(found))"
   RESULT_VARIABLE _cmeel_rc
-  OUTPUT_VARIABLE CMEEL_PREFIX)
-if(NOT _cmeel_rc EQUAL 0 OR NOT EXISTS "${CMEEL_PREFIX}/lib/cmake/pinocchio")
-  message(FATAL_ERROR "Pinocchio's CMake config not found (cmeel prefix '${CMEEL_PREFIX}'): install the `pin` "
+  OUTPUT_VARIABLE CMEEL_PREFIXES)
+set(_have_pinocchio OFF)
+foreach(_prefix IN LISTS CMEEL_PREFIXES)
+  if(EXISTS "${_prefix}/lib/cmake/pinocchio")
+    set(_have_pinocchio ON)
+  endif()
+endforeach()
+if(NOT _cmeel_rc EQUAL 0 OR NOT _have_pinocchio)
+  message(FATAL_ERROR "Pinocchio's CMake config not found (cmeel prefixes '${CMEEL_PREFIXES}'): install the `pin` "
                       "wheel (a build requirement in pyproject.toml) into the build environment")
 endif()
-list(PREPEND CMAKE_PREFIX_PATH "${CMEEL_PREFIX}")
+message(STATUS "sliding_force._core: cmeel prefixes ${CMEEL_PREFIXES}")
+list(PREPEND CMAKE_PREFIX_PATH ${CMEEL_PREFIXES})
 
 execute_process(
   COMMAND "${Python_EXECUTABLE}" -m nanobind --cmake_dir
