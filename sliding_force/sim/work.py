@@ -3,11 +3,11 @@
 A job that cannot finish (``--duration 1e5``, ``--dt 1e-9``, a grid of a
 million runs) should be refused in a second, not discovered after an hour.
 :func:`estimate` counts the plant evaluations of a run (steps × stages of the
-integrator) and prices them with the cost of one evaluation measured by
-``sims/bench_step.py`` on the paper's 2-DOF arm (this 2-core machine: 42 µs
-with the controller evaluated at every stage, 12 µs with the torque held, plus
-30 µs per controller update of a sampled run),
-scaled with the number of joints; and the memory of its log (one row of
+integrator) and prices them with the cost of one evaluation in the compiled
+engine on the paper's 2-DOF arm (``sims/bench_engine.py`` on this 2-core
+machine: the 5 s continuous paper run, 200 000 evaluations with the law at
+every stage, 0.27 s; the 5 s run sampled at 1 ms, 20 000 evaluations with the
+torque held plus 5 000 law updates, 20 ms), scaled with the number of joints; and the memory of its log (one row of
 float64 per output instant).  :func:`check` refuses a job above
 :data:`LIMIT_S` of CPU time or :data:`LIMIT_BYTES` of log unless it is told
 to go ahead (``--yes`` on the command line).
@@ -29,11 +29,12 @@ __all__ = ["Work", "estimate", "check", "LIMIT_S", "LIMIT_BYTES", "EVALUATION_CO
 LIMIT_S: float = 3600.0
 #: Largest estimated memory of the logged time series without ``--yes`` [bytes].
 LIMIT_BYTES: float = 4 * 2**30
-#: Cost of one plant evaluation on a 2-joint arm [s]: controller evaluated at every stage (continuous)
-#: or torque held (sampled); ``sims/bench_step.py``.
-EVALUATION_COST_S = {"continuous": 42e-6, "sampled": 12e-6}
-#: Cost of one controller update of a sampled run on a 2-joint arm (``torque`` + ``state_derivative``) [s].
-SAMPLE_COST_S = 30e-6
+#: Cost of one plant evaluation on a 2-joint arm in the compiled engine [s]: the law evaluated at every
+#: stage (continuous) or the torque held (sampled); ``sims/bench_engine.py``.  A controller written in
+#: Python runs through callbacks and costs tens of µs more per call: the estimate is a lower bound there.
+EVALUATION_COST_S = {"continuous": 1.4e-6, "sampled": 0.8e-6}
+#: Cost of one controller update of a sampled run on a 2-joint arm (law + the sensor's KKT solve) [s].
+SAMPLE_COST_S = 1.0e-6
 _STAGES = {"rk4": 4, "midpoint": 2}
 _SCIPY_STAGES = 12  # a few implicit stages and Jacobian columns per step: a rough figure
 
