@@ -267,6 +267,10 @@ def _result(sim, out: dict, duration: float, t0: float, wall: float, label: str)
                                  contact_tolerance=sim.contact_tolerance)
     elif status == "numerical failure":
         cause = f"numerical failure (RuntimeError: {out['error']})"
+    elif status == "interrupted":
+        cause = "interrupted"
+    elif isinstance(out["exception"], KeyboardInterrupt):  # Ctrl-C inside a Python callback
+        cause = "interrupted"
     else:
         exc = out["exception"]
         if isinstance(exc, (np.linalg.LinAlgError, FloatingPointError, RuntimeError)):
@@ -308,9 +312,11 @@ def run_simulator(sim, q0, v0=None, duration: float = 5.0, *, t0: float = 0.0, o
 
     Raises:
         SimulationDiverged: On divergence with ``on_failure="raise"``.
+        SimulationInterrupted: On Ctrl-C or SIGTERM (the engine runs Python's signal
+            handlers every 4096 steps), with the partial run.
         InconsistentInitialState: If the start cannot be made consistent.
     """
-    from ..errors import SimulationDiverged
+    from ..errors import SimulationDiverged, SimulationInterrupted
     from ..sim.simulator import _whole_multiple
 
     if on_failure not in ("raise", "return"):
@@ -326,6 +332,8 @@ def run_simulator(sim, q0, v0=None, duration: float = 5.0, *, t0: float = 0.0, o
         if bar is not None:
             bar.close()
     result, t_end = _result(sim, out, duration, t0, _time.perf_counter() - wall0, _engine_label(c, sim))
+    if result.status == "interrupted":
+        raise SimulationInterrupted(t_end, result)
     if not result.ok and on_failure == "raise":
         raise SimulationDiverged(t_end, result.status, result)
     return result

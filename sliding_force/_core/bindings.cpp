@@ -220,7 +220,7 @@ nb::dict log_to_dict(sf::RunLog& L) {
   d["phi"] = to_numpy(std::move(L.phi), {n, r});
   d["z"] = to_numpy(std::move(L.z), {n, nz});
   d["normal"] = to_numpy(std::move(L.normal), {n, r, m});
-  static const char* names[] = {"ok", "diverged", "numerical failure", "callback error"};
+  static const char* names[] = {"ok", "diverged", "numerical failure", "callback error", "interrupted"};
   d["status"] = names[static_cast<int>(L.status)];
   d["t_end"] = L.t_end;
   d["finite"] = L.finite;
@@ -597,6 +597,13 @@ NB_MODULE(_engine, m) {
            },
            "q"_a, "v"_a, "tau"_a, "repeats"_a = 10000,
            "Seconds per computeAllTerms + frame terms + constrained forwardDynamics, straight in Pinocchio.")
+      .def("time_raw_jacobian",
+           [](PlantHandle& p, const Vec& q, int repeats) {
+             check_state(p.plant, q, Vec::Zero(sf::arm_info(*p.plant.arm).nv));
+             nb::gil_scoped_release release;
+             return sf::time_raw_jacobian(*p.plant.arm, q, repeats);
+           },
+           "q"_a, "repeats"_a = 10000, "Seconds per computeFrameJacobian (the law's Pinocchio call), straight in Pinocchio.")
       .def("time_lean_pinocchio",
            [](PlantHandle& p, const Vec& q, const Vec& v, const Vec& tau, int repeats) {
              check_state(p.plant, q, v);
@@ -631,9 +638,18 @@ NB_MODULE(_engine, m) {
             with_gil([&] { observer(t, np_vec(q), np_vec(lam), np_vec(X)); });
           };
         }
+        // Python's signal handlers run only when the loop asks: Ctrl-C (KeyboardInterrupt) or a
+        // SIGTERM handler that raises stops the run with its log; the exception is cleared here
+        // and the Python side raises SimulationInterrupted with the partial result.
+        const sf::InterruptCheck interrupted = [] {
+          nb::gil_scoped_acquire gil;
+          if (PyErr_CheckSignals() == 0) return false;
+          PyErr_Clear();
+          return true;
+        };
         {
           nb::gil_scoped_release release;
-          sf::run(plant.plant, *ctrl.ptr, *ref.ptr, q0, v0, cfg, log, observer.is_none() ? nullptr : &obs);
+          sf::run(plant.plant, *ctrl.ptr, *ref.ptr, q0, v0, cfg, log, observer.is_none() ? nullptr : &obs, &interrupted);
         }
         return log_to_dict(log);
       },

@@ -473,8 +473,8 @@ void evaluate_at(PlantState& ps, Controller& ctrl, double t, const CRef& q, cons
 class Loop {
  public:
   Loop(const Plant& plant, Controller& ctrl, const Reference& ref, const RunConfig& cfg, RunLog& log,
-       const Observer* observer)
-      : ps_(plant), ctrl_(ctrl), ref_(ref), cfg_(cfg), log_(log), observer_(observer) {}
+       const Observer* observer, const InterruptCheck* interrupted)
+      : ps_(plant), ctrl_(ctrl), ref_(ref), cfg_(cfg), log_(log), observer_(observer), interrupted_(interrupted) {}
 
   void run(const Vec& q0, const Vec& v0);
 
@@ -494,6 +494,7 @@ class Loop {
   const RunConfig& cfg_;
   RunLog& log_;
   const Observer* observer_;
+  const InterruptCheck* interrupted_;
   Vec q_, v_, z_, force_prev_;
   Stage s2_, s3_, s4_;
   Vec q2_, v2_, z2_, q3_, v3_, z3_, q4_, v4_, z4_, dq_, q_new_, a_tmp_;
@@ -614,7 +615,9 @@ void Loop::run(const Vec& q0, const Vec& v0) {
       ctrl_.reset(t0, y0, z_);
     }
     L.nz = static_cast<int>(z_.size());
-    const std::size_t rows = static_cast<std::size_t>(n_out);
+    // Reserve at most 2^16 rows: a long run's log grows as it runs, never sized by a duration
+    // that may not be reached.
+    const std::size_t rows = static_cast<std::size_t>(std::min<long>(n_out, 1L << 16));
     L.t.reserve(rows);
     for (auto* b : {&L.q}) b->reserve(rows * L.nq);
     for (auto* b : {&L.v, &L.tau}) b->reserve(rows * n);
@@ -646,6 +649,10 @@ void Loop::run(const Vec& q0, const Vec& v0) {
       if (k % cfg_.steps_per_output == 0) record(t, q_, v_, z_, first);
       if (check(q_, v_, z_, first)) break;
       if (k == cfg_.n_steps) break;
+      if (interrupted_ != nullptr && (k & 4095) == 0 && (*interrupted_)()) {
+        L.status = Status::Interrupted;
+        break;
+      }
       const Vec* hold = have_hold ? &tau_hold : nullptr;
       if (cfg_.integrator == 0)
         step_rk4(t, hold, first);
@@ -677,10 +684,10 @@ void evaluate(PlantState& ps, Controller& ctrl, double t, const CRef& q, const C
 }
 
 void run(const Plant& plant, Controller& ctrl, const Reference& log_reference, const Vec& q0, const Vec& v0,
-         const RunConfig& cfg, RunLog& log, const Observer* observer) {
+         const RunConfig& cfg, RunLog& log, const Observer* observer, const InterruptCheck* interrupted) {
   if (cfg.steps_per_output < 1 || cfg.steps_per_sample < 1 || cfg.n_steps < 0 || !(cfg.dt > 0))
     throw std::invalid_argument("bad run configuration");
-  Loop loop(plant, ctrl, log_reference, cfg, log, observer);
+  Loop loop(plant, ctrl, log_reference, cfg, log, observer, interrupted);
   loop.run(q0, v0);
 }
 
