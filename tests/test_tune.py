@@ -237,3 +237,12 @@ def test_kd_inertia_full_is_the_whole_estimate_inertia(tmp_path):
     assert np.allclose(diag.controller.Kd, 40.0 * np.diag(np.diag(H)))
     with pytest.raises(ValueError, match="Kd_inertia must be 'diag' or 'full'"):
         r.with_overrides({"controller.Kd_inertia": "half"})
+
+
+def test_the_period_study_runs_periods_that_do_not_divide_the_log(tmp_path):
+    spec = tn._with_recipe_file(tiny(), tmp_path)
+    found = tn.period_study(spec, {"controller.Kd": 30.0}, [1e-3, 1.5e-3], tmp_path, "periods", seeds=1, workers=1)
+    assert sorted(found) == [1e-3, 1.5e-3]
+    for p, rows in found.items():
+        assert len(rows) == 1 and rows[0]["status"] != "error", rows[0]["cause"]
+        assert rows[0]["simulated_s"] == pytest.approx(math.ceil(1.1 / p - 1e-9) * p)

@@ -586,8 +586,17 @@ def period_study(spec: TuneSpec, gains: Mapping[str, Any] | None, periods: Seque
     for p in sorted(float(x) for x in periods):
         tag = f"p{p * 1e3:g}ms"
         steps = math.ceil(spec.test_duration / p - 1e-9)  # the duration and the log's period: whole periods
-        base = {**spec.run_base(duration=steps * p, gains=gains, period=p), "delta": float(spec.delta),
-                "sim.output_period": p}
+        base = {**spec.run_base(duration=steps * p, gains=gains, period=p), "delta": float(spec.delta)}
+        # The base recipe logs at the period, so that a step of one period divides it (a sweep checks
+        # each value alone over its base recipe).
+        from ..recipe import Recipe
+
+        step = base["dt"]
+        scenario = out / f"base_{tag}.toml"
+        Recipe.from_file(spec.scenario).with_overrides(
+            {"sim.control": "sampled", "sim.period": p, "sim.dt": step, "sim.output_period": p,
+             "sim.duration": steps * p}).to_toml(scenario)
+        base["scenario"] = str(scenario.resolve())
         toml = out / f"{tag}.toml"
         write_spec_toml({"name": f"{name}_{tag}", "base": base, "grid": {"seed": list(range(seeds))}}, toml)
         sweep = load_spec(toml)
