@@ -45,6 +45,7 @@ from ..task.surfaces import Surface
 from .result import ResultLog, SimulationResult
 
 
+
 class _Kin(NamedTuple):
     X: np.ndarray
     Xdot: np.ndarray
