@@ -125,7 +125,9 @@ def test_a_run_that_raises_is_an_error_row_reported_apart(tmp_path, capsys):
 
 
 def test_two_sweeps_on_one_folder(tmp_path):
-    spec = spec_file(tmp_path, "[base]\nduration = 0.25\n[grid]\ndelta = [0.0, 0.01, 0.02, 0.03, 0.04, 0.05]\n"
+    # 10 s runs (about 0.5 s each in the compiled engine): the first sweep still holds the lock
+    # when the second has started up.
+    spec = spec_file(tmp_path, "[base]\nduration = 10.0\n[grid]\ndelta = [0.0, 0.01, 0.02, 0.03, 0.04, 0.05]\n"
                                'uncertainty = ["per_link"]\n')
     out = tmp_path / "s"
     procs = [spawn(["sweep", spec, "--out", out, "--workers", "1", "--quiet"]) for _ in range(2)]
@@ -284,7 +286,8 @@ def test_an_interrupted_run_is_saved(tmp_path, sig, code):
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM])
 def test_a_killed_sweep_takes_its_workers_with_it(tmp_path, sig):
     psutil = pytest.importorskip("psutil")
-    spec = spec_file(tmp_path, '[base]\nduration = 2.0\nuncertainty = "per_link"\n[grid]\ndelta = [0.0, 0.1, 0.2, 0.3]\n')
+    # 20 s runs (about 1 s each in the compiled engine): the sweep is still running when it is killed.
+    spec = spec_file(tmp_path, '[base]\nduration = 20.0\nuncertainty = "per_link"\n[grid]\ndelta = [0.0, 0.1, 0.2, 0.3]\n')
     proc = spawn(["sweep", spec, "--out", tmp_path / "s", "--workers", "2", "--quiet"])
     try:
         deadline = time.monotonic() + 60

@@ -91,6 +91,11 @@ def test_killed_sweep_restarts_to_the_same_table(reference_rows, tmp_path):
         f"import sys; sys.path.insert(0, {os.path.dirname(__file__)!r})\n"
         "from test_sweep import SMALL\n"
         "from sliding_force.experiments.sweep import run_sweep\n"
+        "from sliding_force.experiments.sweep_store import RowWriter\n"
+        # The compiled engine finishes these six runs in milliseconds: hold each flushed chunk of
+        # rows for a second, so that the kill lands between two chunks (the rows are unchanged).
+        "import time; _write = RowWriter.write\n"
+        "RowWriter.write = lambda self, rows: (_write(self, rows), time.sleep(1.0))[0]\n"
         f"run_sweep(SMALL, {str(tmp_path)!r}, workers=1, progress=False)\n"
     )
     proc = subprocess.Popen([sys.executable, "-c", code], start_new_session=True)
