@@ -20,8 +20,8 @@ import numpy as np
 import pinocchio as pin
 
 from sliding_force._linalg import solve
-from sliding_force.controllers.base import SWITCHING, Controller, Measurement, switching_function
-from sliding_force.controllers.sliding_pd import READINGS
+from sliding_force.controllers.base import Controller, Measurement, switching_function
+from sliding_force.controllers.sliding_pd import CartesianSlidingPD
 from sliding_force.errors import SimulationDiverged
 from sliding_force.model.robot import RobotModel
 from sliding_force.sim.result import ResultLog
@@ -30,6 +30,13 @@ from sliding_force.task.reference import Reference
 from sliding_force.task.surfaces import Surface
 
 __all__ = ["NumpySlidingPD", "numpy_twin", "python_run"]
+
+#: What the oracle takes from the package controller's constructor: gains, options and sizes.
+_PACKAGE_ATTRIBUTES = frozenset({
+    "model", "surface", "reference", "n", "m", "r", "n_states", "alpha", "Kd", "eta", "gamma_p", "gamma_F", "beta",
+    "kappa_p", "kappa_f", "mu", "switching", "eps_p", "eps_f", "reading", "tangent_projection", "damping",
+    "null_damping", "posture_gain", "_fixed_posture", "posture", "redundant", "t0", "S_p0", "dF0",
+})
 
 
 class NumpySlidingPD(Controller):
@@ -123,83 +130,16 @@ class NumpySlidingPD(Controller):
     needs_model = False
     needs_ik = False
 
-    def __init__(
-        self,
-        jacobian_model: RobotModel,
-        surface: Surface,
-        reference: Reference,
-        *,
-        alpha: float = 20.0,
-        Kd: float | np.ndarray = 150.0,
-        eta: float = 10.0,
-        gamma_p: float = 5.0,
-        gamma_F: float = 4.0,
-        beta: float = 2.0,
-        kappa_p: float = 10.0,
-        kappa_f: float = 10.0,
-        mu: float = 1.0,
-        switching: str = "sign",
-        eps_p: float = 1e-3,
-        eps_f: float = 1e-3,
-        reading: str = "joint",
-        tangent_projection: bool = True,
-        damping: float = 0.0,
-        null_damping: float = 10.0,
-        posture_gain: float = 5.0,
-        posture=None,
-    ):
-        if reading not in READINGS:
-            raise ValueError(f"unknown reading {reading!r} of eq. 15; choose 'task' or 'joint'")
-        if switching not in SWITCHING:
-            raise ValueError(f"unknown switching {switching!r}; choose one of {', '.join(SWITCHING)}")
-        if surface.dim != jacobian_model.m:
-            raise ValueError(
-                f"the surface lives in {surface.dim}-D task space but the task has {jacobian_model.m} axes "
-                f"({jacobian_model.axes_names}); give the surface in task coordinates"
-            )
-        self.model = jacobian_model
-        self.surface = surface
-        self.reference = reference
-        n, m, r = jacobian_model.nv, jacobian_model.m, surface.r
-        self.n, self.m, self.r = n, m, r
-        self.n_states = m + 2 * r
-        self.alpha = float(alpha)
-        self.Kd = np.asarray(Kd, dtype=float) * (np.eye(n) if np.ndim(Kd) == 0 else 1.0)
-        if self.Kd.shape != (n, n):
-            raise ValueError(f"Kd must be a scalar or ({n}, {n}); got shape {self.Kd.shape}")
-        self.eta = float(eta)
-        self.gamma_p = float(gamma_p)
-        self.gamma_F = float(gamma_F)
-        self.beta = float(beta)
-        self.kappa_p = float(kappa_p)
-        self.kappa_f = float(kappa_f)
-        self.mu = float(mu)
-        self.switching = switching
-        self.eps_p = float(eps_p)
-        self.eps_f = float(eps_f)
-        self._sw_p = switching_function(switching, eps_p)
-        self._sw_f = switching_function(switching, eps_f)
-        self.reading = reading
-        self.tangent_projection = bool(tangent_projection)
-        self.damping = float(damping)
-        self.null_damping = float(null_damping)
-        if not posture_gain >= 0:
-            raise ValueError(f"posture_gain must be >= 0 [1/s]; got {posture_gain}")
-        self.posture_gain = float(posture_gain)
-        self._fixed_posture = posture is not None
-        if posture is not None:
-            posture = np.asarray(posture, dtype=float)
-            if posture.shape != (jacobian_model.nq,):
-                raise ValueError(f"posture has shape {posture.shape}; the arm has nq = {jacobian_model.nq}")
-        self.posture = posture
-        self.redundant = n > m
-        self._damp2 = self.damping**2 * np.eye(m)
-        self._eye_n = np.eye(n)
+    def __init__(self, jacobian_model: RobotModel, surface: Surface, reference: Reference, **gains):
+        # Gains, options, their defaults and their checks are the package's (CartesianSlidingPD's
+        # constructor, their one home); the law below is this file's own statement of it.
+        package = CartesianSlidingPD(jacobian_model, surface, reference, **gains)
+        self.__dict__.update({k: v for k, v in vars(package).items() if k in _PACKAGE_ATTRIBUTES})
+        self._sw_p = switching_function(self.switching, self.eps_p)
+        self._sw_f = switching_function(self.switching, self.eps_f)
+        self._damp2 = self.damping**2 * np.eye(self.m)
+        self._eye_n = np.eye(self.n)
         self._zdot = np.zeros(self.n_states)
-        # Set by reset():
-        self.t0 = 0.0
-        self.S_p0 = np.zeros(m)
-        self.dF0 = np.zeros(r)
 
     @property
     def force_integral_index(self) -> int:
@@ -310,16 +250,7 @@ class NumpySlidingPD(Controller):
         out[m + r :] = self._sw_f(S_qf)
         return out.copy()
 
-    def parameters(self) -> dict:
-        Kd = self.Kd
-        return {
-            "alpha": self.alpha, "Kd": float(Kd[0, 0]) if np.allclose(Kd, Kd[0, 0] * np.eye(self.n)) else Kd.tolist(),
-            "eta": self.eta, "gamma_p": self.gamma_p, "gamma_F": self.gamma_F, "beta": self.beta,
-            "kappa_p": self.kappa_p, "kappa_f": self.kappa_f, "mu": self.mu, "switching": self.switching,
-            "eps_p": self.eps_p, "eps_f": self.eps_f, "reading": self.reading,
-            "tangent_projection": self.tangent_projection,
-            **({"null_damping": self.null_damping, "posture_gain": self.posture_gain} if self.redundant else {}),
-        }
+    parameters = CartesianSlidingPD.parameters
 
 
 def numpy_twin(ctrl) -> NumpySlidingPD:

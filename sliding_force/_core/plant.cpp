@@ -146,39 +146,42 @@ void ArmData::difference(const CRef& q0, const CRef& q1, Vec& out) const {
   pinocchio::difference(impl_->arm->model, q0, q1, out);
 }
 
+namespace {
+// Seconds per call of `body` (which returns a value that must not be optimised away).
+template <class Body>
+double seconds_per_call(int repeats, Body&& body) {
+  double sink = 0.0;
+  const auto start = std::chrono::steady_clock::now();
+  for (int k = 0; k < repeats; ++k) sink += body();
+  const auto stop = std::chrono::steady_clock::now();
+  if (sink == 12345.678) throw std::runtime_error("unlikely");
+  return std::chrono::duration<double>(stop - start).count() / repeats;
+}
+}  // namespace
+
 double time_raw_plant(const Arm& arm, const Vec& q, const Vec& v, const Vec& tau, const Mat& Jphi, const Vec& gamma,
                       int repeats) {
   const auto& model = arm.model;
   pinocchio::Data data(model);
   pinocchio::Data::Matrix6x J6 = pinocchio::Data::Matrix6x::Zero(6, model.nv);
-  double sink = 0.0;
-  const auto start = std::chrono::steady_clock::now();
-  for (int k = 0; k < repeats; ++k) {
+  return seconds_per_call(repeats, [&] {
     pinocchio::computeAllTerms(model, data, q, v);
     const auto& oMf = pinocchio::updateFramePlacement(model, data, arm.frame);
     pinocchio::getFrameJacobian(model, data, arm.frame, pinocchio::LOCAL_WORLD_ALIGNED, J6);
     const auto acc = pinocchio::getFrameClassicalAcceleration(model, data, arm.frame, pinocchio::LOCAL_WORLD_ALIGNED);
     const auto& a = pinocchio::forwardDynamics(model, data, tau, Jphi, gamma, 0.0);
-    sink += a[0] + oMf.translation()[0] + acc.linear()[0] + J6(0, 0);
-  }
-  const auto stop = std::chrono::steady_clock::now();
-  if (sink == 12345.678) throw std::runtime_error("unlikely");
-  return std::chrono::duration<double>(stop - start).count() / repeats;
+    return a[0] + oMf.translation()[0] + acc.linear()[0] + J6(0, 0);
+  });
 }
 
 double time_raw_jacobian(const Arm& arm, const Vec& q, int repeats) {
   const auto& model = arm.model;
   pinocchio::Data data(model);
   pinocchio::Data::Matrix6x J6 = pinocchio::Data::Matrix6x::Zero(6, model.nv);
-  double sink = 0.0;
-  const auto start = std::chrono::steady_clock::now();
-  for (int k = 0; k < repeats; ++k) {
+  return seconds_per_call(repeats, [&] {
     pinocchio::computeFrameJacobian(model, data, q, arm.frame, pinocchio::LOCAL_WORLD_ALIGNED, J6);
-    sink += J6(0, 0);
-  }
-  const auto stop = std::chrono::steady_clock::now();
-  if (sink == 12345.678) throw std::runtime_error("unlikely");
-  return std::chrono::duration<double>(stop - start).count() / repeats;
+    return J6(0, 0);
+  });
 }
 
 double time_lean_plant(const Arm& arm, const Vec& q, const Vec& v, const Vec& tau, const Mat& Jphi, const Vec& gamma,
@@ -187,9 +190,7 @@ double time_lean_plant(const Arm& arm, const Vec& q, const Vec& v, const Vec& ta
   pinocchio::Data data(model);
   pinocchio::Data::Matrix6x J6 = pinocchio::Data::Matrix6x::Zero(6, model.nv);
   const auto j = model.frames[arm.frame].parentJoint;
-  double sink = 0.0;
-  const auto start = std::chrono::steady_clock::now();
-  for (int k = 0; k < repeats; ++k) {
+  return seconds_per_call(repeats, [&] {
     pinocchio::nonLinearEffects(model, data, q, v);
     pinocchio::crba(model, data, q, pinocchio::Convention::WORLD);
     data.a[j] = data.a_gf[j] + data.oMi[j].actInv(model.gravity);
@@ -197,11 +198,8 @@ double time_lean_plant(const Arm& arm, const Vec& q, const Vec& v, const Vec& ta
     pinocchio::getFrameJacobian(model, data, arm.frame, pinocchio::LOCAL_WORLD_ALIGNED, J6);
     const auto acc = pinocchio::getFrameClassicalAcceleration(model, data, arm.frame, pinocchio::LOCAL_WORLD_ALIGNED);
     const auto& a = pinocchio::forwardDynamics(model, data, tau, Jphi, gamma, 0.0);
-    sink += a[0] + oMf.translation()[0] + acc.linear()[0] + J6(0, 0);
-  }
-  const auto stop = std::chrono::steady_clock::now();
-  if (sink == 12345.678) throw std::runtime_error("unlikely");
-  return std::chrono::duration<double>(stop - start).count() / repeats;
+    return a[0] + oMf.translation()[0] + acc.linear()[0] + J6(0, 0);
+  });
 }
 
 }  // namespace sf
