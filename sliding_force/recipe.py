@@ -9,7 +9,11 @@ A :class:`Recipe` says what to run, in sections:
 * ``controller`` (:class:`ControllerRecipe`): a registered controller's name
   and its gains (:mod:`sliding_force.controllers.registry`);
 * ``sim`` (:class:`SimOptions`): control mode, control period, integration
-  step, integrator, duration, output period, drift correction.
+  step, integrator, duration, output period, drift correction;
+* ``plant`` (:class:`~sliding_force.sim.realism.PlantOptions`): joint friction,
+  torque limits, compliant contact (all off by default);
+* ``sensor`` (:class:`~sliding_force.sim.realism.SensorOptions`): force-sensor
+  noise, bias and filter, encoders, delays (sampled control; all off by default).
 
 Every entry point builds its run from a recipe: ``sliding-force paper``,
 ``run``, ``compare``, ``sweep``, ``sweep-replay`` and ``view``.  A recipe comes
@@ -33,6 +37,12 @@ The TOML layout is the scenario file's, plus ``[sim]``::
     [controller] name = "sliding_pd", Kd_inertia_rate [1/s], Kd_inertia = diag | full, and the gains
     [sim]        control, period [s], dt [s], integrator, duration [s],
                  output_period [s], baumgarte [rad/s]
+    [plant]      friction = none | urdf | given, viscous, coulomb, coulomb_width,
+                 torque_limit = none | urdf | given, effort, contact = rigid | compliant,
+                 stiffness [N/m], damping [N s/m]
+    [sensor]     force_noise [N], force_bias [N], force_filter (order), force_cutoff [Hz],
+                 encoder_resolution [rad], velocity = exact | difference, velocity_cutoff [Hz],
+                 measurement_delay, actuation_delay [samples], seed
 
 A top-level ``duration`` (the scenario files' older spelling) is
 ``sim.duration``.  A new section (``[plant]``, ``[orientation]``, ...) is a new
@@ -55,10 +65,12 @@ from ._checks import finite_numbers
 from .controllers import registry
 from .errors import SimulationInterrupted
 from .model.uncertainty import MODELS
+from .sim.realism import PlantOptions, SensorOptions
 from .sim.simulator import Simulator
 
 __all__ = [
-    "Recipe", "ScenarioRecipe", "EstimateRecipe", "ControllerRecipe", "SimOptions", "Built", "SECTIONS",
+    "Recipe", "ScenarioRecipe", "EstimateRecipe", "ControllerRecipe", "SimOptions", "PlantOptions", "SensorOptions",
+    "Built", "SECTIONS",
     "sections", "MAX_STEP", "integration_step", "shipped_recipe", "paper_controller",
 ]
 
@@ -293,6 +305,14 @@ class Recipe:
     estimate: EstimateRecipe = field(default_factory=EstimateRecipe)
     controller: ControllerRecipe = field(default_factory=ControllerRecipe)
     sim: SimOptions = field(default_factory=SimOptions)
+    plant: PlantOptions = field(default_factory=PlantOptions)
+    sensor: SensorOptions = field(default_factory=SensorOptions)
+
+    def __post_init__(self):
+        self.sensor.check(self.sim.control, self.sim.period)
+        if self.sensor.active and self.sim.integrator not in ("rk4", "midpoint"):
+            raise ValueError(f"sensor options run in the compiled loop only: set sim.integrator to 'rk4' or "
+                             f"'midpoint' (not {self.sim.integrator!r})")
 
     # -- reading and writing ----------------------------------------------------------
 
@@ -533,7 +553,8 @@ class Recipe:
         scenario = self.build_scenario() if scenario is None else scenario
         estimate_model = self.build_estimate(scenario)
         controller = self.build_controller(scenario, estimate_model)
-        return Built(scenario, estimate_model, controller, self.sim.simulator_options(), float(self.sim.duration))
+        options = {**self.sim.simulator_options(), "plant_options": self.plant, "sensor_options": self.sensor}
+        return Built(scenario, estimate_model, controller, options, float(self.sim.duration))
 
     def run(self, *, built: Built | None = None, controller=None, on_failure: str = "return",
             progress: bool = False, observer=None):
@@ -674,6 +695,12 @@ def _like(value, like, key: str):
     """``value`` converted to the type of ``like`` when it is a string (CSV, command line) or an int for a float."""
     if value is None:
         return None
+    if isinstance(value, str) and "," in value and isinstance(like, (float, int, tuple)) and not isinstance(
+            like, bool):  # "0.5,0.3" from the command line: one value per joint
+        try:
+            return tuple(float(x) for x in value.strip("[]() ").split(",") if x.strip())
+        except ValueError:
+            raise ValueError(f"{key} takes numbers; got {value!r}") from None
     if isinstance(like, bool):
         if isinstance(value, str):
             if value.lower() not in ("true", "false", "1", "0", "yes", "no"):

@@ -91,7 +91,8 @@ def test_overrides_and_round_trip(tmp_path):
 @pytest.mark.parametrize("overrides, message", [
     ({"controller.alpah": 1.0}, r"unknown recipe key 'controller.alpah'.*alpha"),
     ({"sim.step": 1e-4}, r"unknown recipe key 'sim.step'.*control, period, dt"),
-    ({"plant.friction": 1.0}, r"must start with one of scenario, estimate, controller, sim"),
+    ({"gripper.width": 1.0}, r"must start with one of scenario, estimate, controller, sim, plant, sensor"),
+    ({"plant.friction": 1.0}, r"plant.friction is '1.0'; choose one of none, urdf, given"),
     ({"scenario.colour": 1}, r"scenario keys are"),
     ({"estimate.model": "gaussian"}, r"estimate.model is 'gaussian'; choose one of exact, scale"),
     ({"estimate.scale": -0.5}, r"non-positive"),
@@ -274,23 +275,26 @@ def test_readme_commands_parse():
 
 
 def test_a_new_section_is_a_dataclass_and_one_field(tmp_path):
-    """Room for [plant], [orientation], ...: a frozen dataclass and one field; tables and overrides follow."""
+    """Room for [gripper], [orientation], ...: a frozen dataclass and one field; tables and overrides follow.
+
+    ([plant] and [sensor] were made this way; a hypothetical [gripper] keeps the check.)
+    """
 
     @dataclasses.dataclass(frozen=True)
-    class PlantRecipe:
-        friction: float = 0.0
+    class GripperRecipe:
+        width: float = 0.0
         delay: int = 0
 
     @dataclasses.dataclass(frozen=True)
-    class RecipeWithPlant(Recipe):
-        plant: PlantRecipe = dataclasses.field(default_factory=PlantRecipe)
+    class RecipeWithGripper(Recipe):
+        gripper: GripperRecipe = dataclasses.field(default_factory=GripperRecipe)
 
-    r = RecipeWithPlant.from_file("paper").with_overrides({"plant.friction": "0.5", "sim.duration": 0.01})
-    assert r.plant == PlantRecipe(friction=0.5) and isinstance(r, RecipeWithPlant)
+    r = RecipeWithGripper.from_file("paper").with_overrides({"gripper.width": "0.5", "sim.duration": 0.01})
+    assert r.gripper == GripperRecipe(width=0.5) and isinstance(r, RecipeWithGripper)
     r.to_toml(tmp_path / "r.toml")
-    assert "[plant]\nfriction = 0.5\ndelay = 0\n" in (tmp_path / "r.toml").read_text()
-    assert RecipeWithPlant.from_toml(tmp_path / "r.toml").to_dict() == r.to_dict()
-    with pytest.raises(ValueError, match=r"unknown recipe key 'plant.mass'; \[plant\] has: friction, delay"):
-        r.with_overrides({"plant.mass": 1.0})
-    with pytest.raises(ValueError, match="must start with one of scenario, estimate, controller, sim$"):
-        Recipe.from_file("paper").with_overrides({"plant.friction": 0.5})
+    assert "[gripper]\nwidth = 0.5\ndelay = 0\n" in (tmp_path / "r.toml").read_text()
+    assert RecipeWithGripper.from_toml(tmp_path / "r.toml").to_dict() == r.to_dict()
+    with pytest.raises(ValueError, match=r"unknown recipe key 'gripper.mass'; \[gripper\] has: width, delay"):
+        r.with_overrides({"gripper.mass": 1.0})
+    with pytest.raises(ValueError, match="must start with one of scenario, estimate, controller, sim, plant, sensor$"):
+        Recipe.from_file("paper").with_overrides({"gripper.width": 0.5})

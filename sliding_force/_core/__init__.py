@@ -152,9 +152,14 @@ def compiled_law(ctrl, *, surface_handle=None, reference_handle=None) -> engine.
     )
 
 
-def plant(robot, surface_obj, baumgarte: float, *, surface_handle=None) -> engine.Plant:
-    """The constrained plant: ``robot`` on ``surface_obj`` with Baumgarte frequency ``ω`` [rad/s]."""
-    return engine.plant(arm(robot), surface_handle or surface(surface_obj), float(baumgarte))
+def plant(robot, surface_obj, baumgarte: float, *, surface_handle=None, options=None) -> engine.Plant:
+    """The plant: ``robot`` on ``surface_obj`` with Baumgarte frequency ``ω`` [rad/s].
+
+    ``options`` (a :class:`~sliding_force.sim.realism.PlantOptions`) adds joint friction,
+    torque limits or the compliant contact.
+    """
+    extra = {} if options is None else options.engine_arguments(robot)
+    return engine.plant(arm(robot), surface_handle or surface(surface_obj), float(baumgarte), **extra)
 
 
 def _premultiplier(model):
@@ -232,6 +237,7 @@ def _config(sim, n_steps: int, t0: float) -> dict:
         "dt": sim.dt, "steps_per_output": int(sim.steps_per_output), "n_steps": int(n_steps), "t0": float(t0),
         "integrator": sim.integrator, "max_velocity": sim.max_velocity,
         "max_constraint_error": sim.max_constraint_error, "contact_tolerance": sim.contact_tolerance,
+        **({"sensor": sim.sensor_options.engine_config()} if sim.sensor_options.active else {}),
     }
 
 
@@ -245,7 +251,7 @@ def _handles(sim):
     ref = reference(sim.reference)
     ctrl = controller(sim.controller, surface_handle=s if _shares(sim.controller, "surface", sim.surface) else None,
                       reference_handle=ref if _shares(sim.controller, "reference", sim.reference) else None)
-    return plant(sim.robot, sim.surface, sim.baumgarte, surface_handle=s), ctrl, ref
+    return plant(sim.robot, sim.surface, sim.baumgarte, surface_handle=s, options=sim.plant_options), ctrl, ref
 
 
 def _engine_label(ctrl_handle, sim) -> str:
@@ -262,7 +268,9 @@ def _result(sim, out: dict, duration: float, t0: float, wall: float, label: str)
     if status == "ok":
         cause = "ok"
     elif status == "diverged":
-        cause = divergence_cause(out["finite"], out["vmax"], out["dmax"], out["lmin"], max_velocity=sim.max_velocity,
+        rigid = sim.plant_options.contact == "rigid"  # the engine checks only blow-ups on a compliant contact
+        cause = divergence_cause(out["finite"], out["vmax"], out["dmax"] if rigid else 0.0,
+                                 out["lmin"] if rigid else 0.0, max_velocity=sim.max_velocity,
                                  max_constraint_error=sim.max_constraint_error,
                                  contact_tolerance=sim.contact_tolerance)
     elif status == "numerical failure":
@@ -366,10 +374,12 @@ def run_simulators(sims, q0s, v0s, duration: float, *, t0: float = 0.0, threads:
     n_steps = _whole_multiple(duration, first.dt, "duration")
     cfg = _config(first, n_steps, t0)
     for s in sims[1:]:
-        if _config(s, n_steps, t0) != cfg:
+        if _config(s, n_steps, t0).keys() != cfg.keys() or s.sensor_options != first.sensor_options or any(
+                _config(s, n_steps, t0)[k] != v for k, v in cfg.items() if k != "sensor"):
             raise ValueError("the simulators of one batch must share control mode, steps and thresholds")
     s_handle = surface(first.surface)
-    shared_plant = plant_handle or plant(first.robot, first.surface, first.baumgarte, surface_handle=s_handle)
+    shared_plant = plant_handle or plant(first.robot, first.surface, first.baumgarte, surface_handle=s_handle,
+                                         options=first.plant_options)
     ref_cache = {}
     runs, labels = [], []
     for s, q0, v0 in zip(sims, q0s, v0s, strict=True):
@@ -378,10 +388,12 @@ def run_simulators(sims, q0s, v0s, duration: float, *, t0: float = 0.0, threads:
         if key not in ref_cache:
             ref_cache[key] = (s.reference, reference(s.reference))
         ref = ref_cache[key][1]
-        same_plant = s.surface is first.surface and s.baumgarte == first.baumgarte and s.robot.model == first.robot.model
+        same_plant = (s.surface is first.surface and s.baumgarte == first.baumgarte and s.robot.model == first.robot.model
+                      and s.plant_options == first.plant_options)
         c = controller(s.controller, surface_handle=s_handle if _shares(s.controller, "surface", first.surface) else None,
                        reference_handle=ref if _shares(s.controller, "reference", s.reference) else None)
-        p = shared_plant if same_plant else plant(s.robot, s.surface, s.baumgarte)
+        s.plant_options.check_step(s.robot, s.surface, np.asarray(q, dtype=float), s.dt, s.integrator)
+        p = shared_plant if same_plant else plant(s.robot, s.surface, s.baumgarte, options=s.plant_options)
         runs.append((p, c, ref, q, v))
         labels.append(_engine_label(c, s))
     outs = engine.run_batch(runs, **cfg, threads=threads or default_threads())

@@ -265,7 +265,7 @@ sf::RunConfig make_config(bool sampled, int steps_per_sample, double period, dou
 #define RUN_CONFIG_ARGS                                                                                        \
   "sampled"_a = false, "steps_per_sample"_a = 1, "period"_a = 1e-3, "dt"_a = 1e-4, "steps_per_output"_a = 10, \
       "n_steps"_a = 0, "t0"_a = 0.0, "integrator"_a = "rk4", "max_velocity"_a = 1e3,                          \
-      "max_constraint_error"_a = 1e-3, "contact_tolerance"_a = 0.0
+      "max_constraint_error"_a = 1e-3, "contact_tolerance"_a = 0.0, "sensor"_a = sf::SensorConfig()
 
 void check_state(const sf::Plant& p, const Vec& q, const Vec& v) {
   const sf::ArmInfo info = sf::arm_info(*p.arm);
@@ -618,19 +618,48 @@ NB_MODULE(_engine, m) {
            "Seconds per computeAllTerms + frame terms + constrained forwardDynamics, straight in Pinocchio.");
   m.def(
       "plant",
-      [](const ArmHandle& arm, const SurfaceHandle& surface, double baumgarte) {
+      [](const ArmHandle& arm, const SurfaceHandle& surface, double baumgarte, const Vec& viscous, const Vec& coulomb,
+         double coulomb_width, const Vec& effort, bool compliant, double stiffness, double damping) {
         if (surface.ptr->dim != arm.info.m) throw std::invalid_argument("the surface's dimension differs from the task's");
-        return PlantHandle{sf::Plant{arm.arm, surface.ptr, baumgarte}, nullptr};
+        sf::Plant p{arm.arm, surface.ptr, baumgarte};
+        p.viscous = viscous;
+        p.coulomb = coulomb;
+        p.coulomb_width = coulomb_width;
+        p.effort = effort;
+        p.compliant = compliant;
+        p.stiffness = stiffness;
+        p.contact_damping = damping;
+        sf::PlantState check(p);  // validates the sizes and values
+        return PlantHandle{p, nullptr};
       },
-      "arm"_a, "surface"_a, "baumgarte"_a);
+      "arm"_a, "surface"_a, "baumgarte"_a, nb::kw_only(), "viscous"_a = Vec(), "coulomb"_a = Vec(),
+      "coulomb_width"_a = 0.01, "effort"_a = Vec(), "compliant"_a = false, "stiffness"_a = 0.0, "damping"_a = 0.0,
+      "The plant: rigid contact (KKT + Baumgarte) or compliant (lambda = max(0, -k phi - d phidot)); joint friction "
+      "viscous qd + coulomb tanh(qd / coulomb_width); torque saturation at effort (empty vectors: none).");
+
+  nb::class_<sf::SensorConfig>(m, "SensorConfig", "The sensor in front of the sampled controller (engine.hpp).")
+      .def(nb::init<>())
+      .def_rw("force_noise", &sf::SensorConfig::force_noise)
+      .def_rw("force_bias", &sf::SensorConfig::force_bias)
+      .def_rw("force_filter", &sf::SensorConfig::force_filter)
+      .def_rw("force_cutoff", &sf::SensorConfig::force_cutoff)
+      .def_rw("encoder_resolution", &sf::SensorConfig::encoder_resolution)
+      .def_rw("velocity_difference", &sf::SensorConfig::velocity_difference)
+      .def_rw("velocity_cutoff", &sf::SensorConfig::velocity_cutoff)
+      .def_rw("measurement_delay", &sf::SensorConfig::measurement_delay)
+      .def_rw("actuation_delay", &sf::SensorConfig::actuation_delay)
+      .def_rw("seed", &sf::SensorConfig::seed)
+      .def_prop_ro("active", &sf::SensorConfig::active);
 
   m.def(
       "run",
       [](const PlantHandle& plant, ControllerHandle& ctrl, const ReferenceHandle& ref, const Vec& q0, const Vec& v0,
          bool sampled, int sps, double period, double dt, int spo, long n_steps, double t0,
-         const std::string& integrator, double vmax, double dmax, double ctol, nb::object observer) {
+         const std::string& integrator, double vmax, double dmax, double ctol, const sf::SensorConfig& sensor,
+         nb::object observer) {
         check_state(plant.plant, q0, v0);
-        const sf::RunConfig cfg = make_config(sampled, sps, period, dt, spo, n_steps, t0, integrator, vmax, dmax, ctol);
+        sf::RunConfig cfg = make_config(sampled, sps, period, dt, spo, n_steps, t0, integrator, vmax, dmax, ctol);
+        cfg.sensor = sensor;
         sf::RunLog log;
         sf::Observer obs;
         if (!observer.is_none()) {
@@ -660,8 +689,9 @@ NB_MODULE(_engine, m) {
       "run_batch",
       [](const std::vector<std::tuple<PlantHandle, ControllerHandle, ReferenceHandle, Vec, Vec>>& runs, bool sampled,
          int sps, double period, double dt, int spo, long n_steps, double t0, const std::string& integrator, double vmax,
-         double dmax, double ctol, int threads) {
-        const sf::RunConfig cfg = make_config(sampled, sps, period, dt, spo, n_steps, t0, integrator, vmax, dmax, ctol);
+         double dmax, double ctol, const sf::SensorConfig& sensor, int threads) {
+        sf::RunConfig cfg = make_config(sampled, sps, period, dt, spo, n_steps, t0, integrator, vmax, dmax, ctol);
+        cfg.sensor = sensor;
         std::vector<sf::RunSpec> specs;
         specs.reserve(runs.size());
         for (const auto& r : runs) {

@@ -13,24 +13,24 @@
 // surface phi(X) = 0 with r scalar constraints, unit normals N = J_phiX (r x m),
 // plant H qdd + C qd + g = tau + J_phi^T lambda, lambda > 0 pushes the arm out.
 //
-// Where the next options slot in (not implemented yet):
-//   * joint friction (viscous + smoothed Coulomb), torque saturation: the torque the plant
-//     receives, between the controller's tau and PlantState::solve (an actuator stage);
-//   * force-sensor noise / bias / low-pass filter, encoder quantisation: the Measurement that
-//     the loop builds for the controller (law.cpp, evaluate_at and the sampled branch of
-//     Loop::run), which today passes the plant's q, v, X, Xdot, lambda through unchanged;
-//     a filter's states would join the controller's z;
-//   * delays of whole samples: the sampled branch's hold (tau_hold, zdot_hold) becomes a
-//     queue of held samples;
-//   * a compliant penalty contact lambda = max(0, k(-phi) - d phidot) beside the rigid one:
-//     another PlantState::solve (no KKT: H qdd = tau - (C qd + g) + J_phi^T lambda);
-//   * an orientation channel (6-row J-hat, log3 error): Arm's rows and the law's task size m.
+// Plant and sensor realism (off by default; every effect exists once, here and in law.cpp):
+//   * the actuator stage (Plant::saturate): tau clipped to the effort limits before the plant;
+//   * joint friction B0 qd + F_c tanh(qd / w) (Plant::friction), subtracted from tau in
+//     PlantState::solve, so it acts in both control modes and every integrator;
+//   * a compliant penalty contact lambda = max(0, k(-phi) - d phidot) beside the rigid KKT one
+//     (PlantState::solve: H qdd = tau - (C qd + g) + J_phi^T lambda, no constraint);
+//   * the sensor (Sensor, law.cpp): force noise / bias / low-pass filter, encoder quantisation,
+//     velocity by finite difference plus filter, in front of the sampled controller, one draw per
+//     control sample; measurement and actuation delays of whole samples as queues of held
+//     samples in Loop::run's sampled branch.
+// Still to come: an orientation channel (6-row J-hat, log3 error): Arm's rows and the law's task size m.
 #pragma once
 
 #include <Eigen/Core>
 #include <Eigen/LU>
 
 #include <cstdint>
+#include <deque>
 #include <functional>
 #include <memory>
 #include <stdexcept>
@@ -87,6 +87,10 @@ class ArmData {
   // (the sampled loop solves twice at a sample: under the held torque and the new one).
   void factorise_constraint(const Mat& Jphi);
   void solve_constrained(const Vec& tau, const Mat& Jphi, const Vec& gamma, Vec& a, Vec& lam);
+  // Unconstrained (compliant contact): factorise H = U D U^T once per state, then
+  // a = H^-1 (rhs - (C qd + g)) for any rhs.
+  void factorise_mass();
+  void solve_free(const Vec& rhs, Vec& a);
   // The task Jacobian alone (computeFrameJacobian), for a controller's estimate.
   void jacobian(const CRef& q, Mat& J);
   // Task position alone.
@@ -353,14 +357,32 @@ class SlidingPD final : public Controller {
 };
 
 // ------------------------------------------------------------------------------------------
-// The plant: arm + surface + Baumgarte drift correction (omega).
+// The plant: arm + surface + Baumgarte drift correction (omega), and the realism options.
 struct Plant {
   std::shared_ptr<const Arm> arm;
   std::shared_ptr<const Surface> surface;
   double baumgarte = 50.0;
+  // Joint friction tau_f = B0 qd + F_c tanh(qd / coulomb_width) (empty vectors: none).
+  Vec viscous, coulomb;
+  double coulomb_width = 0.01;  // [rad/s or m/s]
+  // Torque saturation |tau_i| <= effort_i (empty: none).
+  Vec effort;
+  // Compliant contact lambda = max(0, k(-phi) - d phidot) instead of the rigid constraint.
+  bool compliant = false;
+  double stiffness = 0.0, contact_damping = 0.0;  // [N/m], [N s/m]
+
+  bool has_friction() const { return viscous.size() > 0 || coulomb.size() > 0; }
+  // tau <- clip(tau, -effort, effort).
+  void saturate(Vec& tau) const {
+    if (effort.size() == 0) return;
+    tau = tau.cwiseMax(-effort).cwiseMin(effort);
+  }
+  // The friction torque at qd (added to by the caller's zero vector): B0 qd + F_c tanh(qd / w).
+  void friction(const CRef& v, Vec& out) const;
 };
 
-// One evaluation of the plant's terms at (q, v), and the KKT solve for any torque.
+// One evaluation of the plant's terms at (q, v), and the KKT solve (or the compliant
+// contact's free solve) for any torque. Friction is subtracted from the torque in solve().
 class PlantState {
  public:
   explicit PlantState(const Plant& plant);
@@ -368,14 +390,35 @@ class PlantState {
   void solve(const Vec& tau, Vec& a, Vec& lam);
   ArmData& data() { return data_; }
   const Surface& surface() const { return *surface_; }
+  const Plant& plant() const { return plant_; }
   // Terms at the last state
-  Vec X, Xdot, Jdq, dist, gamma;
+  Vec X, Xdot, Jdq, dist, gamma, fric;
   Mat J, Jphi;
 
  private:
   ArmData data_;
   std::shared_ptr<const Surface> surface_;
   double w_;
+  Plant plant_;
+  Vec lam_c_, tau_eff_;
+};
+
+// The sensor in front of the sampled controller (all zero: the plant's values, unchanged).
+struct SensorConfig {
+  double force_noise = 0.0;       // std of additive Gaussian noise on lambda [N], one draw per sample
+  double force_bias = 0.0;        // [N]
+  int force_filter = 0;           // 0 none, 1 first-order, 2 second-order Butterworth low-pass
+  double force_cutoff = 0.0;      // [Hz]
+  double encoder_resolution = 0;  // q quantised to multiples of this [rad or m]; 0: exact
+  bool velocity_difference = false;  // qd by backward difference of the (quantised) q
+  double velocity_cutoff = 0.0;   // first-order low-pass of that qd [Hz]; 0: none
+  int measurement_delay = 0;      // samples
+  int actuation_delay = 0;        // samples
+  std::uint64_t seed = 0;
+  bool active() const {
+    return force_noise != 0 || force_bias != 0 || force_filter != 0 || encoder_resolution != 0 || velocity_difference ||
+           measurement_delay != 0 || actuation_delay != 0;
+  }
 };
 
 struct RunConfig {
@@ -389,6 +432,7 @@ struct RunConfig {
   int integrator = 0;  // 0: rk4, 1: midpoint
   double max_velocity = 1e3, max_constraint_error = 1e-3, contact_tolerance = 0.0;
   bool log_normal = true;
+  SensorConfig sensor;
 };
 
 // Observer at output instants: (t, q, lambda, X).

@@ -10,6 +10,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <random>
 #include <thread>
 
 namespace sf {
@@ -423,26 +424,65 @@ double time_law(Controller& ctrl, double t, const CRef& z, const Measurement& y,
 // ---------------------------------------------------------------------------------------
 // The plant
 
-PlantState::PlantState(const Plant& plant) : data_(plant.arm), surface_(plant.surface), w_(plant.baumgarte) {
+PlantState::PlantState(const Plant& plant)
+    : data_(plant.arm), surface_(plant.surface), w_(plant.baumgarte), plant_(plant) {
   const int m = data_.m(), n = data_.nv();
   X.resize(m);
   Xdot.resize(m);
   Jdq.resize(m);
   J.resize(m, n);
   if (surface_->dim != m) throw std::invalid_argument("the surface's dimension differs from the task's");
+  for (const Vec* p : {&plant.viscous, &plant.coulomb, &plant.effort})
+    if (p->size() != 0 && p->size() != n)
+      throw std::invalid_argument("friction and effort vectors need one entry per joint velocity (" +
+                                  std::to_string(n) + "); got " + std::to_string(p->size()));
+  if (plant.coulomb.size() != 0 && !(plant.coulomb_width > 0))
+    throw std::invalid_argument("the Coulomb friction's smoothing width must be > 0");
+  if (plant.compliant && !(plant.stiffness > 0 && plant.contact_damping >= 0))
+    throw std::invalid_argument("a compliant contact needs stiffness > 0 and damping >= 0");
 }
 
-// d, J_phi and gamma = Jdot_phi qd + 2 w J_phi qd + w^2 d (Simulator._terms).
+void Plant::friction(const CRef& v, Vec& out) const {
+  out = Vec::Zero(v.size());
+  if (viscous.size()) out += viscous.cwiseProduct(v);
+  if (coulomb.size())
+    for (Eigen::Index i = 0; i < v.size(); ++i) out[i] += coulomb[i] * std::tanh(v[i] / coulomb_width);
+}
+
+// d, J_phi and gamma = Jdot_phi qd + 2 w J_phi qd + w^2 d (Simulator._terms); compliant:
+// lambda = max(0, k(-d) - c J_phi qd) at this state (d = phi/|grad phi|, so J_phi qd = d-dot).
 void PlantState::terms(const CRef& q, const CRef& v) {
   data_.dynamics_terms(q, v, X, J, Jdq);
   Xdot.noalias() = J * v;
   surface_->constraint_terms(X, Xdot, J, Jdq, dist, Jphi, gamma);
-  gamma.noalias() += (2.0 * w_) * (Jphi * v);
-  gamma += (w_ * w_) * dist;
-  data_.factorise_constraint(Jphi);
+  if (!plant_.compliant) {
+    gamma.noalias() += (2.0 * w_) * (Jphi * v);
+    gamma += (w_ * w_) * dist;
+    data_.factorise_constraint(Jphi);
+  } else {
+    data_.factorise_mass();
+    lam_c_.noalias() = -plant_.contact_damping * (Jphi * v);
+    lam_c_ -= plant_.stiffness * dist;
+    lam_c_ = lam_c_.cwiseMax(0.0);
+  }
+  if (plant_.has_friction()) plant_.friction(v, fric);
 }
 
-void PlantState::solve(const Vec& tau, Vec& a, Vec& lam) { data_.solve_constrained(tau, Jphi, gamma, a, lam); }
+void PlantState::solve(const Vec& tau, Vec& a, Vec& lam) {
+  const Vec* t = &tau;
+  if (plant_.has_friction()) {
+    tau_eff_ = tau - fric;
+    t = &tau_eff_;
+  }
+  if (!plant_.compliant) {
+    data_.solve_constrained(*t, Jphi, gamma, a, lam);
+    return;
+  }
+  if (t != &tau_eff_) tau_eff_ = tau;
+  tau_eff_.noalias() += Jphi.transpose() * lam_c_;
+  data_.solve_free(tau_eff_, a);
+  lam = lam_c_;
+}
 
 // ---------------------------------------------------------------------------------------
 // The closed loop
@@ -460,14 +500,128 @@ void evaluate_at(PlantState& ps, Controller& ctrl, double t, const CRef& q, cons
   if (tau_hold == nullptr) {
     const Measurement y{t, q, v, ps.X, ps.Xdot, force_prev};
     ctrl.torque(t, z, y, out.tau);
+    ps.plant().saturate(out.tau);
     ps.solve(out.tau, out.a, out.lam);
     const Measurement y2{t, q, v, ps.X, ps.Xdot, out.lam};
     ctrl.state_derivative(t, z, y2, out.zdot);
   } else {
     out.tau = *tau_hold;
+    ps.plant().saturate(out.tau);  // a no-op for the engine's own holds, which are saturated already
     ps.solve(out.tau, out.a, out.lam);
   }
 }
+
+// The sensor in front of the sampled controller (SensorConfig), one call of sense() per control
+// sample: lambda + bias + noise through a low-pass filter; q quantised; qd by backward difference
+// of the quantised q through a first-order low-pass; X, Xdot from the measured (q, qd). Then the
+// measurement delay (a queue of sensed samples) and the actuation delay (a queue of commands).
+// Both queues start full of their first entry: the controller has been running since before t0.
+class Sensor {
+ public:
+  struct Sample {
+    Vec q, v, X, Xdot, f;
+  };
+
+  Sensor(const SensorConfig& c, double period, const Plant& plant)
+      : c_(c), T_(period), rng_(c.seed), kin_(c.encoder_resolution > 0 || c.velocity_difference
+                                                 ? std::make_unique<ArmData>(plant.arm)
+                                                 : nullptr) {
+    if (c.force_filter == 1) {
+      a1_ = 1.0 - std::exp(-2.0 * M_PI * c.force_cutoff * T_);
+    } else if (c.force_filter == 2) {
+      // Butterworth by the bilinear transform, pre-warped at the cut-off.
+      const double K = std::tan(M_PI * c.force_cutoff * T_), n = 1.0 / (1.0 + std::sqrt(2.0) * K + K * K);
+      b0_ = K * K * n;
+      b1_ = 2.0 * b0_;
+      a1b_ = 2.0 * (K * K - 1.0) * n;
+      a2b_ = (1.0 - std::sqrt(2.0) * K + K * K) * n;
+    }
+    if (c.velocity_cutoff > 0) av_ = 1.0 - std::exp(-2.0 * M_PI * c.velocity_cutoff * T_);
+  }
+
+  void sense(const Vec& q, const Vec& v, const Vec& X, const Vec& Xdot, const Vec& force) {
+    Sample s;
+    // Force: bias, noise, filter.
+    f_raw_ = force;
+    f_raw_.array() += c_.force_bias;
+    if (c_.force_noise > 0)
+      for (Eigen::Index i = 0; i < f_raw_.size(); ++i) f_raw_[i] += c_.force_noise * normal_(rng_);
+    if (first_) {
+      f1_ = f_raw_;
+      x1_ = x2_ = y1_ = y2_ = f_raw_;
+    }
+    if (c_.force_filter == 0) {
+      s.f = f_raw_;
+    } else if (c_.force_filter == 1) {
+      f1_ += a1_ * (f_raw_ - f1_);
+      s.f = f1_;
+    } else {
+      s.f = b0_ * f_raw_ + b1_ * x1_ + b0_ * x2_ - a1b_ * y1_ - a2b_ * y2_;
+      x2_ = x1_;
+      x1_ = f_raw_;
+      y2_ = y1_;
+      y1_ = s.f;
+    }
+    // Encoder and velocity.
+    if (kin_) {
+      s.q = q;
+      if (c_.encoder_resolution > 0)
+        for (Eigen::Index i = 0; i < q.size(); ++i) s.q[i] = c_.encoder_resolution * std::round(q[i] / c_.encoder_resolution);
+      if (c_.velocity_difference) {
+        if (first_) {
+          vf_ = v;
+        } else {
+          kin_->difference(q_prev_, s.q, dv_);
+          dv_ /= T_;
+          if (av_ > 0)
+            vf_ += av_ * (dv_ - vf_);
+          else
+            vf_ = dv_;
+        }
+        s.v = vf_;
+      } else {
+        s.v = v;
+      }
+      q_prev_ = s.q;
+      J_.resize(X.size(), v.size());
+      s.X.resize(X.size());
+      kin_->jacobian(s.q, J_);
+      kin_->position(s.q, s.X);
+      s.Xdot.noalias() = J_ * s.v;
+    } else {
+      s.q = q;
+      s.v = v;
+      s.X = X;
+      s.Xdot = Xdot;
+    }
+    first_ = false;
+    queue_.push_back(std::move(s));
+    while (static_cast<int>(queue_.size()) > c_.measurement_delay + 1) queue_.pop_front();
+  }
+
+  // The measurement the controller gets now: the one sensed measurement_delay samples ago.
+  const Sample& delayed() const { return queue_.front(); }
+
+  // The command to apply now: the one given actuation_delay samples ago.
+  void actuate(const Vec& command, Vec& applied) {
+    commands_.push_back(command);
+    while (static_cast<int>(commands_.size()) > c_.actuation_delay + 1) commands_.pop_front();
+    applied = commands_.front();
+  }
+
+ private:
+  SensorConfig c_;
+  double T_;
+  std::mt19937_64 rng_;
+  std::normal_distribution<double> normal_{0.0, 1.0};
+  std::unique_ptr<ArmData> kin_;
+  bool first_ = true;
+  double a1_ = 0, b0_ = 0, b1_ = 0, a1b_ = 0, a2b_ = 0, av_ = 0;
+  Vec f_raw_, f1_, x1_, x2_, y1_, y2_, q_prev_, vf_, dv_;
+  Mat J_;
+  std::deque<Sample> queue_;
+  std::deque<Vec> commands_;
+};
 
 
 class Loop {
@@ -500,6 +654,8 @@ class Loop {
   Vec q2_, v2_, z2_, q3_, v3_, z3_, q4_, v4_, z4_, dq_, q_new_, a_tmp_;
   Desired desired_;
   Mat normal_;
+  std::unique_ptr<Sensor> sensor_;
+  Vec tau_cmd_;
 };
 
 void Loop::record(double t, const Vec& q, const Vec& v, const Vec& z, const Stage& first) {
@@ -534,8 +690,10 @@ bool Loop::check(const Vec& q, const Vec& v, const Vec& z, const Stage& first) {
   const double dmax = ps_.dist.cwiseAbs().maxCoeff();
   const double lmin = first.lam.minCoeff();
   // NaN compares false: a NaN speed or distance is caught by `finite` first, as in Python.
-  const bool bad = !finite || vmax > cfg_.max_velocity || dmax > cfg_.max_constraint_error ||
-                   lmin < -cfg_.contact_tolerance;
+  // A compliant contact may open and penetrate: neither is a failure, only blow-ups are.
+  const bool rigid = !ps_.plant().compliant;
+  const bool bad = !finite || vmax > cfg_.max_velocity ||
+                   (rigid && (dmax > cfg_.max_constraint_error || lmin < -cfg_.contact_tolerance));
   if (bad) {
     log_.status = Status::Diverged;
     log_.finite = finite;
@@ -610,7 +768,15 @@ void Loop::run(const Vec& q0, const Vec& v0) {
     const Vec zero = Vec::Zero(n);
     ps_.solve(zero, first.a, first.lam);
     force_prev_ = first.lam;
-    {
+    const bool sensing = cfg_.sampled && cfg_.sensor.active();
+    if (sensing) {
+      // The first sample's measurement, which the controller starts from.
+      sensor_ = std::make_unique<Sensor>(cfg_.sensor, cfg_.period, ps_.plant());
+      sensor_->sense(q_, v_, ps_.X, ps_.Xdot, force_prev_);
+      const Sensor::Sample& s = sensor_->delayed();
+      const Measurement y0{t0, s.q, s.v, s.X, s.Xdot, s.f};
+      ctrl_.reset(t0, y0, z_);
+    } else {
       const Measurement y0{t0, q_, v_, ps_.X, ps_.Xdot, force_prev_};
       ctrl_.reset(t0, y0, z_);
     }
@@ -637,9 +803,20 @@ void Loop::run(const Vec& q0, const Vec& v0) {
           // The force sensor reads the force under the torque still held.
           ps_.solve(tau_hold, a_tmp_, force_prev_);
         }
-        const Measurement y{t, q_, v_, ps_.X, ps_.Xdot, force_prev_};
-        ctrl_.torque(t, z_, y, tau_hold);
-        ctrl_.state_derivative(t, z_, y, zdot_hold);
+        if (!sensing) {
+          const Measurement y{t, q_, v_, ps_.X, ps_.Xdot, force_prev_};
+          ctrl_.torque(t, z_, y, tau_hold);
+          ctrl_.state_derivative(t, z_, y, zdot_hold);
+          ps_.plant().saturate(tau_hold);
+        } else {
+          if (k != 0) sensor_->sense(q_, v_, ps_.X, ps_.Xdot, force_prev_);
+          const Sensor::Sample& s = sensor_->delayed();
+          const Measurement y{t, s.q, s.v, s.X, s.Xdot, s.f};
+          ctrl_.torque(t, z_, y, tau_cmd_);
+          ctrl_.state_derivative(t, z_, y, zdot_hold);
+          ps_.plant().saturate(tau_cmd_);
+          sensor_->actuate(tau_cmd_, tau_hold);
+        }
         have_hold = true;
         evaluate_at(ps_, ctrl_, t, q_, v_, z_, &tau_hold, force_prev_, first);
       } else {

@@ -119,6 +119,13 @@ void ArmData::solve_constrained(const Vec& tau, const Mat& Jphi, const Vec& gamm
   a += res;
 }
 
+void ArmData::factorise_mass() { pinocchio::cholesky::decompose(impl_->arm->model, impl_->data); }
+
+void ArmData::solve_free(const Vec& rhs, Vec& a) {
+  a = rhs - impl_->data.nle;
+  pinocchio::cholesky::solve(impl_->arm->model, impl_->data, a);  // H^-1 (rhs - b)
+}
+
 void ArmData::jacobian(const CRef& q, Mat& J) {
   const auto& model = impl_->arm->model;
   auto& data = impl_->data;

@@ -42,6 +42,7 @@ from ..errors import InconsistentInitialState, SimulationDiverged, SimulationInt
 from ..model.robot import RobotModel
 from ..task.reference import Reference
 from ..task.surfaces import Surface
+from .realism import PlantOptions, SensorOptions
 from .result import ResultLog, SimulationResult
 
 
@@ -102,10 +103,16 @@ class Simulator:
             output instant (a live viewer, e.g.
             :class:`sliding_force.viz.LiveView`); it must not keep
             the simulation waiting.
+        plant_options: Joint friction, torque limits, compliant contact
+            (:class:`~sliding_force.sim.realism.PlantOptions`; default: none, rigid).
+        sensor_options: Force-sensor noise, bias and filter, encoders, delays
+            (:class:`~sliding_force.sim.realism.SensorOptions`; sampled control only; default: none).
 
     Raises:
-        ValueError: For an unknown mode or integrator, non-positive steps, or a
-            period or output period that is not a whole multiple of ``dt``.
+        ValueError: For an unknown mode or integrator, non-positive steps, a
+            period or output period that is not a whole multiple of ``dt``, or
+            sensor options the run cannot honour (continuous control, a cut-off
+            above the Nyquist frequency, a scipy integrator).
     """
 
     def __init__(
@@ -127,6 +134,8 @@ class Simulator:
         max_constraint_error: float = 1e-3,
         contact_tolerance: float = 0.0,
         observer=None,
+        plant_options: PlantOptions | None = None,
+        sensor_options: SensorOptions | None = None,
     ):
         if control not in CONTROL_MODES:
             raise ValueError(f"unknown control mode {control!r}; choose 'continuous' or 'sampled'")
@@ -160,6 +169,13 @@ class Simulator:
         self.max_constraint_error = float(max_constraint_error)
         self.contact_tolerance = float(contact_tolerance)
         self.observer = observer
+        self.plant_options = PlantOptions() if plant_options is None else plant_options
+        self.sensor_options = SensorOptions() if sensor_options is None else sensor_options
+        self.sensor_options.check(control, self.period, robot)
+        if self.sensor_options.active and integrator not in _FIXED_STEP:
+            raise ValueError(f"sensor options run in the compiled loop only: use integrator 'rk4' or 'midpoint' "
+                             f"(not {integrator!r})")
+        self.plant_options.engine_arguments(self.robot)  # URDF friction / limits exist, or a clear error
 
     # -- initial state ----------------------------------------------------------------
 
@@ -256,6 +272,7 @@ class Simulator:
                 run, status ``"interrupted"``.
             InconsistentInitialState: If the start cannot be made consistent.
         """
+        self.plant_options.check_step(self.robot, self.surface, np.asarray(q0, dtype=float), self.dt, self.integrator)
         if self.integrator in _FIXED_STEP:
             from .._core import run_simulator
 
@@ -309,9 +326,11 @@ class Simulator:
                     log.record(t, q, v, z, (a, None, tau, lam, _Kin(X, Xdot), dist, None), self.reference.sample(t))
                     if self.observer is not None:
                         self.observer(t, q, lam, X)
+                rigid = self.plant_options.contact == "rigid"  # a compliant contact may open and penetrate
                 cause = divergence_cause(
                     math.isfinite(q.sum() + v.sum() + z.sum() + tau.sum() + a.sum()),
-                    float(np.abs(v).max()), float(np.abs(dist).max()), float(lam.min()),
+                    float(np.abs(v).max()), float(np.abs(dist).max()) if rigid else 0.0,
+                    float(lam.min()) if rigid else 0.0,
                     max_velocity=self.max_velocity, max_constraint_error=self.max_constraint_error,
                     contact_tolerance=self.contact_tolerance,
                 )
@@ -378,6 +397,8 @@ class Simulator:
             "t0_s": float(t0),
             "robot": self.robot.name,
             "surface": repr(self.surface),
+            **({"plant": self.plant_options.info(self.robot)} if self.plant_options.active else {}),
+            **({"sensor": self.sensor_options.info()} if self.sensor_options.active else {}),
         }
 
 
