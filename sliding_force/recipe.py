@@ -553,6 +553,8 @@ class Recipe:
         scenario = self.build_scenario() if scenario is None else scenario
         estimate_model = self.build_estimate(scenario)
         controller = self.build_controller(scenario, estimate_model)
+        self.plant.engine_arguments(scenario.robot)  # URDF friction / effort limits exist, or a clear error
+        self.sensor.check(self.sim.control, self.sim.period, scenario.robot)
         options = {**self.sim.simulator_options(), "plant_options": self.plant, "sensor_options": self.sensor}
         return Built(scenario, estimate_model, controller, options, float(self.sim.duration))
 
@@ -708,7 +710,13 @@ def _like(value, like, key: str):
             return value.lower() in ("true", "1", "yes")
         return bool(value)
     if isinstance(like, int) and not isinstance(like, bool):
-        return int(float(value)) if isinstance(value, str) else int(value)
+        try:
+            number = float(value)
+        except (TypeError, ValueError):
+            raise ValueError(f"{key} takes a whole number; got {value!r}") from None
+        if not number.is_integer():
+            raise ValueError(f"{key} takes a whole number; got {value!r}")
+        return int(number)
     if isinstance(like, float) or (like is None and isinstance(value, str) and _is_number(value)):
         if isinstance(value, (list, tuple, np.ndarray)):
             return value

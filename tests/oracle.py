@@ -272,16 +272,36 @@ def _terms(sim, q, v):
     return kin, dist, Jphi, drift + (2.0 * w) * (Jphi @ v) + (w * w) * dist
 
 
+def _plant(sim, q, v, tau, Jphi, gamma, dist):
+    """``(q̈, λ, τ_applied)``: the plant of :mod:`sliding_force.sim.realism` written out in numpy.
+
+    ``τ_applied = clip(τ, −τ_max, τ_max)``; friction ``τ_f = B₀ q̇ + F_c tanh(q̇ / w)``; rigid: the
+    package's KKT solve of ``τ_applied − τ_f``; compliant: ``λ = max(0, −k d − c J_φ q̇)`` and
+    ``q̈ = H⁻¹(τ_applied − τ_f − C q̇ − g + J_φᵀ λ)`` from Pinocchio's CRBA and RNEA.
+    """
+    opts, robot = sim.plant_options, sim.robot
+    effort = opts.effort_limits(robot)
+    if effort is not None:
+        tau = np.clip(tau, -effort, effort)
+    B, F = opts.friction_coefficients(robot)
+    u = tau - (B * v + F * np.tanh(v / opts.coulomb_width))
+    if opts.contact == "rigid":
+        a, lam = robot.constrained_acceleration(u, Jphi, gamma)
+        return a, lam, tau
+    lam = np.maximum(0.0, -opts.stiffness * dist - opts.damping * (Jphi @ v))
+    H = robot.mass_matrix(q)
+    b = robot.coriolis(q, v) + robot.gravity(q)
+    return solve(0.5 * (H + H.T), u - b + Jphi.T @ lam), lam, tau
+
+
 def _evaluate(sim, ctrl, t, q, v, z, tau_hold, force_prev, terms=None):
     kin, dist, Jphi, gamma = _terms(sim, q, v) if terms is None else terms
-    robot = sim.robot
     if tau_hold is None:
         tau = ctrl.torque(t, z, Measurement(t, q, v, kin.X, kin.Xdot, force_prev))
-        a, lam = robot.constrained_acceleration(tau, Jphi, gamma)
+        a, lam, tau = _plant(sim, q, v, tau, Jphi, gamma, dist)
         zdot = ctrl.state_derivative(t, z, Measurement(t, q, v, kin.X, kin.Xdot, lam))
     else:
-        tau = tau_hold
-        a, lam = robot.constrained_acceleration(tau, Jphi, gamma)
+        a, lam, tau = _plant(sim, q, v, tau_hold, Jphi, gamma, dist)
         zdot = None
     return a, zdot, tau, lam, kin, dist, Jphi
 
@@ -347,9 +367,10 @@ def python_run(sim, q0, v0=None, duration: float = 5.0, *, controller=None, t0: 
                 terms = _terms(sim, q, v)
                 kin = terms[0]
                 if tau_hold is not None:
-                    force_prev = robot.constrained_acceleration(tau_hold, terms[2], terms[3])[1]
+                    force_prev = _plant(sim, q, v, tau_hold, terms[2], terms[3], terms[1])[1]
                 y = Measurement(t, q, v, kin.X, kin.Xdot, force_prev)
-                tau_hold = np.asarray(ctrl.torque(t, z, y), dtype=float)
+                tau_hold = _plant(sim, q, v, np.asarray(ctrl.torque(t, z, y), dtype=float), terms[2], terms[3],
+                                  terms[1])[2]
                 zdot_hold = np.asarray(ctrl.state_derivative(t, z, y), dtype=float)
                 first = _evaluate(sim, ctrl, t, q, v, z, tau_hold, force_prev, terms)
             else:
@@ -358,9 +379,11 @@ def python_run(sim, q0, v0=None, duration: float = 5.0, *, controller=None, t0: 
             if k % sim.steps_per_output == 0:
                 log.record(t, q, v, z, first, sim.reference.sample(t))
             a, _, tau, lam, _, dist, _ = first
+            rigid = sim.plant_options.contact == "rigid"
             cause = divergence_cause(
                 math.isfinite(q.sum() + v.sum() + z.sum() + tau.sum() + a.sum()),
-                float(np.abs(v).max()), float(np.abs(dist).max()), float(lam.min()),
+                float(np.abs(v).max()), float(np.abs(dist).max()) if rigid else 0.0,
+                float(lam.min()) if rigid else 0.0,
                 max_velocity=sim.max_velocity, max_constraint_error=sim.max_constraint_error,
                 contact_tolerance=sim.contact_tolerance)
             if cause is not None:

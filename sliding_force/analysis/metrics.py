@@ -17,6 +17,8 @@ __all__ = [
     "time_to_stay_below",
     "torque_total_variation_per_s",
     "high_frequency_energy",
+    "saturated_fraction",
+    "contact_fraction",
     "summary",
     "METRIC_KEYS",
 ]
@@ -34,6 +36,8 @@ METRIC_KEYS = (
     "peak_abs_tau_Nm",
     "torque_tv_per_s",
     "torque_hf_fraction",
+    "saturated_fraction",
+    "contact_fraction",
     "wall_time_s",
     "wall_time_per_sim_s",
     "simulated_s",
@@ -83,6 +87,26 @@ def high_frequency_energy(result: SimulationResult, cutoff_hz: float = 50.0, t_f
     return float(spec[freqs > cutoff_hz].sum() / total) if total > 0 else 0.0
 
 
+def saturated_fraction(result: SimulationResult) -> float:
+    """Fraction of the output instants at which some joint's torque is at its limit (``[plant] torque_limit``).
+
+    The logged torque is the applied one, ``clip(τ, −τ_max, τ_max)``, so a saturated joint sits
+    exactly at ``±τ_max``; 0 without torque limits.
+    """
+    limits = (result.info.get("plant") or {}).get("effort_limit")
+    if limits is None or not len(result.t):
+        return 0.0
+    at_limit = np.abs(result.tau) >= np.asarray(limits, dtype=float) * (1.0 - 1e-12)
+    return float(np.mean(np.any(at_limit, axis=1)))
+
+
+def contact_fraction(result: SimulationResult) -> float:
+    """Fraction of the output instants with every contact force ``λ > 0`` (a compliant surface may let go)."""
+    if not len(result.t):
+        return math.nan
+    return float(np.mean(np.all(result.lam > 0, axis=1)))
+
+
 def _rms(x: np.ndarray) -> float:
     return float(np.sqrt(np.mean(x**2))) if x.size else math.nan
 
@@ -94,7 +118,8 @@ def summary(result: SimulationResult, t_from: float = 1.0) -> dict:
     times after which the tangential error stays below 1 mm and 0.1 mm [s];
     force error RMS, peak and mean over the window [N]; ``max |φ|`` [m] and
     ``min λ`` [N] over the whole run; peak ``|τ|`` [N·m]; torque total
-    variation per second and spectral fraction above 50 Hz; wall time and
+    variation per second and spectral fraction above 50 Hz; the fractions of
+    time at a torque limit and in contact (whole run); wall time and
     wall time per simulated second [s]; simulated time [s]; ``status``.
     """
     t = result.t
@@ -115,6 +140,8 @@ def summary(result: SimulationResult, t_from: float = 1.0) -> dict:
         "peak_abs_tau_Nm": float(np.max(np.abs(result.tau))),
         "torque_tv_per_s": torque_total_variation_per_s(result),
         "torque_hf_fraction": high_frequency_energy(result, t_from=t_from),
+        "saturated_fraction": saturated_fraction(result),
+        "contact_fraction": contact_fraction(result),
         "wall_time_s": float(result.wall_time_s),
         "wall_time_per_sim_s": float(result.wall_time_s / sim_s) if sim_s > 0 else math.nan,
         "simulated_s": sim_s,
