@@ -338,10 +338,19 @@ def load_spec(path: str | Path) -> SweepSpec:
             raise SweepSpecError(f"{path}: grid entry {k!r} must be a list, {{range = N}} or "
                                  f"{{linspace = [a, b, n]}}; got {v!r}")
     base = dict(data.get("base", {}))
-    if "scenario" in base and isinstance(base["scenario"], str) and base["scenario"].endswith(".toml"):
-        p = Path(base["scenario"])
-        if not p.is_absolute() and not p.is_file() and (path.parent / p).is_file():
-            base["scenario"] = str((path.parent / p).resolve())
+
+    def beside_spec(name):
+        """A scenario file named relative to the spec (not found from the working folder) as an absolute path."""
+        if isinstance(name, str) and name.endswith(".toml"):
+            p = Path(name)
+            if not p.is_absolute() and not p.is_file() and (path.parent / p).is_file():
+                return str((path.parent / p).resolve())
+        return name
+
+    if "scenario" in base:
+        base["scenario"] = beside_spec(base["scenario"])
+    if isinstance(grid.get("scenario"), list):
+        grid["scenario"] = [beside_spec(v) for v in grid["scenario"]]
     for name in ("base", "grid", "random"):
         if not isinstance(data.get(name, {}), dict):
             raise SweepSpecError(f"{path}: [{name}] must be a table; got {data[name]!r}")
