@@ -98,8 +98,7 @@ def effects_table(out: Path):
     fig, ax = plt.subplots(figsize=(10, 3.6))
     width = 0.27
     for j, gains in enumerate(GAINS):
-        vals = [metrics.summary(results[e, gains])["force_rms_N"] for e in EFFECTS]
-        vals = [20.0 if not np.isfinite(v) else v for v in vals]
+        vals = [metrics.summary(results[e, gains])["force_rms_N"] if results[e, gains].ok else 20.0 for e in EFFECTS]
         ax.bar(np.arange(len(EFFECTS)) + (j - 1) * width, vals, width, label=gains)
     ax.set_yscale("log")
     ax.set_xticks(np.arange(len(EFFECTS)), list(EFFECTS), rotation=20, fontsize=8)

@@ -104,7 +104,9 @@ def add_recipe_options(p: argparse.ArgumentParser, base=None, *, where: str = "t
     p.add_argument("--null-damping", type=finite,
                    help=f"null-space damping in N·m·s/rad, redundant arms {default(g.get('null_damping'))}")
     p.add_argument("--set", type=parse_assignment, action="append", default=[], metavar="KEY=VALUE",
-                   help="any recipe key, e.g. controller.mu=2 or sim.output_period=0.002 (repeatable)")
+                   help="any recipe key, e.g. controller.mu=2, sim.output_period=0.002, plant.friction=urdf, "
+                        "plant.contact=compliant, sensor.force_noise=0.2 (sampled control), sensor.actuation_delay=1 "
+                        "(repeatable; per-joint values as plant.viscous=0.5,0.2; docs/realism.md)")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.add_argument("--overwrite", action="store_true",
                    help="replace a run already in --out (its files are deleted first); without it such a folder "
@@ -249,6 +251,8 @@ def print_summary(summary: dict, out: Path, *, recipe=None) -> None:
         ("force error RMS / peak", f"{summary['force_rms_N']:.3g} N / {summary['force_peak_N']:.3g} N"),
         ("max |phi|, min lambda", f"{summary['max_abs_phi_m']:.3g} m, {summary['min_lambda_N']:.4g} N"),
         ("torque TV", f"{summary['torque_tv_per_s']:.4g} N·m/s"),
+        *([("at a torque limit, in contact", f"{summary['saturated_fraction']:.3g}, {summary['contact_fraction']:.3g} "
+            "of the time")] if recipe is not None and recipe.plant.active else []),
         ("wall time", f"{summary['wall_time_s']:.3g} s ({summary['wall_time_per_sim_s']:.3g} s per simulated s)"),
     ]
     width = max(len(k) for k, _ in rows)
