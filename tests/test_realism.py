@@ -444,3 +444,17 @@ def test_the_paper_study_options_leave_the_default_recipe_alone():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         r.with_overrides({"sim.duration": 0.01}).run()
+
+
+def test_scipy_checks_the_fixed_step_run_with_every_plant_effect(paper):
+    """scipy RK45 (rtol 1e-10 over each 0.1 ms) against RK4 at 25 µs: friction, limits and a compliant wall."""
+    plant = PlantOptions(contact="compliant", stiffness=1e7, damping=1e4, friction="given", viscous=0.5, coulomb=1.0,
+                         torque_limit="given", effort=(40.0, 10.0))
+    a = run(paper, pd(paper, **SMOOTH), 0.02, plant_options=plant, dt=2.5e-5)
+    b = run(paper, pd(paper, **SMOOTH), 0.02, plant_options=plant, integrator="RK45", rtol=1e-10, atol=1e-12)
+    assert a.ok and b.ok and metrics.saturated_fraction(a) > 0
+    np.testing.assert_allclose(a.q, b.q, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(a.lam, b.lam, rtol=0, atol=1e-4 * np.max(np.abs(b.lam)))
+    with pytest.raises(ValueError, match="sensor options run in the compiled loop only"):
+        sf.Simulator(paper.robot, paper.surface, pd(paper), paper.reference, control="sampled", integrator="RK45",
+                     sensor_options=SensorOptions(force_noise=0.1))
