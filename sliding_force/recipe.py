@@ -40,7 +40,7 @@ The TOML layout is the scenario file's, plus ``[sim]``::
     [plant]      friction = none | urdf | given, viscous, coulomb, coulomb_width,
                  torque_limit = none | urdf | given, effort, contact = rigid | compliant,
                  stiffness [N/m], damping [N s/m]
-    [sensor]     force_noise [N], force_bias [N], force_filter (order), force_cutoff [Hz],
+    [sensor]     force_noise [N], force_bias [N], force_filter (order), force_cutoff [Hz], force_period [s],
                  encoder_resolution [rad], velocity = exact | difference, velocity_cutoff [Hz],
                  measurement_delay, actuation_delay [samples], seed
 

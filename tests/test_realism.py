@@ -458,3 +458,15 @@ def test_scipy_checks_the_fixed_step_run_with_every_plant_effect(paper):
     with pytest.raises(ValueError, match="sensor options run in the compiled loop only"):
         sf.Simulator(paper.robot, paper.surface, pd(paper), paper.reference, control="sampled", integrator="RK45",
                      sensor_options=SensorOptions(force_noise=0.1))
+
+
+def test_a_slower_force_sensor_holds_its_reading(paper):
+    """force_period = 3 T_s: the reading changes only at every third sample, with the noise's full variance."""
+    _, f, _ = _rest(paper, SensorOptions(force_noise=0.5, force_period=3e-3, seed=4), duration=3.0)
+    changes = np.nonzero(np.diff(f))[0] + 1  # control samples at which the reading changes
+    np.testing.assert_array_equal(changes % 3, 0)
+    assert changes.size == (f.size - 1) // 3
+    draws = f[3::3]  # f[0] is the force under τ = 0
+    assert draws.std() == pytest.approx(0.5, rel=0.08)
+    with pytest.raises(ValueError, match=r"force_period 0.0025 s is not a whole multiple of the control period"):
+        Recipe.from_file("paper").with_overrides({"sim.control": "sampled", "sensor.force_period": 0.0025})

@@ -237,7 +237,7 @@ def _config(sim, n_steps: int, t0: float) -> dict:
         "dt": sim.dt, "steps_per_output": int(sim.steps_per_output), "n_steps": int(n_steps), "t0": float(t0),
         "integrator": sim.integrator, "max_velocity": sim.max_velocity,
         "max_constraint_error": sim.max_constraint_error, "contact_tolerance": sim.contact_tolerance,
-        **({"sensor": sim.sensor_options.engine_config()} if sim.sensor_options.active else {}),
+        **({"sensor": sim.sensor_options.engine_config(sim.period)} if sim.sensor_options.active else {}),
     }
 
 

@@ -643,6 +643,7 @@ NB_MODULE(_engine, m) {
       .def_rw("force_bias", &sf::SensorConfig::force_bias)
       .def_rw("force_filter", &sf::SensorConfig::force_filter)
       .def_rw("force_cutoff", &sf::SensorConfig::force_cutoff)
+      .def_rw("force_every", &sf::SensorConfig::force_every)
       .def_rw("encoder_resolution", &sf::SensorConfig::encoder_resolution)
       .def_rw("velocity_difference", &sf::SensorConfig::velocity_difference)
       .def_rw("velocity_cutoff", &sf::SensorConfig::velocity_cutoff)

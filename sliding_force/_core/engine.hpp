@@ -409,6 +409,7 @@ struct SensorConfig {
   double force_bias = 0.0;        // [N]
   int force_filter = 0;           // 0 none, 1 first-order, 2 second-order Butterworth low-pass
   double force_cutoff = 0.0;      // [Hz]
+  int force_every = 1;            // the force sensor samples every this many control samples (held between)
   double encoder_resolution = 0;  // q quantised to multiples of this [rad or m]; 0: exact
   bool velocity_difference = false;  // qd by backward difference of the (quantised) q
   double velocity_cutoff = 0.0;   // first-order low-pass of that qd [Hz]; 0: none
@@ -416,8 +417,8 @@ struct SensorConfig {
   int actuation_delay = 0;        // samples
   std::uint64_t seed = 0;
   bool active() const {
-    return force_noise != 0 || force_bias != 0 || force_filter != 0 || encoder_resolution != 0 || velocity_difference ||
-           measurement_delay != 0 || actuation_delay != 0;
+    return force_noise != 0 || force_bias != 0 || force_filter != 0 || force_every != 1 || encoder_resolution != 0 ||
+           velocity_difference || measurement_delay != 0 || actuation_delay != 0;
   }
 };
 

@@ -526,11 +526,13 @@ class Sensor {
       : c_(c), T_(period), rng_(c.seed), kin_(c.encoder_resolution > 0 || c.velocity_difference
                                                  ? std::make_unique<ArmData>(plant.arm)
                                                  : nullptr) {
+    if (c.force_every < 1) throw std::invalid_argument("the force sensor's sample divider must be >= 1");
+    const double Tf = T_ * c.force_every;  // the force sensor's own period; its filter runs at that rate
     if (c.force_filter == 1) {
-      a1_ = 1.0 - std::exp(-2.0 * M_PI * c.force_cutoff * T_);
+      a1_ = 1.0 - std::exp(-2.0 * M_PI * c.force_cutoff * Tf);
     } else if (c.force_filter == 2) {
       // Butterworth by the bilinear transform, pre-warped at the cut-off.
-      const double K = std::tan(M_PI * c.force_cutoff * T_), n = 1.0 / (1.0 + std::sqrt(2.0) * K + K * K);
+      const double K = std::tan(M_PI * c.force_cutoff * Tf), n = 1.0 / (1.0 + std::sqrt(2.0) * K + K * K);
       b0_ = K * K * n;
       b1_ = 2.0 * b0_;
       a1b_ = 2.0 * (K * K - 1.0) * n;
@@ -541,7 +543,33 @@ class Sensor {
 
   void sense(const Vec& q, const Vec& v, const Vec& X, const Vec& Xdot, const Vec& force) {
     Sample s;
-    // Force: bias, noise, filter.
+    // Force: bias, noise, filter, at the sensor's own samples (every force_every control samples;
+    // the reading is held in between).
+    const bool force_sample = count_++ % c_.force_every == 0;
+    if (!force_sample) {
+      s.f = f_held_;
+    } else {
+      sense_force(force, s.f);
+      f_held_ = s.f;
+    }
+    sense_motion(q, v, X, Xdot, s);
+    first_ = false;
+    queue_.push_back(std::move(s));
+    while (static_cast<int>(queue_.size()) > c_.measurement_delay + 1) queue_.pop_front();
+  }
+
+  // The measurement the controller gets now: the one sensed measurement_delay samples ago.
+  const Sample& delayed() const { return queue_.front(); }
+
+  // The command to apply now: the one given actuation_delay samples ago.
+  void actuate(const Vec& command, Vec& applied) {
+    commands_.push_back(command);
+    while (static_cast<int>(commands_.size()) > c_.actuation_delay + 1) commands_.pop_front();
+    applied = commands_.front();
+  }
+
+ private:
+  void sense_force(const Vec& force, Vec& out) {
     f_raw_ = force;
     f_raw_.array() += c_.force_bias;
     if (c_.force_noise > 0)
@@ -551,18 +579,21 @@ class Sensor {
       x1_ = x2_ = y1_ = y2_ = f_raw_;
     }
     if (c_.force_filter == 0) {
-      s.f = f_raw_;
+      out = f_raw_;
     } else if (c_.force_filter == 1) {
       f1_ += a1_ * (f_raw_ - f1_);
-      s.f = f1_;
+      out = f1_;
     } else {
-      s.f = b0_ * f_raw_ + b1_ * x1_ + b0_ * x2_ - a1b_ * y1_ - a2b_ * y2_;
+      out = b0_ * f_raw_ + b1_ * x1_ + b0_ * x2_ - a1b_ * y1_ - a2b_ * y2_;
       x2_ = x1_;
       x1_ = f_raw_;
       y2_ = y1_;
-      y1_ = s.f;
+      y1_ = out;
     }
-    // Encoder and velocity.
+  }
+
+  // Encoder and velocity, then X, Xdot from the measured (q, qd).
+  void sense_motion(const Vec& q, const Vec& v, const Vec& X, const Vec& Xdot, Sample& s) {
     if (kin_) {
       s.q = q;
       if (c_.encoder_resolution > 0)
@@ -594,30 +625,17 @@ class Sensor {
       s.X = X;
       s.Xdot = Xdot;
     }
-    first_ = false;
-    queue_.push_back(std::move(s));
-    while (static_cast<int>(queue_.size()) > c_.measurement_delay + 1) queue_.pop_front();
   }
 
-  // The measurement the controller gets now: the one sensed measurement_delay samples ago.
-  const Sample& delayed() const { return queue_.front(); }
-
-  // The command to apply now: the one given actuation_delay samples ago.
-  void actuate(const Vec& command, Vec& applied) {
-    commands_.push_back(command);
-    while (static_cast<int>(commands_.size()) > c_.actuation_delay + 1) commands_.pop_front();
-    applied = commands_.front();
-  }
-
- private:
   SensorConfig c_;
   double T_;
   std::mt19937_64 rng_;
   std::normal_distribution<double> normal_{0.0, 1.0};
   std::unique_ptr<ArmData> kin_;
   bool first_ = true;
+  long count_ = 0;
   double a1_ = 0, b0_ = 0, b1_ = 0, a1b_ = 0, a2b_ = 0, av_ = 0;
-  Vec f_raw_, f1_, x1_, x2_, y1_, y2_, q_prev_, vf_, dv_;
+  Vec f_raw_, f_held_, f1_, x1_, x2_, y1_, y2_, q_prev_, vf_, dv_;
   Mat J_;
   std::deque<Sample> queue_;
   std::deque<Vec> commands_;

@@ -37,8 +37,9 @@ bit the run without them:
 * :class:`SensorOptions` (``[sensor]``): what the sampled controller sees and when its torque
   arrives.  Discrete-time by nature, so tied to the sampled controller (``sim.control =
   "sampled"``; continuous control with any of them is refused): one noise draw per control
-  sample, seeded per run by ``seed``; filters run at the control rate (the sensors are sampled at
-  the control period ``T_s``).
+  sample, seeded per run by ``seed``.  Encoders are read at every control sample; the force
+  sensor at every control sample too, or (``force_period``) every ``N``-th one, its reading held
+  in between (a 500 Hz sensor in a 1 kHz loop); its filter runs at its own rate.
 
   - Force: ``λ_m = LPF(λ + b + σ ε_k)``, ``ε_k ~ N(0, 1)``; the low-pass is first order
     (``y_k = y_{k−1} + a (x_k − y_{k−1})``, ``a = 1 − exp(−2π f_c T_s)``) or second-order
@@ -271,7 +272,9 @@ class SensorOptions:
         force_noise: Standard deviation ``σ`` of the force noise [N] (one draw per control sample).
         force_bias: Force bias ``b`` [N].
         force_filter: Order of the force low-pass: 0 (none), 1 or 2 (Butterworth).
-        force_cutoff: Its cut-off ``f_c`` [Hz], below the Nyquist frequency ``1 / (2 T_s)``.
+        force_cutoff: Its cut-off ``f_c`` [Hz], below the sensor's Nyquist frequency.
+        force_period: The force sensor's sample period [s], a whole multiple of the control
+            period (0: the control period).
         encoder_resolution: Encoder step ``Δq`` [rad] (0: exact positions).
         velocity: ``"exact"`` or ``"difference"`` (backward difference of the measured ``q``).
         velocity_cutoff: Cut-off of the first-order low-pass on that difference [Hz] (0: none).
@@ -284,6 +287,7 @@ class SensorOptions:
     force_bias: float = 0.0
     force_filter: int = 0
     force_cutoff: float = 0.0
+    force_period: float = 0.0
     encoder_resolution: float = 0.0
     velocity: str = "exact"
     velocity_cutoff: float = 0.0
@@ -292,12 +296,13 @@ class SensorOptions:
     seed: int = 0
 
     def __post_init__(self):
-        for name in ("force_noise", "force_bias", "force_cutoff", "encoder_resolution", "velocity_cutoff"):
+        for name in ("force_noise", "force_bias", "force_cutoff", "force_period", "encoder_resolution",
+                     "velocity_cutoff"):
             v = finite_numbers(getattr(self, name), f"sensor.{name}", "a finite number")
             if v.ndim != 0:
                 raise ValueError(f"sensor.{name} must be one number; got {getattr(self, name)!r}")
             object.__setattr__(self, name, float(v))
-        for name in ("force_noise", "force_cutoff", "encoder_resolution", "velocity_cutoff"):
+        for name in ("force_noise", "force_cutoff", "force_period", "encoder_resolution", "velocity_cutoff"):
             if getattr(self, name) < 0:
                 raise ValueError(f"sensor.{name} must be >= 0; got {getattr(self, name)}")
         for name in ("force_filter", "measurement_delay", "actuation_delay", "seed"):
@@ -320,7 +325,7 @@ class SensorOptions:
     @property
     def active(self) -> bool:
         """Whether the controller sees anything but the plant's exact state."""
-        return (self.force_noise != 0 or self.force_bias != 0 or self.force_filter != 0
+        return (self.force_noise != 0 or self.force_bias != 0 or self.force_filter != 0 or self.force_period != 0
                 or self.encoder_resolution != 0 or self.velocity != "exact" or self.measurement_delay != 0
                 or self.actuation_delay != 0)
 
@@ -337,23 +342,41 @@ class SensorOptions:
             raise ValueError("sensor noise, filters, encoder quantisation and delays act on the sampled controller, "
                              "one draw per control sample: set sim.control = 'sampled' (and sim.period), or turn "
                              "the [sensor] options off")
-        nyquist = 0.5 / period
-        for name in ("force_cutoff", "velocity_cutoff"):
+        every = self.force_every(period)
+        for name, T in (("force_cutoff", every * period), ("velocity_cutoff", period)):
+            nyquist = 0.5 / T
             if getattr(self, name) >= nyquist:
                 raise ValueError(f"sensor.{name} = {getattr(self, name):g} Hz is not below the Nyquist frequency "
-                                 f"{nyquist:g} Hz of the control period {period:g} s: lower it or shorten sim.period")
+                                 f"{nyquist:g} Hz of its sample period {T:g} s: lower it or sample faster")
         if self.encoder_resolution and robot is not None and robot.nq != robot.nv:
             raise ValueError("sensor.encoder_resolution quantises joint angles, but the arm has continuous joints "
                              "(nq != nv): turn the quantisation off for this arm")
 
-    def engine_config(self):
-        """The engine's ``SensorConfig``."""
+    def force_every(self, period: float) -> int:
+        """Control samples per force-sensor sample (1 without ``force_period``).
+
+        Raises:
+            ValueError: If ``force_period`` is not a whole multiple of the control period.
+        """
+        if self.force_period == 0:
+            return 1
+        ratio = self.force_period / period
+        k = int(round(ratio))
+        if k < 1 or abs(ratio - k) > 1e-9 * ratio:
+            raise ValueError(f"sensor.force_period {self.force_period:g} s is not a whole multiple of the control "
+                             f"period {period:g} s: give k * {period:g} s for a whole k >= 1")
+        return k
+
+    def engine_config(self, period: float):
+        """The engine's ``SensorConfig`` for the control period ``period`` [s]."""
         from .. import _core
 
         c = _core.engine.SensorConfig()
         for f in dataclasses.fields(self):
             if f.name == "velocity":
                 c.velocity_difference = self.velocity == "difference"
+            elif f.name == "force_period":
+                c.force_every = self.force_every(period)
             else:
                 setattr(c, f.name, getattr(self, f.name))
         return c
