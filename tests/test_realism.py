@@ -470,3 +470,16 @@ def test_a_slower_force_sensor_holds_its_reading(paper):
     assert draws.std() == pytest.approx(0.5, rel=0.08)
     with pytest.raises(ValueError, match=r"force_period 0.0025 s is not a whole multiple of the control period"):
         Recipe.from_file("paper").with_overrides({"sim.control": "sampled", "sensor.force_period": 0.0025})
+
+
+def test_a_sweep_base_may_hold_options_that_only_work_together(tmp_path):
+    """plant.viscous needs plant.friction = 'given', sensor.force_filter a cut-off: a [base] with both is fine."""
+    from sliding_force.experiments.sweep import SweepSpec, SweepSpecError
+
+    base = {"scenario": "paper_wall", "control": "sampled", "plant.friction": "given", "plant.viscous": 0.5,
+            "sensor.force_filter": 2, "sensor.force_cutoff": 100.0}
+    spec = SweepSpec(base=base, grid={"sensor.force_noise": [0.0, 0.5]})
+    assert spec.count() == 2
+    with pytest.raises(SweepSpecError, match=r"\[base\] sensor.force_\w+ = .*: sensor.force_cutoff = 900 Hz is not "
+                                             r"below the Nyquist frequency 500 Hz"):
+        SweepSpec(base={**base, "sensor.force_cutoff": 900.0})

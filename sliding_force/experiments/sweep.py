@@ -173,10 +173,22 @@ class SweepSpec:
                 raise SweepSpecError(f"{shown}: {exc}") from None
 
         alone = [recipe("base", "scenario", scenario, {})]
-        for key, value in base.items():  # each alone over the scenario's recipe: the message names the culprit
-            alone.append(recipe("base", key, value, {}))
-        # Then together: from here on every recipe is one a run could have (what work() prices).
-        checked = [recipe("base", "", None, base)] if base else alone[:1]
+        try:  # together: from here on every recipe is one a run could have (what work() prices)
+            checked = [recipe("base", "", None, base)] if base else alone[:1]
+        except SweepSpecError:
+            # Name the culprit: the one value without which the rest works (values that only make sense
+            # together, plant.friction = "given" and plant.viscous, are never checked apart), else the
+            # first that fails alone over the scenario's recipe.
+            for key, value in base.items():
+                rest = {k: v for k, v in base.items() if k != key}
+                try:
+                    recipe("base", "", None, rest)
+                except SweepSpecError:
+                    continue
+                recipe("base", key, value, rest)
+            for key, value in base.items():
+                recipe("base", key, value, {})
+            raise
         base_context = dict(base)
         for key, values in self.grid.items():
             if isinstance(values, (str, bytes)) or not isinstance(values, (list, tuple, range)):
