@@ -9,7 +9,8 @@ Public API only.  Writes the figures to ``--out`` (docs/realism/) and prints the
 
 Every run: the paper's task (urdf/paper.toml), J-hat link lengths x1.25, sampled at 1 ms with
 RK4 at 0.1 ms, 5 s, metrics over [1 s, 5 s]; the base recipes are sims/realism/paper_gains.toml
-(paper gains, tanh with eps 0.01, or sign) and sims/realism/tuned_gains.toml (docs/tuning.md).
+(paper gains, tanh with eps 0.01, or sign), sims/realism/tuned_gains.toml (docs/tuning.md) and
+sims/realism/real_arm_gains.toml (tuned with the effects on, docs/realism.md).
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ GAINS = {
     "paper gains, sign": (HERE / "realism" / "paper_gains.toml", {"controller.switching": "sign"}),
     "paper gains, tanh": (HERE / "realism" / "paper_gains.toml", {}),
     "tuned gains, tanh": (HERE / "realism" / "tuned_gains.toml", {}),
+    "real-arm gains, tanh": (HERE / "realism" / "real_arm_gains.toml", {}),
 }
 #: The paper arm's effective mass along the wall normal at the start [kg] is about 4.76; a critically
 #: damped wall of k = 1e8 N/m has d = 2 sqrt(k m) = 4.4e4 N·s/m (omega dt = 0.46 at dt = 0.1 ms).
@@ -79,7 +81,7 @@ def effects_table(out: Path):
             print(f"| {effect} | {gains} | {fmt(m['force_rms_N'])} | {fmt(m['tangential_rms_m'])} | "
                   f"{fmt(m['peak_abs_tau_Nm'])} | {fmt(m['saturated_fraction'], '.2f')} | "
                   f"{fmt(m['contact_fraction'], '.3f')} | {fmt(m['min_lambda_N'], '.3g')} | {verdict(m)} |")
-    for gains in ("paper gains, tanh", "tuned gains, tanh"):
+    for gains in ("paper gains, tanh", "tuned gains, tanh", "real-arm gains, tanh"):
         fig, axes = plt.subplots(len(EFFECTS), 2, figsize=(11, 2.0 * len(EFFECTS)), sharex=True)
         for i, effect in enumerate(EFFECTS):
             res = results[effect, gains]
@@ -92,14 +94,14 @@ def effects_table(out: Path):
             ax.set_xlabel("t [s]")
         fig.suptitle(f"Paper task, Ĵ links ×1.25, sampled 1 ms, {gains}", fontsize=10)
         fig.tight_layout()
-        name = "effects_paper_gains.png" if gains.startswith("paper") else "effects_tuned_gains.png"
+        name = "effects_" + gains.split(" gains")[0].replace("-", "_") + "_gains.png"
         fig.savefig(out / name, dpi=110)
         plt.close(fig)
     fig, ax = plt.subplots(figsize=(10, 3.6))
-    width = 0.27
+    width = 0.8 / len(GAINS)
     for j, gains in enumerate(GAINS):
         vals = [metrics.summary(results[e, gains])["force_rms_N"] if results[e, gains].ok else 20.0 for e in EFFECTS]
-        ax.bar(np.arange(len(EFFECTS)) + (j - 1) * width, vals, width, label=gains)
+        ax.bar(np.arange(len(EFFECTS)) + (j - (len(GAINS) - 1) / 2) * width, vals, width, label=gains)
     ax.set_yscale("log")
     ax.set_xticks(np.arange(len(EFFECTS)), list(EFFECTS), rotation=20, fontsize=8)
     ax.set_ylabel("force RMS [N] (20: run stopped)")
@@ -111,7 +113,7 @@ def effects_table(out: Path):
 
 
 def compliance_study(out: Path):
-    """λ of the compliant wall against the rigid λ as k grows, and the law on softer walls."""
+    """λ of the compliant wall against the rigid λ as k grows, and the law on softer walls (continuous, then sampled)."""
     import matplotlib.pyplot as plt
 
     base = Recipe.from_file(HERE / "realism" / "paper_gains.toml").with_overrides(
@@ -144,13 +146,28 @@ def compliance_study(out: Path):
     fig.tight_layout()
     fig.savefig(out / "compliant_convergence.png", dpi=110)
     plt.close(fig)
+    # Continuous control on softer walls: the paper's gains ring; at which frequency.
+    print("\n| k [N/m] | ε_p = ε_f | force RMS over [0.5, 1] s [N] | strongest frequency of λ − λ_d [Hz] |")
+    print("|---|---|---|---|")
+    for eps in (0.01, 0.001):
+        cont = base.with_overrides({"sim.duration": 1.0, "controller.eps_p": eps, "controller.eps_f": eps})
+        for k in (1e6, 1e7, 1e8, None):
+            wall = {} if k is None else {"plant.contact": "compliant", "plant.stiffness": k,
+                                         "plant.damping": 2 * math.sqrt(k * m_eff)}
+            res = cont.with_overrides(wall).run()
+            w = res.t >= 0.5
+            e = res.lam[w, 0] - res.lam_d[w, 0]
+            spectrum = np.abs(np.fft.rfft(e - e.mean()))
+            f = np.fft.rfftfreq(e.size, float(res.t[1] - res.t[0]))
+            print(f"| {'rigid' if k is None else f'{k:.0e}'} | {eps:g} | {np.sqrt(np.mean(e**2)):.3g} | "
+                  f"{f[np.argmax(spectrum)]:.0f} |")
     # Softer walls with the paper's task (sampled 1 ms, dt 0.1 ms): where the law's force loop rings.
     print("\n| k [N/m] | gains | force RMS [N] | peak-to-peak λ over [4, 5] s [N] | in contact | verdict |")
     print("|---|---|---|---|---|---|")
     sc = Recipe.from_file(HERE / "realism" / "paper_gains.toml").build_scenario()
     m_eff = PlantOptions(contact="compliant").effective_mass(sc.robot, sc.surface, sc.q0)
     for k in (1e5, 1e6, 1e7, 3e7, 1e8):
-        for gains in ("paper gains, tanh", "tuned gains, tanh"):
+        for gains in ("paper gains, tanh", "tuned gains, tanh", "real-arm gains, tanh"):
             d = 2 * math.sqrt(k * m_eff)
             res = recipe(gains, "none", **{"plant.contact": "compliant", "plant.stiffness": k,
                                            "plant.damping": d}).run()
