@@ -47,8 +47,9 @@ EFFECTS = {
     "delay 1+1 samples": {"sensor.measurement_delay": 1, "sensor.actuation_delay": 1},
 }
 EFFECTS["all together"] = {k: v for e in list(EFFECTS.values()) for k, v in e.items()}
-#: Not in "all together": the same encoders with 4x the counts.
+#: Not in "all together": the same encoders with 4x the counts, and the force filter alone.
 EFFECTS["encoders, 20 bit"] = {**EFFECTS["encoders"], "sensor.encoder_resolution": 2 * math.pi / 2**20}
+EFFECTS["force filter alone"] = {"sensor.force_filter": 2, "sensor.force_cutoff": 200.0}
 
 
 def recipe(gains: str, effect: str, **extra) -> Recipe:
