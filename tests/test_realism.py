@@ -483,3 +483,17 @@ def test_a_sweep_base_may_hold_options_that_only_work_together(tmp_path):
     with pytest.raises(SweepSpecError, match=r"\[base\] sensor.force_\w+ = .*: sensor.force_cutoff = 900 Hz is not "
                                              r"below the Nyquist frequency 500 Hz"):
         SweepSpec(base={**base, "sensor.force_cutoff": 900.0})
+
+
+def test_the_shipped_study_spec_and_recipes_load():
+    from pathlib import Path
+
+    from sliding_force.experiments.sweep import load_spec
+
+    sims = Path(__file__).resolve().parents[1] / "sims"
+    spec = load_spec(sims / "sweeps" / "realism.toml")
+    assert spec.count() == 3 * 4 * 10
+    for name in ("paper_gains", "tuned_gains", "real_arm_gains"):
+        r = Recipe.from_file(sims / "realism" / f"{name}.toml")
+        assert r.sim.control == "sampled" and r.sim.period == 1e-3 and r.estimate.scale == 1.25
+        assert not r.plant.active and not r.sensor.active
