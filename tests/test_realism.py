@@ -497,3 +497,23 @@ def test_the_shipped_study_spec_and_recipes_load():
         r = Recipe.from_file(sims / "realism" / f"{name}.toml")
         assert r.sim.control == "sampled" and r.sim.period == 1e-3 and r.estimate.scale == 1.25
         assert not r.plant.active and not r.sensor.active
+
+
+@pytest.mark.parametrize("order", [1, 2])
+def test_the_force_filter_is_scipys_filter_sample_for_sample(paper, order):
+    """No noise: the sensor sees the force under τ = 0 at the first sample, then λ_d; its filter, started at rest
+    on the first reading, must equal scipy.signal.lfilter of that sequence (coefficients from scipy's own design)."""
+    from scipy import signal
+
+    fc, T = 60.0, 1e-3
+    ctrl, f, _ = _rest(paper, SensorOptions(force_filter=order, force_cutoff=fc), duration=0.2)
+    raw = np.full(f.size, 20.0)
+    raw[0] = _rest(paper, SensorOptions(force_bias=1e-300), duration=0.01)[1][0]  # the unfiltered first reading
+    if order == 1:
+        c = 1 - math.exp(-2 * math.pi * fc * T)
+        b, a = [c], [1.0, -(1 - c)]
+    else:
+        b, a = signal.butter(2, fc, fs=1 / T)
+    expected, _ = signal.lfilter(b, a, raw, zi=signal.lfilter_zi(b, a) * raw[0])
+    np.testing.assert_allclose(f, expected, rtol=0, atol=1e-9)
+    assert abs(f[5] - 20.0) > 1.0  # the filter's lag is visible: the check is not trivially met
