@@ -13,6 +13,7 @@
 #include <nanobind/ndarray.h>
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/tuple.h>
+#include <nanobind/stl/pair.h>
 #include <nanobind/stl/vector.h>
 
 namespace nb = nanobind;
@@ -567,6 +568,22 @@ NB_MODULE(_engine, m) {
            },
            "controller"_a, "t"_a, "q"_a, "v"_a, "z"_a, "tau_hold"_a.none(), "force_prev"_a,
            "(q̈, ż, τ, λ, X, Ẋ, d) at one state (for integrators driven from Python).")
+      .def("check_dynamics",
+           [](PlantHandle& p, const Vec& q, const Vec& v) {
+             check_state(p.plant, q, v);
+             const sf::DynamicsCheck c = p.get().data().check_dynamics(q, v);
+             nb::dict d;
+             d["one_dof_joints"] = c.one_dof_joints;
+             d["H"] = std::make_pair(c.H, c.H_pinocchio);
+             d["nle"] = std::make_pair(c.nle, c.nle_pinocchio);
+             d["J6"] = std::make_pair(c.J6, c.J6_pinocchio);
+             d["acc"] = std::make_pair(c.acc, c.acc_pinocchio);
+             d["position"] = std::make_pair(c.pos, c.pos_pinocchio);
+             return d;
+           },
+           "q"_a, "v"_a,
+           "The plant's terms (H, C q̇ + g, frame position, 6-row Jacobian, classical acceleration at q̈ = 0) "
+           "as the engine computes them and by Pinocchio's algorithms: {name: (engine, pinocchio)}.")
       .def("time_evaluation",
            [](PlantHandle& p, const Vec& q, const Vec& v, const Vec& tau, int repeats) {
              check_state(p.plant, q, v);

@@ -66,6 +66,14 @@ struct ArmInfo {
 };
 ArmInfo arm_info(const Arm& arm);
 
+// The plant's terms at one state two ways: the engine's own world-frame pass and Pinocchio's
+// algorithms (for tests). H is filled in both triangles.
+struct DynamicsCheck {
+  bool one_dof_joints = false;  // false: the engine uses Pinocchio's algorithms (the second set is theirs too)
+  Mat H, H_pinocchio, J6, J6_pinocchio;
+  Vec nle, nle_pinocchio, acc, acc_pinocchio, pos, pos_pinocchio;
+};
+
 class ArmData {
  public:
   explicit ArmData(std::shared_ptr<const Arm> arm);
@@ -77,9 +85,10 @@ class ArmData {
   int nv() const { return nv_; }
   int m() const { return m_; }
 
-  // computeAllTerms at (q, v), then the task frame's X, J (LOCAL_WORLD_ALIGNED rows) and
-  // classical acceleration at qdd = 0 (Jdot qdot). Leaves H, C qd + g in the data.
+  // The plant's terms at (q, v): H and C qd + g (left in the data), then the task frame's X,
+  // J (LOCAL_WORLD_ALIGNED rows) and classical acceleration at qdd = 0 (Jdot qdot).
   void dynamics_terms(const CRef& q, const CRef& v, Vec& X, Mat& J, Vec& Jdq);
+  DynamicsCheck check_dynamics(const CRef& q, const CRef& v);
   // After dynamics_terms: H a = tau - (C qd + g) + Jphi^T lambda with Jphi a = -gamma.
   void constrained_acceleration(const Vec& tau, const Mat& Jphi, const Vec& gamma, Vec& a, Vec& lam);
   // The same KKT solve in two parts, as Pinocchio's constrained forwardDynamics does it:

@@ -23,7 +23,31 @@ class Arm {
   pinocchio::Model model;
   pinocchio::FrameIndex frame = 0;
   std::vector<int> rows;
+  // Every joint has one degree of freedom and a motion subspace constant in its own frame
+  // (revolute, unbounded revolute, prismatic, any axis): the plant's terms then come from the
+  // engine's own world-frame pass (one kinematic pass instead of nonLinearEffects + crba).
+  bool one_dof_joints = false;
+  // The task frame's chain: its parent joint and that joint's ancestors, frame joint first.
+  std::vector<pinocchio::JointIndex> chain;
 };
+
+namespace {
+bool one_dof_constant_subspace(const pinocchio::Model& model) {
+  static const char* const kinds[] = {"JointModelRX",  "JointModelRY",  "JointModelRZ",
+                                      "JointModelRevoluteUnaligned",   "JointModelRUBX",
+                                      "JointModelRUBY", "JointModelRUBZ", "JointModelRevoluteUnboundedUnaligned",
+                                      "JointModelPX",  "JointModelPY",  "JointModelPZ",
+                                      "JointModelPrismaticUnaligned"};
+  for (pinocchio::JointIndex i = 1; i < static_cast<pinocchio::JointIndex>(model.njoints); ++i) {
+    if (model.joints[i].nv() != 1) return false;
+    const std::string kind = model.joints[i].shortname();
+    bool known = false;
+    for (const char* k : kinds) known = known || kind == k;
+    if (!known) return false;
+  }
+  return true;
+}
+}  // namespace
 
 std::shared_ptr<const Arm> make_arm(const std::string& serialized_model, int frame_id, const std::vector<int>& rows) {
   auto arm = std::make_shared<Arm>();
@@ -36,6 +60,8 @@ std::shared_ptr<const Arm> make_arm(const std::string& serialized_model, int fra
     if (i < 0 || i > 2) throw std::invalid_argument("task axis index " + std::to_string(i) + " is not 0, 1 or 2");
   arm->frame = static_cast<pinocchio::FrameIndex>(frame_id);
   arm->rows = rows;
+  arm->one_dof_joints = one_dof_constant_subspace(arm->model);
+  for (auto j = arm->model.frames[arm->frame].parentJoint; j > 0; j = arm->model.parents[j]) arm->chain.push_back(j);
   return arm;
 }
 
@@ -45,14 +71,110 @@ struct ArmData::Impl {
   std::shared_ptr<const Arm> arm;
   pinocchio::Data data;
   pinocchio::Data::Matrix6x J6;
+  // World-frame pass (Arm::one_dof_joints): per joint its velocity, acceleration at qdd = 0
+  // shifted by gravity, force, inertia and composite inertia, all at the world origin.
+  pinocchio::container::aligned_vector<pinocchio::Motion> ov, oa;
+  pinocchio::container::aligned_vector<pinocchio::Force> of;
+  pinocchio::container::aligned_vector<pinocchio::Inertia> oI, oYc;
   // KKT workspace (factorise_constraint / solve_constrained)
-  Mat sDUiJt, JMinvJt;
+  Mat MinvJt, JMinvJt;  // H^-1 J_phi^T and J_phi H^-1 J_phi^T
   Eigen::LLT<Mat> llt;
+  double inv_schur = 0.0;  // 1 / (J_phi H^-1 J_phi^T) for one constraint
   Vec residual;
-  explicit Impl(std::shared_ptr<const Arm> a) : arm(std::move(a)), data(arm->model), J6(6, arm->model.nv) {
+  explicit Impl(std::shared_ptr<const Arm> a)
+      : arm(std::move(a)),
+        data(arm->model),
+        J6(6, arm->model.nv),
+        ov(arm->model.njoints),
+        oa(arm->model.njoints),
+        of(arm->model.njoints),
+        oI(arm->model.njoints),
+        oYc(arm->model.njoints) {
     J6.setZero();
   }
+  void world_terms(const CRef& q, const CRef& v, pinocchio::SE3& oMf, pinocchio::Motion& acc);
+  void pinocchio_terms(const CRef& q, const CRef& v, pinocchio::SE3& oMf, pinocchio::Motion& acc);
 };
+
+// H (data.M, both triangles), C qd + g (data.nle), the task frame's placement, its 6-row
+// LOCAL_WORLD_ALIGNED Jacobian (J6) and classical acceleration at qdd = 0 (acc), for arms of
+// one-degree-of-freedom joints. One kinematic pass (computeJointJacobians: placements and the
+// joints' world-frame motion subspaces s_i), then, in the world frame at its origin,
+//   v_i = v_p + s_i qd_i,  a_i = a_p + v_i x s_i qd_i (a_0 = -g),  f_i = I_i a_i + v_i x* I_i v_i,
+//   nle_i = s_i . sum of f over the subtree of i,  H_ji = s_j . (composite I_i) s_i (j ancestor of i):
+// the recursive Newton-Euler and composite-rigid-body algorithms with world-frame quantities
+// (Featherstone, Rigid Body Dynamics Algorithms, 2008, secs. 5.3 and 6.2), with
+// ds_i/dt = v_i x s_i since s_i is constant in the joint's frame.
+void ArmData::Impl::world_terms(const CRef& q, const CRef& v, pinocchio::SE3& oMf, pinocchio::Motion& acc) {
+  const auto& model = arm->model;
+  pinocchio::computeJointJacobians(model, data, q);
+  const auto nj = static_cast<pinocchio::JointIndex>(model.njoints);
+  ov[0].setZero();
+  oa[0] = -model.gravity;
+  for (pinocchio::JointIndex i = 1; i < nj; ++i) {
+    const auto p = model.parents[i];
+    const int k = model.joints[i].idx_v();
+    const pinocchio::Motion s(data.J.col(k));
+    const pinocchio::Motion vJ = s * v[k];
+    ov[i] = ov[p] + vJ;
+    oa[i] = oa[p] + ov[i].cross(vJ);
+    oI[i] = data.oMi[i].act(model.inertias[i]);
+    of[i] = oI[i] * oa[i] + ov[i].cross(oI[i] * ov[i]);
+    oYc[i] = oI[i];
+  }
+  for (pinocchio::JointIndex i = nj - 1; i > 0; --i) {
+    const auto p = model.parents[i];
+    const int k = model.joints[i].idx_v();
+    const pinocchio::Motion s(data.J.col(k));
+    data.nle[k] = s.dot(of[i]);
+    const pinocchio::Force F = oYc[i] * s;
+    for (auto j = i; j > 0; j = model.parents[j]) {
+      const int kj = model.joints[j].idx_v();
+      const double h = pinocchio::Motion(data.J.col(kj)).dot(F);
+      data.M(kj, k) = h;
+      data.M(k, kj) = h;
+    }
+    if (p > 0) {
+      of[p] += of[i];
+      oYc[p] += oYc[i];
+    }
+  }
+  // The task frame: placement, and at its origin point o the velocity v_o = v + w x o and the
+  // classical acceleration a_o = a + alpha x o + w x v_o (a, alpha: the joint's acceleration
+  // without gravity's shift; v, w: its velocity, both at the world origin).
+  const auto& frame = model.frames[arm->frame];
+  const auto j = frame.parentJoint;
+  oMf = data.oMi[j] * frame.placement;
+  const Eigen::Vector3d o = oMf.translation();
+  for (const auto i : arm->chain) {
+    const int k = model.joints[i].idx_v();
+    const auto col = data.J.col(k);
+    J6.col(k).head<3>() = col.head<3>() + col.tail<3>().cross(o);
+    J6.col(k).tail<3>() = col.tail<3>();
+  }
+  const pinocchio::Motion a = oa[j] + model.gravity;
+  const Eigen::Vector3d w = ov[j].angular();
+  const Eigen::Vector3d v_o = ov[j].linear() + w.cross(o);
+  acc.linear() = a.linear() + a.angular().cross(o) + w.cross(v_o);
+  acc.angular() = a.angular();
+}
+
+// The same terms with Pinocchio's algorithms (any joint): nonLinearEffects gives C qd + g and
+// the joint velocities, crba in the WORLD convention gives H (upper triangle, as computeAllTerms),
+// the joint placements and Jacobians. The joints' accelerations at qdd = 0 follow from RNEA's
+// gravity-shifted ones, a_i = a_gf,i + iMo g (the transport is linear), for the task frame's
+// joint only: that is all J-dot qdot needs.
+void ArmData::Impl::pinocchio_terms(const CRef& q, const CRef& v, pinocchio::SE3& oMf, pinocchio::Motion& acc) {
+  const auto& model = arm->model;
+  const auto fid = arm->frame;
+  pinocchio::nonLinearEffects(model, data, q, v);
+  pinocchio::crba(model, data, q, pinocchio::Convention::WORLD);
+  const auto j = model.frames[fid].parentJoint;
+  data.a[j] = data.a_gf[j] + data.oMi[j].actInv(model.gravity);
+  oMf = pinocchio::updateFramePlacement(model, data, fid);
+  pinocchio::getFrameJacobian(model, data, fid, pinocchio::LOCAL_WORLD_ALIGNED, J6);  // J6's other columns stay 0
+  acc = pinocchio::getFrameClassicalAcceleration(model, data, fid, pinocchio::LOCAL_WORLD_ALIGNED);
+}
 
 ArmData::ArmData(std::shared_ptr<const Arm> arm)
     : impl_(std::make_unique<Impl>(std::move(arm))),
@@ -63,28 +185,44 @@ ArmData::ArmData(std::shared_ptr<const Arm> arm)
 ArmData::~ArmData() = default;
 
 void ArmData::dynamics_terms(const CRef& q, const CRef& v, Vec& X, Mat& J, Vec& Jdq) {
-  const auto& model = impl_->arm->model;
-  auto& data = impl_->data;
-  const auto fid = impl_->arm->frame;
   const auto& rows = impl_->arm->rows;
-  // The terms the plant needs, in two passes instead of computeAllTerms (which also computes
-  // centroidal terms, energies, CoM): nonLinearEffects gives C qd + g and the joint velocities,
-  // crba in the WORLD convention gives H (upper triangle, as computeAllTerms), the joint
-  // placements and Jacobians. The joints' accelerations at qdd = 0 follow from RNEA's
-  // gravity-shifted ones, a_i = a_gf,i + iMo g (the transport is linear), for the task frame's
-  // joint only: that is all J-dot qdot needs.
-  pinocchio::nonLinearEffects(model, data, q, v);
-  pinocchio::crba(model, data, q, pinocchio::Convention::WORLD);
-  const auto j = model.frames[fid].parentJoint;
-  data.a[j] = data.a_gf[j] + data.oMi[j].actInv(model.gravity);
-  const auto& oMf = pinocchio::updateFramePlacement(model, data, fid);
-  pinocchio::getFrameJacobian(model, data, fid, pinocchio::LOCAL_WORLD_ALIGNED, impl_->J6);  // J6's other columns stay 0
-  const auto acc = pinocchio::getFrameClassicalAcceleration(model, data, fid, pinocchio::LOCAL_WORLD_ALIGNED);
+  pinocchio::SE3 oMf;
+  pinocchio::Motion acc;
+  if (impl_->arm->one_dof_joints)
+    impl_->world_terms(q, v, oMf, acc);
+  else
+    impl_->pinocchio_terms(q, v, oMf, acc);
   for (int i = 0; i < m_; ++i) {
     X[i] = oMf.translation()[rows[i]];
     J.row(i) = impl_->J6.row(rows[i]);
     Jdq[i] = acc.linear()[rows[i]];
   }
+}
+
+DynamicsCheck ArmData::check_dynamics(const CRef& q, const CRef& v) {
+  DynamicsCheck out;
+  out.one_dof_joints = impl_->arm->one_dof_joints;
+  pinocchio::SE3 oMf;
+  pinocchio::Motion acc;
+  auto& data = impl_->data;
+  impl_->pinocchio_terms(q, v, oMf, acc);
+  out.H_pinocchio = data.M.selfadjointView<Eigen::Upper>();
+  out.nle_pinocchio = data.nle;
+  out.J6_pinocchio = impl_->J6;
+  out.acc_pinocchio = acc.toVector();
+  out.pos_pinocchio = oMf.translation();
+  impl_->J6.setZero();
+  data.M.setZero();
+  if (impl_->arm->one_dof_joints)  // what dynamics_terms uses
+    impl_->world_terms(q, v, oMf, acc);
+  else
+    impl_->pinocchio_terms(q, v, oMf, acc);
+  out.H = data.M.selfadjointView<Eigen::Upper>();
+  out.nle = data.nle;
+  out.J6 = impl_->J6;
+  out.acc = acc.toVector();
+  out.pos = oMf.translation();
+  return out;
 }
 
 void ArmData::constrained_acceleration(const Vec& tau, const Mat& Jphi, const Vec& gamma, Vec& a, Vec& lam) {
@@ -93,30 +231,41 @@ void ArmData::constrained_acceleration(const Vec& tau, const Mat& Jphi, const Ve
   lam = data.lambda_c;
 }
 
+// KKT solve as in Pinocchio's constrained forwardDynamics, arranged for several torques at one
+// state: H = U D U^T and K = H^-1 J_phi^T once, then per torque one solve r = H^-1 (tau - b),
+// lambda = -(J_phi K)^-1 (J_phi r + gamma), a = r + K lambda (one constraint: scalar division).
 void ArmData::factorise_constraint(const Mat& Jphi) {
   const auto& model = impl_->arm->model;
   auto& data = impl_->data;
   pinocchio::cholesky::decompose(model, data);  // H = U D U^T
-  auto& S = impl_->sDUiJt;
-  S = Jphi.transpose();
-  pinocchio::cholesky::Uiv(model, data, S);  // U^-1 J^T
-  for (Eigen::Index k = 0; k < model.nv; ++k) S.row(k) /= std::sqrt(data.D[k]);
-  impl_->JMinvJt.noalias() = S.transpose() * S;  // J H^-1 J^T
-  impl_->llt.compute(impl_->JMinvJt);
+  auto& K = impl_->MinvJt;
+  K = Jphi.transpose();
+  pinocchio::cholesky::solve(model, data, K);  // H^-1 J^T
+  impl_->JMinvJt.noalias() = Jphi * K;         // J H^-1 J^T
+  if (Jphi.rows() == 1)
+    impl_->inv_schur = 1.0 / impl_->JMinvJt(0, 0);
+  else
+    impl_->llt.compute(impl_->JMinvJt);
 }
 
 void ArmData::solve_constrained(const Vec& tau, const Mat& Jphi, const Vec& gamma, Vec& a, Vec& lam) {
   const auto& model = impl_->arm->model;
   auto& data = impl_->data;
   auto& res = impl_->residual;
+  const auto& K = impl_->MinvJt;
   res = tau - data.nle;
   pinocchio::cholesky::solve(model, data, res);  // H^-1 (tau - b)
+  if (Jphi.rows() == 1) {
+    lam.resize(1);
+    lam[0] = -(Jphi.row(0).dot(res) + gamma[0]) * impl_->inv_schur;
+    a = res + K.col(0) * lam[0];
+    return;
+  }
   lam.noalias() = -(Jphi * res);
   lam -= gamma;
   impl_->llt.solveInPlace(lam);
-  a.noalias() = Jphi.transpose() * lam;
-  pinocchio::cholesky::solve(model, data, a);
-  a += res;
+  a = res;
+  a.noalias() += K * lam;
 }
 
 void ArmData::jacobian(const CRef& q, Mat& J) {

@@ -24,6 +24,8 @@ of this one.
 
 from __future__ import annotations
 
+import math
+
 import inspect
 import re
 from dataclasses import dataclass, field
@@ -91,6 +93,10 @@ class ControllerInfo:
             if not isinstance(value, (bool, np.bool_)):
                 raise ValueError(f"{where} takes true or false; got {value!r}")
         elif isinstance(default, (int, float)):
+            if type(value) in (int, float):  # a plain number (a sweep checks thousands): no array needed
+                if not (math.isfinite(value) and value >= 0):
+                    raise ValueError(f"{where} must be finite and >= 0; got {value!r}")
+                return
             a = finite_numbers(value, where, "finite and >= 0")
             signed = np.diag(a) if a.ndim == 2 else a  # a matrix gain: its diagonal (off-diagonals may be < 0)
             if not np.all(signed >= 0):
