@@ -27,6 +27,9 @@ class Arm {
   // (revolute, unbounded revolute, prismatic, any axis): the plant's terms then come from the
   // engine's own world-frame pass (one kinematic pass instead of nonLinearEffects + crba).
   bool one_dof_joints = false;
+  // Configurations form a vector space (no unbounded revolute joints, nq = nv): integrate and
+  // difference are q + dq and q1 - q0, which is what Pinocchio computes for these joints.
+  bool vector_space = false;
   // The task frame's chain: its parent joint and that joint's ancestors, frame joint first.
   std::vector<pinocchio::JointIndex> chain;
 };
@@ -61,6 +64,7 @@ std::shared_ptr<const Arm> make_arm(const std::string& serialized_model, int fra
   arm->frame = static_cast<pinocchio::FrameIndex>(frame_id);
   arm->rows = rows;
   arm->one_dof_joints = one_dof_constant_subspace(arm->model);
+  arm->vector_space = arm->one_dof_joints && arm->model.nq == arm->model.nv;
   for (auto j = arm->model.frames[arm->frame].parentJoint; j > 0; j = arm->model.parents[j]) arm->chain.push_back(j);
   return arm;
 }
@@ -287,12 +291,18 @@ void ArmData::position(const CRef& q, Vec& X) {
 
 void ArmData::integrate(const CRef& q, const CRef& dq, Vec& out) const {
   out.resize(nq_);
-  pinocchio::integrate(impl_->arm->model, q, dq, out);
+  if (impl_->arm->vector_space)
+    out = q + dq;
+  else
+    pinocchio::integrate(impl_->arm->model, q, dq, out);
 }
 
 void ArmData::difference(const CRef& q0, const CRef& q1, Vec& out) const {
   out.resize(nv_);
-  pinocchio::difference(impl_->arm->model, q0, q1, out);
+  if (impl_->arm->vector_space)
+    out = q1 - q0;
+  else
+    pinocchio::difference(impl_->arm->model, q0, q1, out);
 }
 
 namespace {
