@@ -1,6 +1,6 @@
 """The compiled engine against the Python loop, figure by figure (medians; ratios measured in this run).
 
-Figures (issue 10's acceptance targets in brackets):
+Figures (the engine's speed targets in brackets):
 
 * ``sliding-force paper``: continuous, sign, RK4 0.1 ms, 5 s            [≤ 0.5 s]
 * paper, sampled 1 ms (one RK4 step per sample), tanh, 5 s               [≤ 25 ms]
@@ -20,6 +20,7 @@ the sweep's size.
     python sims/bench_engine.py                   # everything (about 2 min)
     python sims/bench_engine.py --quick           # fewer repetitions
     python sims/bench_engine.py --build           # also time a clean build of the extension (-j2)
+    python sims/bench_engine.py --sweep-only      # only the 1000-run sweep (batch call and run_sweep)
 """
 
 from __future__ import annotations
@@ -201,12 +202,17 @@ def main() -> None:
     parser.add_argument("--python-runs", type=int, default=4, help="runs of the oracle loop, scaled to --sweep-runs")
     parser.add_argument("--threads", type=int, default=_core.default_threads())
     parser.add_argument("--build", action="store_true", help="also time a clean build of the extension")
+    parser.add_argument("--sweep-only", action="store_true", help="only the 1000-run figures (batch call and run_sweep)")
     args = parser.parse_args()
     reps = 3 if args.quick else 5
 
     print(f"machine: {os.cpu_count()} cores; Pinocchio {_core.BUILT_FOR_PINOCCHIO}; medians of {reps}; "
           f"Python loop over {args.python_duration:g} s scaled to 5 s")
     paper = sf.paper_wall()
+    if args.sweep_only:
+        sweep_figures(paper, args.sweep_runs, args.python_runs, args.threads)
+        sweep_command(args.sweep_runs, args.threads)
+        return
     t_e, t_p = run_pair(paper, lambda: paper_controller(paper, switching="sign"), 5.0, args.python_duration, reps,
                         control="continuous", dt=1e-4)
     line("sliding-force paper (continuous, sign, RK4 0.1 ms, 5 s)", t_e, t_p, "s", "[<= 0.5 s]")

@@ -1,4 +1,4 @@
-"""The issue-4 comparison: the paper's law against the baselines, every case.
+"""The baseline comparison: the paper's law against the baselines, every case.
 
     python sims/compare_baselines.py --out results/compare --duration 5
 
