@@ -179,6 +179,23 @@ def compliance_study(out: Path):
                   f"{fmt(m['contact_fraction'], '.3f')} | {verdict(m)} |")
 
 
+def held_out(seeds: int = 20):
+    """Per-link Ĵ errors δ = 0.25, seeds 0..N-1 (the tuner trained on 100000+), every effect on, each gain set."""
+    print(f"\n| gains | effects | per-link δ = 0.25, seeds 0..{seeds - 1}: force RMS ≤ 1 N and in contact | "
+          "lost contact | worst force RMS [N] | median force RMS [N] | worst tangential RMS [m] |")
+    print("|---|---|---|---|---|---|---|")
+    for gains in ("paper gains, tanh", "tuned gains, tanh", "real-arm gains, tanh"):
+        for effect in ("none", "all together"):
+            ms = [metrics.summary(recipe(gains, effect, **{"estimate.model": "per_link", "estimate.delta": 0.25,
+                                                          "estimate.seed": seed}).run()) for seed in range(seeds)]
+            ok = [m for m in ms if m["status"] == "ok"]
+            good = [m for m in ok if m["force_rms_N"] <= 1.0]
+            f = [m["force_rms_N"] for m in ok]
+            print(f"| {gains} | {effect} | {len(good)}/{seeds} | {seeds - len(ok)} | {fmt(max(f) if f else None)} | "
+                  f"{fmt(float(np.median(f)) if f else None)} | "
+                  f"{fmt(max(m['tangential_rms_m'] for m in ok) if ok else None)} |")
+
+
 def sweep_map(folder: Path, out: Path):
     import matplotlib.pyplot as plt
 
@@ -231,7 +248,7 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", default=str(HERE.parent / "docs" / "realism"), help="folder of the figures")
     parser.add_argument("--sweep", help="a finished sweep of sims/sweeps/realism.toml: also draw its map")
-    parser.add_argument("--only", choices=("effects", "compliance", "sweep"), help="one part only")
+    parser.add_argument("--only", choices=("effects", "compliance", "held-out", "sweep"), help="one part only")
     args = parser.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -240,6 +257,8 @@ def main():
         effects_table(out)
     if args.only in (None, "compliance"):
         compliance_study(out)
+    if args.only in (None, "held-out"):
+        held_out()
     if args.sweep and args.only in (None, "sweep"):
         sweep_map(Path(args.sweep), out)
     print(f"\nwrote {out}/")
