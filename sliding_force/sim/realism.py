@@ -36,7 +36,7 @@ bit the run without them:
 
 * :class:`SensorOptions` (``[sensor]``): what the sampled controller sees and when its torque
   arrives.  Discrete-time by nature, so tied to the sampled controller (``sim.control =
-  "sampled"``; continuous control with any of them is refused): one noise draw per control
+  "sampled"``; continuous control with any of them is refused): one noise draw per force-sensor
   sample, seeded per run by ``seed``.  Encoders are read at every control sample; the force
   sensor at every control sample too, or (``force_period``) every ``N``-th one, its reading held
   in between (a 500 Hz sensor in a 1 kHz loop); its filter runs at its own rate.
@@ -269,7 +269,7 @@ class SensorOptions:
     """The sensors in front of the sampled controller, and its delays (``[sensor]``; see the module docstring).
 
     Attributes:
-        force_noise: Standard deviation ``σ`` of the force noise [N] (one draw per control sample).
+        force_noise: Standard deviation ``σ`` of the force noise [N] (one draw per force-sensor sample).
         force_bias: Force bias ``b`` [N].
         force_filter: Order of the force low-pass: 0 (none), 1 or 2 (Butterworth).
         force_cutoff: Its cut-off ``f_c`` [Hz], below the sensor's Nyquist frequency.
