@@ -319,6 +319,7 @@ def run_simulator(sim, q0, v0=None, duration: float = 5.0, *, t0: float = 0.0, o
     Same arguments, result and errors as :meth:`Simulator.run`.
 
     Raises:
+        ValueError: If a compliant wall is unstable at this step (:meth:`~sliding_force.sim.realism.PlantOptions.check_step`).
         SimulationDiverged: On divergence with ``on_failure="raise"``.
         SimulationInterrupted: On Ctrl-C or SIGTERM (the engine runs Python's signal
             handlers every 4096 steps), with the partial run.
@@ -332,6 +333,7 @@ def run_simulator(sim, q0, v0=None, duration: float = 5.0, *, t0: float = 0.0, o
     n_steps = _whole_multiple(duration, sim.dt, "duration")
     wall0 = _time.perf_counter()
     q, v = sim.consistent_state(q0, v0, tolerance=consistency_tolerance)
+    sim.plant_options.check_step(sim.robot, sim.surface, q, sim.dt, sim.integrator)  # a compliant wall's step bound
     p, c, ref = _handles(sim)
     observer, bar = _observer(sim.observer, n_steps, sim.steps_per_output, progress)
     try:

@@ -272,7 +272,6 @@ class Simulator:
                 run, status ``"interrupted"``.
             InconsistentInitialState: If the start cannot be made consistent.
         """
-        self.plant_options.check_step(self.robot, self.surface, np.asarray(q0, dtype=float), self.dt, self.integrator)
         if self.integrator in _FIXED_STEP:
             from .._core import run_simulator
 
