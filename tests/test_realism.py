@@ -517,3 +517,18 @@ def test_the_force_filter_is_scipys_filter_sample_for_sample(paper, order):
     expected, _ = signal.lfilter(b, a, raw, zi=signal.lfilter_zi(b, a) * raw[0])
     np.testing.assert_allclose(f, expected, rtol=0, atol=1e-9)
     assert abs(f[5] - 20.0) > 1.0  # the filter's lag is visible: the check is not trivially met
+
+
+def test_a_too_narrow_coulomb_width_is_refused_with_the_step_that_works(paper):
+    """Near q̇ = 0 the smoothed Coulomb term is a damping F_c / w: RK4's real-axis limit (−2.785) bounds dt."""
+    narrow = PlantOptions(friction="given", coulomb=2.0, coulomb_width=1e-5)
+    sim = sf.Simulator(paper.robot, paper.surface, pd(paper), paper.reference, plant_options=narrow)
+    with pytest.raises(ValueError, match=r"width 1e-05 rad/s\) damps the arm .* give sim.dt <= .* wider "
+                                         r"plant.coulomb_width"):
+        sim.run(paper.q0, paper.v0, 0.01)
+    H = paper.robot.mass_matrix(paper.q0)
+    sigma = max(np.linalg.eigvals(np.linalg.solve(H, np.diag([2.0 / 1e-5] * 2))).real)
+    ok = 0.99 * 2.785293563405282 / sigma  # RK4 on the negative real axis: |R(z)| <= 1 for z >= −2.7853
+    r = sf.Simulator(paper.robot, paper.surface, pd(paper), paper.reference, plant_options=narrow, dt=1e-3 / round(
+        1e-3 / ok + 0.5)).run(paper.q0, paper.v0, 0.002, on_failure="return")
+    assert np.all(np.isfinite(r.q))

@@ -13,7 +13,9 @@ bit the run without them:
         τ_f = B₀ q̇ + F_c tanh(q̇ / w)                       [N·m per joint]
 
     ``tanh`` smooths the Coulomb step ``F_c sgn(q̇)`` over the velocity width ``w``
-    (``coulomb_width``, default 0.01 rad/s: 76 % of ``F_c`` at ``q̇ = w``, 99.9 % at ``4 w``).
+    (``coulomb_width``, default 0.01 rad/s: 76 % of ``F_c`` at ``q̇ = w``, 99.9 % at ``4 w``; near
+    ``q̇ = 0`` it is a damping ``F_c / w``, so a narrow width needs a short step, which
+    :meth:`PlantOptions.check_step` enforces).
     ``friction = "urdf"`` takes ``B₀`` and ``F_c`` from the URDF's ``<dynamics damping friction>``
     (Pinocchio's ``model.damping``, ``model.friction``); ``"given"`` from ``viscous``, ``coulomb``.
   - Torque limits: the plant receives ``clip(τ, −τ_max, τ_max)`` (the actuator stage between the
@@ -232,10 +234,26 @@ class PlantOptions:
         stability function ``R`` (RK4: ``1 + z + z²/2 + z³/6 + z⁴/24``; midpoint:
         ``1 + z + z²/2``) is stable only if ``|R(s dt)| ≤ 1`` for both.
 
+        The smoothed Coulomb term is stiff too: near ``q̇ = 0`` friction is a damping
+        ``D = diag(B₀ + F_c / w)``, whose fastest mode decays at ``σ = λ_max(H⁻¹ D)``;
+        ``|R(−σ dt)| ≤ 1`` is checked the same way (a narrow ``coulomb_width`` needs a short step).
+
         Raises:
-            ValueError: If it is not, naming the largest stable ``dt``.
+            ValueError: If either is not, naming the largest stable ``dt``.
         """
-        if self.contact != "compliant" or integrator not in ("rk4", "midpoint"):
+        if integrator not in ("rk4", "midpoint"):
+            return
+        if self.friction != "none":
+            B, F = self.friction_coefficients(robot)
+            D = np.diag(B + F / self.coulomb_width)
+            sigma = float(np.max(np.real(np.linalg.eigvals(np.linalg.solve(robot.mass_matrix(q0), D)))))
+            if sigma > 0 and not _stable_roots(np.array([-sigma]), dt, integrator):
+                lo = _largest_stable_step(np.array([-sigma]), dt, integrator)
+                raise ValueError(
+                    f"joint friction: its smoothed Coulomb term (width {self.coulomb_width:g} rad/s) damps the arm at "
+                    f"up to {sigma:.4g} 1/s at the start, unstable with {integrator} at dt = {dt:g} s: give sim.dt <= "
+                    f"{lo:.3g} s, or a wider plant.coulomb_width")
+        if self.contact != "compliant":
             return
         m = self.effective_mass(robot, surface, q0)
         if stable_step(m, self.stiffness, self.damping, dt, integrator):
@@ -245,10 +263,7 @@ class PlantOptions:
                               f"rad/s, m_eff = {m:.3g} kg, dt = {dt:g} s) is stable but coarse; a step below "
                               f"{0.5 / omega:.3g} s resolves the contact", stacklevel=3)
             return
-        lo, hi = 0.0, dt
-        for _ in range(60):
-            mid = 0.5 * (lo + hi)
-            lo, hi = (mid, hi) if stable_step(m, self.stiffness, self.damping, mid, integrator) else (lo, mid)
+        lo = _largest_stable_step(np.roots([m, self.damping, self.stiffness]).astype(complex), dt, integrator)
         raise ValueError(
             f"the compliant contact (k = {self.stiffness:g} N/m, d = {self.damping:g} N·s/m, m_eff = {m:.3g} kg at "
             f"the start, omega = {math.sqrt(self.stiffness / m):.4g} rad/s) is unstable with {integrator} at "
@@ -258,10 +273,23 @@ class PlantOptions:
 
 def stable_step(m_eff: float, k: float, d: float, dt: float, integrator: str) -> bool:
     """Whether ``m φ̈ + d φ̇ + k φ = 0`` is stable under ``integrator`` (``"rk4"``, ``"midpoint"``) at ``dt``."""
-    s = np.roots([m_eff, d, k]).astype(complex)
-    z = s * dt
+    return _stable_roots(np.roots([m_eff, d, k]).astype(complex), dt, integrator)
+
+
+def _stable_roots(s: np.ndarray, dt: float, integrator: str) -> bool:
+    """``|R(s dt)| ≤ 1`` for every root ``s``, ``R`` the method's stability polynomial."""
+    z = np.asarray(s, dtype=complex) * dt
     R = 1 + z + z**2 / 2 + (z**3 / 6 + z**4 / 24 if integrator == "rk4" else 0)
     return bool(np.all(np.abs(R) <= 1.0 + 1e-12))
+
+
+def _largest_stable_step(s: np.ndarray, dt: float, integrator: str) -> float:
+    """The largest step below ``dt`` at which the roots ``s`` are stable (bisection)."""
+    lo, hi = 0.0, dt
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if _stable_roots(s, mid, integrator) else (lo, mid)
+    return lo
 
 
 @dataclass(frozen=True)
