@@ -650,7 +650,7 @@ NB_MODULE(_engine, m) {
         return PlantHandle{p, nullptr};
       },
       "arm"_a, "surface"_a, "baumgarte"_a, nb::kw_only(), "viscous"_a = Vec(), "coulomb"_a = Vec(),
-      "coulomb_width"_a = 0.01, "effort"_a = Vec(), "compliant"_a = false, "stiffness"_a = 0.0, "damping"_a = 0.0,
+      "coulomb_width"_a = 0.0, "effort"_a = Vec(), "compliant"_a = false, "stiffness"_a = 0.0, "damping"_a = 0.0,
       "The plant: rigid contact (KKT + Baumgarte) or compliant (lambda = max(0, -k phi - d phidot)); joint friction "
       "viscous qd + coulomb tanh(qd / coulomb_width); torque saturation at effort (empty vectors: none).");
 

@@ -373,7 +373,7 @@ struct Plant {
   double baumgarte = 50.0;
   // Joint friction tau_f = B0 qd + F_c tanh(qd / coulomb_width) (empty vectors: none).
   Vec viscous, coulomb;
-  double coulomb_width = 0.01;  // [rad/s or m/s]
+  double coulomb_width = 0.0;  // [rad/s or m/s], > 0 with Coulomb friction (its default: PlantOptions)
   // Torque saturation |tau_i| <= effort_i (empty: none).
   Vec effort;
   // Compliant contact lambda = max(0, k(-phi) - d phidot) instead of the rigid constraint.

@@ -437,7 +437,7 @@ PlantState::PlantState(const Plant& plant)
       throw std::invalid_argument("friction and effort vectors need one entry per joint velocity (" +
                                   std::to_string(n) + "); got " + std::to_string(p->size()));
   if (plant.coulomb.size() != 0 && !(plant.coulomb_width > 0))
-    throw std::invalid_argument("the Coulomb friction's smoothing width must be > 0");
+    throw std::invalid_argument("Coulomb friction needs its smoothing width coulomb_width > 0 [rad/s]");
   if (plant.compliant && !(plant.stiffness > 0 && plant.contact_damping >= 0))
     throw std::invalid_argument("a compliant contact needs stiffness > 0 and damping >= 0");
 }
