@@ -32,6 +32,10 @@ class Arm {
   bool vector_space = false;
   // The task frame's chain: its parent joint and that joint's ancestors, frame joint first.
   std::vector<pinocchio::JointIndex> chain;
+  // One-degree-of-freedom joints (index 1..njoints-1): kind and unit axis in the joint's frame.
+  enum class Kind { Revolute, RevoluteUnbounded, Prismatic };
+  std::vector<Kind> kinds;
+  std::vector<Eigen::Vector3d> axes;
 };
 
 namespace {
@@ -65,6 +69,26 @@ std::shared_ptr<const Arm> make_arm(const std::string& serialized_model, int fra
   arm->rows = rows;
   arm->one_dof_joints = one_dof_constant_subspace(arm->model);
   arm->vector_space = arm->one_dof_joints && arm->model.nq == arm->model.nv;
+  if (arm->one_dof_joints) {
+    // Each joint's axis from its motion subspace S (6 x 1: linear, angular), constant in its frame.
+    const auto& model = arm->model;
+    pinocchio::Data data(model);
+    pinocchio::computeJointJacobians(model, data, pinocchio::neutral(model));
+    arm->kinds.resize(model.njoints, Arm::Kind::Revolute);
+    arm->axes.resize(model.njoints, Eigen::Vector3d::Zero());
+    for (pinocchio::JointIndex i = 1; i < static_cast<pinocchio::JointIndex>(model.njoints); ++i) {
+      const std::string kind = model.joints[i].shortname();
+      const Eigen::Matrix<double, 6, 1> S = data.joints[i].S().matrix().col(0);
+      if (kind.rfind("JointModelP", 0) == 0) {
+        arm->kinds[i] = Arm::Kind::Prismatic;
+        arm->axes[i] = S.head<3>();
+      } else {
+        const bool unbounded = kind.rfind("JointModelRUB", 0) == 0 || kind == "JointModelRevoluteUnboundedUnaligned";
+        arm->kinds[i] = unbounded ? Arm::Kind::RevoluteUnbounded : Arm::Kind::Revolute;
+        arm->axes[i] = S.tail<3>();
+      }
+    }
+  }
   for (auto j = arm->model.frames[arm->frame].parentJoint; j > 0; j = arm->model.parents[j]) arm->chain.push_back(j);
   return arm;
 }
@@ -96,14 +120,83 @@ struct ArmData::Impl {
         oYc(arm->model.njoints) {
     J6.setZero();
   }
+  void kinematics(const CRef& q);
+  void frame_columns(pinocchio::SE3& oMf);
   void world_terms(const CRef& q, const CRef& v, pinocchio::SE3& oMf, pinocchio::Motion& acc);
   void pinocchio_terms(const CRef& q, const CRef& v, pinocchio::SE3& oMf, pinocchio::Motion& acc);
 };
 
+namespace {
+// Rotation by the angle of (c, s) = (cos, sin) about the unit axis a (Rodrigues' formula).
+inline Mat3 axis_rotation(const Eigen::Vector3d& a, double c, double s) {
+  const double t = 1.0 - c;
+  Mat3 R;
+  R << t * a.x() * a.x() + c, t * a.x() * a.y() - s * a.z(), t * a.x() * a.z() + s * a.y(),
+      t * a.x() * a.y() + s * a.z(), t * a.y() * a.y() + c, t * a.y() * a.z() - s * a.x(),
+      t * a.x() * a.z() - s * a.y(), t * a.y() * a.z() + s * a.x(), t * a.z() * a.z() + c;
+  return R;
+}
+}  // namespace
+
+// Placements data.oMi and world-frame joint axes data.J (twists at the world origin: (o x w, w)
+// for a revolute joint of world axis w through o, (w, 0) for a prismatic one) of an arm of
+// one-degree-of-freedom joints, without Pinocchio's joint visitors: what computeJointJacobians
+// gives for these joints.
+void ArmData::Impl::kinematics(const CRef& q) {
+  const auto& model = arm->model;
+  const auto nj = static_cast<pinocchio::JointIndex>(model.njoints);
+  for (pinocchio::JointIndex i = 1; i < nj; ++i) {
+    const auto& placement = model.jointPlacements[i];
+    const Eigen::Vector3d& a = arm->axes[i];
+    const int iq = model.idx_qs[i];
+    pinocchio::SE3 liMi;
+    switch (arm->kinds[i]) {
+      case Arm::Kind::Revolute:
+        liMi.rotation() = placement.rotation() * axis_rotation(a, std::cos(q[iq]), std::sin(q[iq]));
+        liMi.translation() = placement.translation();
+        break;
+      case Arm::Kind::RevoluteUnbounded:
+        liMi.rotation() = placement.rotation() * axis_rotation(a, q[iq], q[iq + 1]);
+        liMi.translation() = placement.translation();
+        break;
+      case Arm::Kind::Prismatic:
+        liMi.rotation() = placement.rotation();
+        liMi.translation() = placement.translation() + placement.rotation() * (a * q[iq]);
+        break;
+    }
+    const auto p = model.parents[i];
+    data.oMi[i] = p > 0 ? data.oMi[p] * liMi : liMi;
+    const Eigen::Vector3d w = data.oMi[i].rotation() * a;
+    auto col = data.J.col(model.idx_vs[i]);
+    if (arm->kinds[i] == Arm::Kind::Prismatic) {
+      col.head<3>() = w;
+      col.tail<3>().setZero();
+    } else {
+      col.head<3>() = data.oMi[i].translation().cross(w);
+      col.tail<3>() = w;
+    }
+  }
+}
+
+// The task frame's placement and its 6-row LOCAL_WORLD_ALIGNED Jacobian (J6) from data.oMi and
+// data.J: columns (v + w x o, w) of the frame's chain at the frame's origin o.
+void ArmData::Impl::frame_columns(pinocchio::SE3& oMf) {
+  const auto& model = arm->model;
+  const auto& frame = model.frames[arm->frame];
+  oMf = data.oMi[frame.parentJoint] * frame.placement;
+  const Eigen::Vector3d o = oMf.translation();
+  for (const auto i : arm->chain) {
+    const int k = model.idx_vs[i];
+    const auto col = data.J.col(k);
+    J6.col(k).head<3>() = col.head<3>() + col.tail<3>().cross(o);
+    J6.col(k).tail<3>() = col.tail<3>();
+  }
+}
+
 // H (data.M, both triangles), C qd + g (data.nle), the task frame's placement, its 6-row
 // LOCAL_WORLD_ALIGNED Jacobian (J6) and classical acceleration at qdd = 0 (acc), for arms of
-// one-degree-of-freedom joints. One kinematic pass (computeJointJacobians: placements and the
-// joints' world-frame motion subspaces s_i), then, in the world frame at its origin,
+// one-degree-of-freedom joints. One kinematic pass (kinematics: placements and the joints'
+// world-frame motion subspaces s_i), then, in the world frame at its origin,
 //   v_i = v_p + s_i qd_i,  a_i = a_p + v_i x s_i qd_i (a_0 = -g),  f_i = I_i a_i + v_i x* I_i v_i,
 //   nle_i = s_i . sum of f over the subtree of i,  H_ji = s_j . (composite I_i) s_i (j ancestor of i):
 // the recursive Newton-Euler and composite-rigid-body algorithms with world-frame quantities
@@ -111,13 +204,13 @@ struct ArmData::Impl {
 // ds_i/dt = v_i x s_i since s_i is constant in the joint's frame.
 void ArmData::Impl::world_terms(const CRef& q, const CRef& v, pinocchio::SE3& oMf, pinocchio::Motion& acc) {
   const auto& model = arm->model;
-  pinocchio::computeJointJacobians(model, data, q);
+  kinematics(q);
   const auto nj = static_cast<pinocchio::JointIndex>(model.njoints);
   ov[0].setZero();
   oa[0] = -model.gravity;
   for (pinocchio::JointIndex i = 1; i < nj; ++i) {
     const auto p = model.parents[i];
-    const int k = model.joints[i].idx_v();
+    const int k = model.idx_vs[i];
     const pinocchio::Motion s(data.J.col(k));
     const pinocchio::Motion vJ = s * v[k];
     ov[i] = ov[p] + vJ;
@@ -128,12 +221,12 @@ void ArmData::Impl::world_terms(const CRef& q, const CRef& v, pinocchio::SE3& oM
   }
   for (pinocchio::JointIndex i = nj - 1; i > 0; --i) {
     const auto p = model.parents[i];
-    const int k = model.joints[i].idx_v();
+    const int k = model.idx_vs[i];
     const pinocchio::Motion s(data.J.col(k));
     data.nle[k] = s.dot(of[i]);
     const pinocchio::Force F = oYc[i] * s;
     for (auto j = i; j > 0; j = model.parents[j]) {
-      const int kj = model.joints[j].idx_v();
+      const int kj = model.idx_vs[j];
       const double h = pinocchio::Motion(data.J.col(kj)).dot(F);
       data.M(kj, k) = h;
       data.M(k, kj) = h;
@@ -143,19 +236,12 @@ void ArmData::Impl::world_terms(const CRef& q, const CRef& v, pinocchio::SE3& oM
       oYc[p] += oYc[i];
     }
   }
-  // The task frame: placement, and at its origin point o the velocity v_o = v + w x o and the
-  // classical acceleration a_o = a + alpha x o + w x v_o (a, alpha: the joint's acceleration
-  // without gravity's shift; v, w: its velocity, both at the world origin).
-  const auto& frame = model.frames[arm->frame];
-  const auto j = frame.parentJoint;
-  oMf = data.oMi[j] * frame.placement;
+  // The task frame: placement and Jacobian, and at its origin point o the velocity
+  // v_o = v + w x o and the classical acceleration a_o = a + alpha x o + w x v_o (a, alpha: the
+  // joint's acceleration without gravity's shift; v, w: its velocity, both at the world origin).
+  frame_columns(oMf);
+  const auto j = model.frames[arm->frame].parentJoint;
   const Eigen::Vector3d o = oMf.translation();
-  for (const auto i : arm->chain) {
-    const int k = model.joints[i].idx_v();
-    const auto col = data.J.col(k);
-    J6.col(k).head<3>() = col.head<3>() + col.tail<3>().cross(o);
-    J6.col(k).tail<3>() = col.tail<3>();
-  }
   const pinocchio::Motion a = oa[j] + model.gravity;
   const Eigen::Vector3d w = ov[j].angular();
   const Eigen::Vector3d v_o = ov[j].linear() + w.cross(o);
@@ -276,8 +362,14 @@ void ArmData::jacobian(const CRef& q, Mat& J) {
   const auto& model = impl_->arm->model;
   auto& data = impl_->data;
   const auto& rows = impl_->arm->rows;
-  impl_->J6.setZero();
-  pinocchio::computeFrameJacobian(model, data, q, impl_->arm->frame, pinocchio::LOCAL_WORLD_ALIGNED, impl_->J6);
+  if (impl_->arm->one_dof_joints) {  // J6's columns outside the frame's chain stay 0
+    pinocchio::SE3 oMf;
+    impl_->kinematics(q);
+    impl_->frame_columns(oMf);
+  } else {
+    impl_->J6.setZero();
+    pinocchio::computeFrameJacobian(model, data, q, impl_->arm->frame, pinocchio::LOCAL_WORLD_ALIGNED, impl_->J6);
+  }
   for (int i = 0; i < m_; ++i) J.row(i) = impl_->J6.row(rows[i]);
 }
 

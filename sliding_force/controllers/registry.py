@@ -24,9 +24,8 @@ of this one.
 
 from __future__ import annotations
 
-import math
-
 import inspect
+import math
 import re
 from dataclasses import dataclass, field
 
