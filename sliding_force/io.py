@@ -39,6 +39,8 @@ __all__ = ["save_run", "load_run", "load_trajectory", "to_jsonable", "read_toml"
 
 #: The array fields of a SimulationResult, as stored in ``result.npz``.
 RESULT_ARRAYS = ("t", "q", "v", "X", "Xdot", "X_d", "Xdot_d", "lam", "lam_d", "tau", "phi", "z", "normal")
+#: Arrays stored only when the run has them (an orientation channel).
+OPTIONAL_ARRAYS = ("tool_axis", "tool_axis_d", "orientation_error")
 #: The figures :func:`save_run` draws.
 FIGURES = ("fig1_cartesian_errors.png", "fig2_joint_torques.png", "fig3_force.png")
 #: Every file :func:`save_run` writes, in the order it writes them (the result first).
@@ -213,7 +215,8 @@ def save_run(result: SimulationResult, out_dir: str | Path, *, recipe=None, titl
         return lambda fh: fh.write(json.dumps(obj, indent=indent, ensure_ascii=False) + "\n")
 
     # The result first: a full disk or a kill later on still leaves a loadable run.
-    atomic_write(out / "result.npz", lambda fh: np.savez(fh, **{k: getattr(result, k) for k in RESULT_ARRAYS}),
+    stored = (*RESULT_ARRAYS, *(k for k in OPTIONAL_ARRAYS if getattr(result, k) is not None))
+    atomic_write(out / "result.npz", lambda fh: np.savez(fh, **{k: getattr(result, k) for k in stored}),
                  binary=True)
     meta = {"axes": result.axes, "joint_names": list(result.joint_names), "status": result.status,
             "wall_time_s": result.wall_time_s, "info": to_jsonable(result.info)}
@@ -250,7 +253,7 @@ def load_run(directory: str | Path) -> SimulationResult:
         raise FileNotFoundError(f"no result.npz in {str(d)!r}; give a folder written by save_run "
                                 "('sliding-force run', 'paper', 'sweep-replay')")
     with np.load(d / "result.npz") as npz:
-        arrays = {k: npz[k] for k in RESULT_ARRAYS}
+        arrays = {k: npz[k] for k in (*RESULT_ARRAYS, *(k for k in OPTIONAL_ARRAYS if k in npz.files))}
     for a in arrays.values():
         a.setflags(write=False)
     meta = json.loads((d / "result.json").read_text())

@@ -33,6 +33,9 @@ The TOML layout is the scenario file's, plus ``[sim]``::
     [controller] name = "sliding_pd", Kd_inertia_rate [1/s], Kd_inertia = diag | full, and the gains
     [sim]        control, period [s], dt [s], integrator, duration [s],
                  output_period [s], baumgarte [rad/s]
+    [orientation] task = off | full | axis, target = fixed | surface | path, alpha_o,
+                 gamma_o, kappa_o, eps_o, tool_axis, rpy_deg, direction, tilt_deg,
+                 tilt_axis, fd_step  (sliding_force.task.orientation; absent: off)
 
 A top-level ``duration`` (the scenario files' older spelling) is
 ``sim.duration``.  A new section (``[plant]``, ``[orientation]``, ...) is a new
@@ -56,6 +59,7 @@ from .controllers import registry
 from .errors import SimulationInterrupted
 from .model.uncertainty import MODELS
 from .sim.simulator import Simulator
+from .task.orientation import OrientationTask
 
 __all__ = [
     "Recipe", "ScenarioRecipe", "EstimateRecipe", "ControllerRecipe", "SimOptions", "Built", "SECTIONS",
@@ -293,6 +297,7 @@ class Recipe:
     estimate: EstimateRecipe = field(default_factory=EstimateRecipe)
     controller: ControllerRecipe = field(default_factory=ControllerRecipe)
     sim: SimOptions = field(default_factory=SimOptions)
+    orientation: OrientationTask = field(default_factory=OrientationTask)
 
     # -- reading and writing ----------------------------------------------------------
 
@@ -385,8 +390,10 @@ class Recipe:
         out["sim"] = sim
         for name in sections(type(self)):
             if name not in ("scenario", "estimate", "controller", "sim"):
-                out[name] = {k: _plain(v) for k, v in dataclasses.asdict(getattr(self, name)).items()
-                             if v is not None}
+                section = getattr(self, name)
+                if getattr(section, "enabled", True) is False:
+                    continue  # a switched-off section is not written: files stay as they were without it
+                out[name] = {k: _plain(v) for k, v in dataclasses.asdict(section).items() if v is not None}
         return out
 
     def to_toml(self, path: str | Path | None = None) -> str:
@@ -526,6 +533,12 @@ class Recipe:
         if c.Kd_inertia_rate is not None:
             H = estimate_model.mass_matrix(scenario.q0)
             gains["Kd"] = float(c.Kd_inertia_rate) * (0.5 * (H + H.T) if c.Kd_inertia == "full" else np.diag(np.diag(H)))
+        if self.orientation.enabled:
+            info = registry.get(c.name)
+            if "orientation" not in getattr(info.cls, "task_options", ()):
+                raise ValueError(f"controller {c.name!r} has no orientation channel; [orientation] needs "
+                                 "controller.name = 'sliding_pd' (or remove the [orientation] table)")
+            gains["orientation"] = self.orientation
         return registry.get(c.name).build(estimate_model, scenario.surface, scenario.reference, **gains)
 
     def build(self, scenario=None) -> Built:

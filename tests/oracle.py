@@ -36,6 +36,7 @@ _PACKAGE_ATTRIBUTES = frozenset({
     "model", "surface", "reference", "n", "m", "r", "n_states", "alpha", "Kd", "eta", "gamma_p", "gamma_F", "beta",
     "kappa_p", "kappa_f", "mu", "switching", "eps_p", "eps_f", "reading", "tangent_projection", "damping",
     "null_damping", "posture_gain", "_fixed_posture", "posture", "redundant", "t0", "S_p0", "dF0",
+    "orientation", "k", "S_o0",
 })
 
 
@@ -137,7 +138,9 @@ class NumpySlidingPD(Controller):
         self.__dict__.update({k: v for k, v in vars(package).items() if k in _PACKAGE_ATTRIBUTES})
         self._sw_p = switching_function(self.switching, self.eps_p)
         self._sw_f = switching_function(self.switching, self.eps_f)
-        self._damp2 = self.damping**2 * np.eye(self.m)
+        self._damp2 = self.damping**2 * np.eye(self.m + self.k)
+        if self.k:
+            self._sw_o = switching_function(self.switching, self.orientation.eps_o)
         self._eye_n = np.eye(self.n)
         self._zdot = np.zeros(self.n_states)
 
@@ -149,9 +152,73 @@ class NumpySlidingPD(Controller):
     # -- pieces of the law (public so that tests can check each) ----------------------
 
     def split_states(self, z: np.ndarray):
-        """``(∫sw(S_qp), ΔF, ∫sw(S_qf))`` views of ``z``."""
+        """``(∫sw(S_qp), ΔF, ∫sw(S_qf), ∫sw(S_qo))`` views of ``z`` (the last is empty without orientation)."""
         m, r = self.m, self.r
-        return z[:m], z[m : m + r], z[m + r :]
+        return z[:m], z[m : m + r], z[m + r : m + 2 * r], z[m + 2 * r :]
+
+    # -- the orientation channel -----------------------------------------------------
+
+    def orientation_target_value(self, t: float) -> np.ndarray:
+        """``R_d`` (3×3, full task) or the tool axis ``a_d`` (3,) at ``t``, without derivative."""
+        o = self.orientation
+        k = o.axis_index
+        if o.target == "fixed":
+            R = o.fixed_rotation()
+            return R if o.task == "full" else R[:, k]
+        d = self.reference.sample(t)
+        a = -self.surface.normal_jacobian(d.X)[0]
+        if o.tilt_deg != 0.0:
+            b = self.surface.tangent_projector(d.X) @ np.asarray(o.tilt_axis)
+            a = pin.AngleAxis(math.radians(o.tilt_deg), b / np.linalg.norm(b)).matrix() @ a
+        if o.target == "surface":
+            return a
+        u = d.Xdot - a * (a @ d.Xdot)
+        u = u / np.linalg.norm(u)
+        R = np.empty((3, 3))
+        R[:, k], R[:, (k + 1) % 3], R[:, (k + 2) % 3] = a, u, np.cross(a, u)
+        return R if o.task == "full" else R[:, k]
+
+    def orientation_target(self, t: float):
+        """``(R_d or a_d, ω_d)``: ``ω_d`` [rad/s, world] by the central difference over ``±fd_step`` on the group."""
+        o = self.orientation
+        target = self.orientation_target_value(t)
+        if o.target == "fixed":
+            return target, np.zeros(3)
+        h = o.fd_step
+        plus, minus = self.orientation_target_value(t + h), self.orientation_target_value(t - h)
+        if o.task == "full":
+            return target, pin.log3(plus @ minus.T) / (2 * h)
+        return target, np.cross(target, (plus - minus) / (2 * h))
+
+    def orientation_error(self, t: float, R: np.ndarray):
+        """``(e_o, T, ω_d)``: ``e_o = log3(R R_dᵀ)`` (full; ``T = I``) or ``T θu`` (axis), world frame."""
+        o = self.orientation
+        target, w_d = self.orientation_target(t)
+        if o.task == "full":
+            return pin.log3(R @ target.T), np.eye(3), w_d
+        k = o.axis_index
+        a = R[:, k]
+        c = np.cross(target, a)
+        s = np.linalg.norm(c)
+        theta = math.atan2(s, float(target @ a))
+        e = (theta / s if s > 1e-12 else 1.0) * c
+        T = np.stack([R[:, (k + 1) % 3], R[:, (k + 2) % 3]])
+        return T @ e, T, w_d
+
+    def orientation_surface(self, t: float, y: Measurement):
+        """``(e_o, S_o, S_do, S_qo, T)``: ``S_o = T(ω − ω_d) + α_o e_o`` and its decaying surface."""
+        e_o, T, w_d = self.orientation_error(t, y.R)
+        S_o = T @ (y.omega - w_d) + self.orientation.alpha_o * e_o
+        S_do = self.S_o0 * math.exp(-self.orientation.kappa_o * (t - self.t0))
+        return e_o, S_o, S_do, S_o - S_do, T
+
+    def stacked_jacobian(self, t: float, y: Measurement):
+        """``Ĵ = [Ĵ_p; T Ĵ_ω]`` (``(m + k, n)``) and ``T``; the angular rows from the estimate model."""
+        Jh = self.model.jacobian(y.q)
+        if not self.k:
+            return Jh, None
+        _, T, _ = self.orientation_error(t, y.R)
+        return np.vstack([Jh, T @ self.model.angular_jacobian(y.q)]), T
 
     def position_surface(self, t: float, y: Measurement):
         """``(S_p, S_dp, S_qp, ΔX, Q_X)`` at ``t``: eq. 10 and its sliding surfaces."""
@@ -185,7 +252,7 @@ class NumpySlidingPD(Controller):
     def nominal_reference(self, t: float, z: np.ndarray, y: Measurement):
         """``(q̇_r, Ĵ, Ĵ_φ, S_qf)``: eq. 15 in the chosen reading."""
         m, r = self.m, self.r
-        I_p, dF, I_f = z[:m], z[m : m + r], z[m + r :]
+        I_p, dF, I_f, I_o = self.split_states(z)
         d = self.reference.sample(t)
         dX = y.X - d.X
         v_p = d.Xdot - self.alpha * dX + self.decaying_surface(t) - self.gamma_p * I_p
@@ -194,10 +261,18 @@ class NumpySlidingPD(Controller):
         S_qf = self.force_surface(t, dF)
         S_vf = S_qf + self.gamma_F * I_f
         N = self.surface.normal_jacobian(y.X)
-        Jh = self.model.jacobian(y.q)
-        Jphi = N @ Jh
+        Jh, _ = self.stacked_jacobian(t, y)
+        Jphi = N @ Jh[:m]  # [J_φX, 0] Ĵ: the constraint acts on the position rows
+        f_n = self.beta * (N.T @ S_vf)
+        if self.k:
+            o = self.orientation
+            e_o, S_o, S_do, S_qo, T = self.orientation_surface(t, y)
+            _, w_d = self.orientation_target(t)
+            v_o = T @ w_d - o.alpha_o * e_o + S_do - o.gamma_o * I_o
+            v_p = np.concatenate([v_p, v_o])
+            f_n = np.concatenate([f_n, np.zeros(self.k)])
         if self.reading == "task":
-            qdot_r = self.inverse_jacobian(Jh, v_p + self.beta * (N.T @ S_vf))
+            qdot_r = self.inverse_jacobian(Jh, v_p + f_n)
         else:
             qdot_r = self.constraint_projector(Jphi) @ self.inverse_jacobian(Jh, v_p) + self.beta * (Jphi.T @ S_vf)
         if self.redundant and self.posture_gain > 0:
@@ -224,13 +299,15 @@ class NumpySlidingPD(Controller):
         self.dF0 = np.zeros(self.r)
         S_p, *_ = self.position_surface(t0, y0)
         self.S_p0 = S_p.copy()
+        if self.k:
+            self.S_o0 = np.zeros(self.k)
+            self.S_o0 = self.orientation_surface(t0, y0)[1].copy()
         return np.zeros(self.n_states)
 
     def torque(self, t: float, z: np.ndarray, y: Measurement) -> np.ndarray:
         """Eq. 19."""
         qdot_r, Jh, Jphi, S_qf = self.nominal_reference(t, z, y)
-        m, r = self.m, self.r
-        dF, I_f = z[m : m + r], z[m + r :]
+        _, dF, I_f, _ = self.split_states(z)
         lam_d = self.reference.sample(t).force
         tau = self.Kd @ (qdot_r - y.v) + Jphi.T @ (
             self.eta * dF - lam_d + self.gamma_F * (np.tanh(self.mu * S_qf) + self.eta * I_f)
@@ -247,7 +324,9 @@ class NumpySlidingPD(Controller):
         out = self._zdot
         out[:m] = self._sw_p(S_qp)
         out[m : m + r] = y.force - self.reference.sample(t).force
-        out[m + r :] = self._sw_f(S_qf)
+        out[m + r : m + 2 * r] = self._sw_f(S_qf)
+        if self.k:
+            out[m + 2 * r :] = self._sw_o(self.orientation_surface(t, y)[3])
         return out.copy()
 
     parameters = CartesianSlidingPD.parameters
@@ -257,7 +336,7 @@ def numpy_twin(ctrl) -> NumpySlidingPD:
     """The numpy oracle with the gains and options of a ``CartesianSlidingPD``."""
     kw = {k: getattr(ctrl, k) for k in ("alpha", "Kd", "eta", "gamma_p", "gamma_F", "beta", "kappa_p", "kappa_f", "mu",
                                         "switching", "eps_p", "eps_f", "reading", "tangent_projection", "damping",
-                                        "null_damping", "posture_gain")}
+                                        "null_damping", "posture_gain", "orientation")}
     kw["posture"] = ctrl.posture if ctrl._fixed_posture else None
     return NumpySlidingPD(ctrl.model, ctrl.surface, ctrl.reference, **kw)
 

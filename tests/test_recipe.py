@@ -118,7 +118,7 @@ def test_bad_tables_are_refused():
         ControllerRecipe(name="impedance", Kd_inertia_rate=2.0)
     with pytest.raises(ValueError, match="link_scale"):
         Recipe.from_dict({"estimate": {"link_scale": 1.2, "scale": 1.3}})
-    with pytest.raises(FileNotFoundError, match="shipped scenarios: panda_table, paper"):
+    with pytest.raises(FileNotFoundError, match="shipped scenarios: panda_table, panda_table_tool, paper"):
         Recipe.from_file("nowhere")
 
 
@@ -292,5 +292,5 @@ def test_a_new_section_is_a_dataclass_and_one_field(tmp_path):
     assert RecipeWithPlant.from_toml(tmp_path / "r.toml").to_dict() == r.to_dict()
     with pytest.raises(ValueError, match=r"unknown recipe key 'plant.mass'; \[plant\] has: friction, delay"):
         r.with_overrides({"plant.mass": 1.0})
-    with pytest.raises(ValueError, match="must start with one of scenario, estimate, controller, sim$"):
+    with pytest.raises(ValueError, match="must start with one of scenario, estimate, controller, sim, orientation$"):
         Recipe.from_file("paper").with_overrides({"plant.friction": 0.5})

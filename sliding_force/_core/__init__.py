@@ -129,7 +129,8 @@ def controller(ctrl, *, surface_handle=None, reference_handle=None) -> engine.Co
 
     if type(ctrl) is CartesianSlidingPD:
         return compiled_law(ctrl, surface_handle=surface_handle, reference_handle=reference_handle)
-    return engine.py_controller(_PyController(ctrl), int(ctrl.n_states))
+    return engine.py_controller(_PyController(ctrl), int(ctrl.n_states),
+                                orientation=getattr(ctrl, "orientation", None) is not None)
 
 
 def compiled_law(ctrl, *, surface_handle=None, reference_handle=None) -> engine.Controller:
@@ -149,6 +150,7 @@ def compiled_law(ctrl, *, surface_handle=None, reference_handle=None) -> engine.
         null_damping=ctrl.null_damping, posture_gain=ctrl.posture_gain,
         posture=ctrl.posture if ctrl._fixed_posture else None,
         jacobian=None if pre is not None else (lambda q: np.asarray(ctrl.model.jacobian(q), dtype=float)),
+        orientation=ctrl.orientation.engine_tuple() if getattr(ctrl, "orientation", None) is not None else None,
     )
 
 
@@ -182,14 +184,15 @@ class _PyController:
         self.ctrl = ctrl
         self._M = Measurement
 
-    def reset(self, t0, q, v, X, Xdot, force):
-        return np.asarray(self.ctrl.reset(t0, self._M(t0, q, v, X, Xdot, force)), dtype=float).reshape(-1)
+    def reset(self, t0, q, v, X, Xdot, force, R=None, omega=None):
+        return np.asarray(self.ctrl.reset(t0, self._M(t0, q, v, X, Xdot, force, R, omega)), dtype=float).reshape(-1)
 
-    def torque(self, t, z, q, v, X, Xdot, force):
-        return np.asarray(self.ctrl.torque(t, z, self._M(t, q, v, X, Xdot, force)), dtype=float).reshape(-1)
+    def torque(self, t, z, q, v, X, Xdot, force, R=None, omega=None):
+        return np.asarray(self.ctrl.torque(t, z, self._M(t, q, v, X, Xdot, force, R, omega)), dtype=float).reshape(-1)
 
-    def state_derivative(self, t, z, q, v, X, Xdot, force):
-        return np.asarray(self.ctrl.state_derivative(t, z, self._M(t, q, v, X, Xdot, force)), dtype=float).reshape(-1)
+    def state_derivative(self, t, z, q, v, X, Xdot, force, R=None, omega=None):
+        y = self._M(t, q, v, X, Xdot, force, R, omega)
+        return np.asarray(self.ctrl.state_derivative(t, z, y), dtype=float).reshape(-1)
 
 
 class _PySurface:
@@ -283,6 +286,10 @@ def _result(sim, out: dict, duration: float, t0: float, wall: float, label: str)
         a.setflags(write=False)
     info = sim._info(sim.controller, duration, t0)
     info["engine"] = label
+    if getattr(sim.controller, "orientation", None) is not None:
+        from ..analysis.orientation import orientation_track
+
+        arrays.update(orientation_track(sim.robot, sim.controller, arrays["t"], arrays["q"]))
     result = SimulationResult(**arrays, axes=sim.robot.axes_names, joint_names=tuple(sim.robot.joint_names),
                               status=cause, wall_time_s=wall, info=info)
     return result, out["t_end"]

@@ -56,37 +56,48 @@ nb::object np_mat(const Mat& x) { return nb::cast(Mat(x)); }
 // user's Controller and returns float64 arrays of the right shapes.
 class PyController final : public sf::Controller {
  public:
-  PyController(nb::object adapter, int nz) : adapter_(std::move(adapter)), nz_(nz) {}
+  // orientation: also pass the tool rotation R (3 x 3) and angular velocity omega to the adapter.
+  PyController(nb::object adapter, int nz, bool orientation = false)
+      : adapter_(std::move(adapter)), nz_(nz), orientation_(orientation) {}
   ~PyController() override {
     nb::gil_scoped_acquire gil;
     adapter_.reset();
   }
   int n_states() const override { return nz_; }
   std::unique_ptr<sf::Controller> clone() const override {
-    return with_gil([&] { return std::make_unique<PyController>(adapter_, nz_); });
+    return with_gil([&] { return std::make_unique<PyController>(adapter_, nz_, orientation_); });
   }
   void reset(double t0, const sf::Measurement& y, Vec& z0) override {
     with_gil([&] {
-      z0 = nb::cast<Vec>(adapter_.attr("reset")(t0, np_vec(y.q), np_vec(y.v), np_vec(y.X), np_vec(y.Xdot),
-                                                 np_vec(y.force)));
+      nb::object out = orientation_
+                           ? adapter_.attr("reset")(t0, np_vec(y.q), np_vec(y.v), np_vec(y.X), np_vec(y.Xdot),
+                                                    np_vec(y.force), np_rot(y.R), np_vec(y.omega))
+                           : adapter_.attr("reset")(t0, np_vec(y.q), np_vec(y.v), np_vec(y.X), np_vec(y.Xdot),
+                                                    np_vec(y.force));
+      z0 = nb::cast<Vec>(out);
     });
   }
   void torque(double t, const sf::CRef& z, const sf::Measurement& y, Vec& tau) override {
-    with_gil([&] {
-      tau = nb::cast<Vec>(adapter_.attr("torque")(t, np_vec(z), np_vec(y.q), np_vec(y.v), np_vec(y.X),
-                                                  np_vec(y.Xdot), np_vec(y.force)));
-    });
+    with_gil([&] { tau = nb::cast<Vec>(call("torque", t, z, y)); });
   }
   void state_derivative(double t, const sf::CRef& z, const sf::Measurement& y, Vec& zdot) override {
-    with_gil([&] {
-      zdot = nb::cast<Vec>(adapter_.attr("state_derivative")(t, np_vec(z), np_vec(y.q), np_vec(y.v), np_vec(y.X),
-                                                             np_vec(y.Xdot), np_vec(y.force)));
-    });
+    with_gil([&] { zdot = nb::cast<Vec>(call("state_derivative", t, z, y)); });
   }
 
  private:
+  static nb::object np_rot(const sf::CRef& R9) {
+    if (R9.size() != 9) return nb::none();
+    return nb::cast(Mat(Eigen::Map<const Mat>(R9.data(), 3, 3)));
+  }
+  nb::object call(const char* name, double t, const sf::CRef& z, const sf::Measurement& y) {
+    if (orientation_)
+      return adapter_.attr(name)(t, np_vec(z), np_vec(y.q), np_vec(y.v), np_vec(y.X), np_vec(y.Xdot), np_vec(y.force),
+                                 np_rot(y.R), np_vec(y.omega));
+    return adapter_.attr(name)(t, np_vec(z), np_vec(y.q), np_vec(y.v), np_vec(y.X), np_vec(y.Xdot), np_vec(y.force));
+  }
   nb::object adapter_;
   int nz_;
+  bool orientation_;
 };
 
 // A surface written in Python (any sliding_force.surfaces.Surface), through its public methods.
@@ -274,6 +285,13 @@ void check_state(const sf::Plant& p, const Vec& q, const Vec& v) {
                                 "; the arm needs " + std::to_string(info.nq) + ", " + std::to_string(info.nv));
 }
 
+// The tool rotation R (3 x 3, or empty) as the Measurement's 9 column-major entries.
+Vec rot9(const Mat& R) {
+  if (R.size() == 0) return Vec();
+  if (R.rows() != 3 || R.cols() != 3) throw std::invalid_argument("R must be a 3 x 3 rotation matrix");
+  return Eigen::Map<const Vec>(R.data(), 9);
+}
+
 }  // namespace
 
 NB_MODULE(_engine, m) {
@@ -393,41 +411,55 @@ NB_MODULE(_engine, m) {
       .def_prop_ro("n_states", [](const ControllerHandle& c) { return c.ptr->n_states(); })
       .def_prop_ro("is_python", [](const ControllerHandle& c) { return c.python; })
       .def("reset",
-           [](ControllerHandle& c, double t0, sf::CRef q, sf::CRef v, sf::CRef X, sf::CRef Xdot, sf::CRef force) {
+           [](ControllerHandle& c, double t0, sf::CRef q, sf::CRef v, sf::CRef X, sf::CRef Xdot, sf::CRef force,
+              const Mat& R, const Vec& omega) {
              Vec z0;
-             const sf::Measurement y{t0, q, v, X, Xdot, force};
+             const Vec R9 = rot9(R);
+             const sf::Measurement y{t0, q, v, X, Xdot, force, R9, omega};
              c.ptr->reset(t0, y, z0);
              return z0;
-           })
+           },
+           "t0"_a, "q"_a, "v"_a, "X"_a, "Xdot"_a, "force"_a, "R"_a = Mat(), "omega"_a = Vec())
       .def("torque",
-           [](ControllerHandle& c, double t, sf::CRef z, sf::CRef q, sf::CRef v, sf::CRef X, sf::CRef Xdot, sf::CRef force) {
+           [](ControllerHandle& c, double t, sf::CRef z, sf::CRef q, sf::CRef v, sf::CRef X, sf::CRef Xdot, sf::CRef force,
+              const Mat& R, const Vec& omega) {
              Vec tau;
-             const sf::Measurement y{t, q, v, X, Xdot, force};
+             const Vec R9 = rot9(R);
+             const sf::Measurement y{t, q, v, X, Xdot, force, R9, omega};
              c.ptr->torque(t, z, y, tau);
              return tau;
-           })
+           },
+           "t"_a, "z"_a, "q"_a, "v"_a, "X"_a, "Xdot"_a, "force"_a, "R"_a = Mat(), "omega"_a = Vec())
       .def("state_derivative",
-           [](ControllerHandle& c, double t, sf::CRef z, sf::CRef q, sf::CRef v, sf::CRef X, sf::CRef Xdot, sf::CRef force) {
+           [](ControllerHandle& c, double t, sf::CRef z, sf::CRef q, sf::CRef v, sf::CRef X, sf::CRef Xdot, sf::CRef force,
+              const Mat& R, const Vec& omega) {
              Vec zdot;
-             const sf::Measurement y{t, q, v, X, Xdot, force};
+             const Vec R9 = rot9(R);
+             const sf::Measurement y{t, q, v, X, Xdot, force, R9, omega};
              c.ptr->state_derivative(t, z, y, zdot);
              return zdot;
-           })
+           },
+           "t"_a, "z"_a, "q"_a, "v"_a, "X"_a, "Xdot"_a, "force"_a, "R"_a = Mat(), "omega"_a = Vec())
       .def("nominal_reference",
-           [](ControllerHandle& c, double t, sf::CRef z, sf::CRef q, sf::CRef v, sf::CRef X, sf::CRef Xdot, sf::CRef force) {
+           [](ControllerHandle& c, double t, sf::CRef z, sf::CRef q, sf::CRef v, sf::CRef X, sf::CRef Xdot, sf::CRef force,
+              const Mat& R, const Vec& omega) {
              auto* pd = dynamic_cast<sf::SlidingPD*>(c.ptr.get());
              if (pd == nullptr) throw std::invalid_argument("nominal_reference: not the compiled sliding PD law");
              Vec qdot_r;
-             const sf::Measurement y{t, q, v, X, Xdot, force};
+             const Vec R9 = rot9(R);
+             const sf::Measurement y{t, q, v, X, Xdot, force, R9, omega};
              pd->nominal_reference(t, z, y, qdot_r);
              return qdot_r;
-           })
+           },
+           "t"_a, "z"_a, "q"_a, "v"_a, "X"_a, "Xdot"_a, "force"_a, "R"_a = Mat(), "omega"_a = Vec())
       .def("pieces",
-           [](ControllerHandle& c, double t, sf::CRef z, sf::CRef q, sf::CRef v, sf::CRef X, sf::CRef Xdot, sf::CRef force) {
+           [](ControllerHandle& c, double t, sf::CRef z, sf::CRef q, sf::CRef v, sf::CRef X, sf::CRef Xdot, sf::CRef force,
+              const Mat& R, const Vec& omega) {
              auto* pd = dynamic_cast<sf::SlidingPD*>(c.ptr.get());
              if (pd == nullptr) throw std::invalid_argument("pieces: not the compiled sliding PD law");
              sf::SlidingPD::Pieces P;
-             const sf::Measurement y{t, q, v, X, Xdot, force};
+             const Vec R9 = rot9(R);
+             const sf::Measurement y{t, q, v, X, Xdot, force, R9, omega};
              pd->pieces(t, z, y, P);
              nb::dict d;
              d["S_p"] = P.S_p;
@@ -442,18 +474,45 @@ NB_MODULE(_engine, m) {
              d["S_vf"] = P.S_vf;
              d["tau"] = P.tau;
              d["zdot"] = P.zdot;
+             if (pd->k() > 0) {
+               d["e_o"] = P.e_o;
+               d["S_o"] = P.S_o;
+               d["S_do"] = P.S_do;
+               d["S_qo"] = P.S_qo;
+               d["omega_d"] = P.omega_d;
+               d["R_d"] = P.R_d;
+               d["T"] = P.T;
+             }
              return d;
            },
-           "Every intermediate quantity of eqs. 9-19 at one state (the compiled law only).")
+           "t"_a, "z"_a, "q"_a, "v"_a, "X"_a, "Xdot"_a, "force"_a, "R"_a = Mat(), "omega"_a = Vec(),
+           "Every intermediate quantity of eqs. 9-19 (and of the orientation channel) at one state (the compiled law only).")
+      .def("orientation_target",
+           [](ControllerHandle& c, double t) {
+             auto* pd = dynamic_cast<sf::SlidingPD*>(c.ptr.get());
+             if (pd == nullptr || pd->k() == 0) throw std::invalid_argument("orientation_target: no orientation channel");
+             Mat R_d;
+             Vec w;
+             pd->orientation_target(t, R_d, w);
+             return std::make_tuple(R_d, w);
+           },
+           "t"_a, "(R_d or the tool axis a_d as (3, 1), omega_d [rad/s, world]) of the orientation channel at t.")
+      .def_prop_ro("S_o0",
+                   [](const ControllerHandle& c) {
+                     auto* pd = dynamic_cast<sf::SlidingPD*>(c.ptr.get());
+                     if (pd == nullptr) throw std::invalid_argument("S_o0: not the compiled sliding PD law");
+                     return Vec(pd->S_o0());
+                   })
       .def("restore",
-           [](ControllerHandle& c, double t0, const Vec& S_p0, const Vec& posture) {
+           [](ControllerHandle& c, double t0, const Vec& S_p0, const Vec& posture, const Vec& S_o0) {
              auto* pd = dynamic_cast<sf::SlidingPD*>(c.ptr.get());
              if (pd == nullptr) throw std::invalid_argument("restore: not the compiled sliding PD law");
-             if (S_p0.size() != pd->m() || posture.size() != pd->posture().size())
-               throw std::invalid_argument("restore: S_p0 or posture of the wrong size");
-             pd->restore(t0, S_p0, posture);
+             const Vec So = S_o0.size() == 0 ? Vec::Zero(pd->k()) : S_o0;
+             if (S_p0.size() != pd->m() || posture.size() != pd->posture().size() || So.size() != pd->k())
+               throw std::invalid_argument("restore: S_p0, posture or S_o0 of the wrong size");
+             pd->restore(t0, S_p0, posture, So);
            },
-           "t0"_a, "S_p0"_a, "posture"_a, "Set what reset() stores (t0, S_p(t0), the posture).")
+           "t0"_a, "S_p0"_a, "posture"_a, "S_o0"_a = Vec(), "Set what reset() stores (t0, S_p(t0), the posture, S_o(t0)).")
       .def_prop_ro("S_p0",
                    [](const ControllerHandle& c) {
                      auto* pd = dynamic_cast<sf::SlidingPD*>(c.ptr.get());
@@ -468,13 +527,14 @@ NB_MODULE(_engine, m) {
                    })
       .def("time_law",
            [](ControllerHandle& c, double t, sf::CRef z, sf::CRef q, sf::CRef v, sf::CRef X, sf::CRef Xdot, sf::CRef force,
-              int repeats) {
-             const sf::Measurement y{t, q, v, X, Xdot, force};
+              int repeats, const Mat& R, const Vec& omega) {
+             const Vec R9 = rot9(R);
+             const sf::Measurement y{t, q, v, X, Xdot, force, R9, omega};
              if (c.python) return sf::time_law(*c.ptr, t, z, y, repeats);
              nb::gil_scoped_release release;
              return sf::time_law(*c.ptr, t, z, y, repeats);
            },
-           "t"_a, "z"_a, "q"_a, "v"_a, "X"_a, "Xdot"_a, "force"_a, "repeats"_a = 10000,
+           "t"_a, "z"_a, "q"_a, "v"_a, "X"_a, "Xdot"_a, "force"_a, "repeats"_a = 10000, "R"_a = Mat(), "omega"_a = Vec(),
            "Seconds per call of torque + state_derivative inside the engine.");
   m.def(
       "sliding_pd",
@@ -482,8 +542,38 @@ NB_MODULE(_engine, m) {
          double alpha, const Mat& Kd, double eta, double gamma_p, double gamma_F, double beta, double kappa_p,
          double kappa_f, double mu, const std::string& switching, double eps_p, double eps_f, const std::string& reading,
          bool tangent_projection, double damping, double null_damping, double posture_gain, nb::object posture,
-         nb::object jacobian) {
+         nb::object jacobian, nb::object orientation) {
         sf::SlidingPDGains g;
+        if (!orientation.is_none()) {
+          // (mode, target, alpha_o, gamma_o, kappa_o, eps_o, tool_axis, R_fixed, tilt, tilt_axis, fd_step)
+          nb::tuple o = nb::cast<nb::tuple>(orientation);
+          if (o.size() != 11) throw std::invalid_argument("orientation: a tuple of 11 entries");
+          auto& og = g.orientation;
+          const std::string mode = nb::cast<std::string>(o[0]), target = nb::cast<std::string>(o[1]);
+          if (mode == "full")
+            og.mode = sf::OrientationMode::Full;
+          else if (mode == "axis")
+            og.mode = sf::OrientationMode::Axis;
+          else if (mode != "off")
+            throw std::invalid_argument("unknown orientation task '" + mode + "'; choose 'off', 'full' or 'axis'");
+          if (target == "fixed")
+            og.target = sf::OrientationTarget::Fixed;
+          else if (target == "surface")
+            og.target = sf::OrientationTarget::Surface;
+          else if (target == "path")
+            og.target = sf::OrientationTarget::Path;
+          else
+            throw std::invalid_argument("unknown orientation target '" + target + "'; choose 'fixed', 'surface' or 'path'");
+          og.alpha_o = nb::cast<double>(o[2]);
+          og.gamma_o = nb::cast<double>(o[3]);
+          og.kappa_o = nb::cast<double>(o[4]);
+          og.eps_o = nb::cast<double>(o[5]);
+          og.tool_axis = nb::cast<int>(o[6]);
+          og.R_fixed = nb::cast<Mat>(o[7]);
+          og.tilt = nb::cast<double>(o[8]);
+          og.tilt_axis = nb::cast<Vec>(o[9]);
+          og.fd_step = nb::cast<double>(o[10]);
+        }
         g.alpha = alpha;
         g.Kd = Kd;
         g.eta = eta;
@@ -521,11 +611,13 @@ NB_MODULE(_engine, m) {
       "estimate"_a, "premultiply"_a, "surface"_a, "reference"_a, "alpha"_a, "Kd"_a, "eta"_a, "gamma_p"_a, "gamma_F"_a,
       "beta"_a, "kappa_p"_a, "kappa_f"_a, "mu"_a, "switching"_a, "eps_p"_a, "eps_f"_a, "reading"_a,
       "tangent_projection"_a, "damping"_a, "null_damping"_a, "posture_gain"_a, "posture"_a.none() = nb::none(),
-      "jacobian"_a.none() = nb::none());
+      "jacobian"_a.none() = nb::none(), "orientation"_a.none() = nb::none());
   m.def(
       "py_controller",
-      [](nb::object adapter, int n_states) { return ControllerHandle{std::make_shared<PyController>(adapter, n_states), true}; },
-      "adapter"_a, "n_states"_a);
+      [](nb::object adapter, int n_states, bool orientation) {
+        return ControllerHandle{std::make_shared<PyController>(adapter, n_states, orientation), true};
+      },
+      "adapter"_a, "n_states"_a, "orientation"_a = false);
 
   m.def("constraint_projector", &sf::constraint_projector, "J"_a, "Q = I − Jᵀ(J Jᵀ)⁻¹ J (eq. 6).");
 
@@ -548,6 +640,8 @@ NB_MODULE(_engine, m) {
              d["dist"] = ps.dist;
              d["Jphi"] = ps.Jphi;
              d["gamma"] = ps.gamma;
+             d["R"] = Mat(Eigen::Map<const Mat>(ps.R.data(), 3, 3));
+             d["omega"] = ps.omega;
              return d;
            },
            "q"_a, "v"_a, "tau"_a, "Plant terms and (q̈, λ) at (q, v) under tau.")

@@ -13,6 +13,7 @@
 #include <pinocchio/algorithm/jacobian.hpp>
 #include <pinocchio/algorithm/joint-configuration.hpp>
 #include <pinocchio/algorithm/kinematics.hpp>
+#include <pinocchio/spatial/explog.hpp>
 
 #include <chrono>
 
@@ -127,6 +128,25 @@ void ArmData::jacobian(const CRef& q, Mat& J) {
   pinocchio::computeFrameJacobian(model, data, q, impl_->arm->frame, pinocchio::LOCAL_WORLD_ALIGNED, impl_->J6);
   for (int i = 0; i < m_; ++i) J.row(i) = impl_->J6.row(rows[i]);
 }
+
+void ArmData::frame_orientation(const CRef& v, Vec& R9, Vec& omega) const {
+  const auto& Rf = impl_->data.oMf[impl_->arm->frame].rotation();
+  R9.resize(9);
+  Eigen::Map<Mat3>(R9.data()) = Rf;
+  omega.noalias() = impl_->J6.bottomRows<3>() * v;
+}
+
+void ArmData::jacobian_with_angular(const CRef& q, Mat& J, Mat& Jw) {
+  const auto& model = impl_->arm->model;
+  auto& data = impl_->data;
+  const auto& rows = impl_->arm->rows;
+  impl_->J6.setZero();
+  pinocchio::computeFrameJacobian(model, data, q, impl_->arm->frame, pinocchio::LOCAL_WORLD_ALIGNED, impl_->J6);
+  for (int i = 0; i < m_; ++i) J.row(i) = impl_->J6.row(rows[i]);
+  Jw = impl_->J6.bottomRows<3>();
+}
+
+Eigen::Vector3d log3(const Mat3& R) { return pinocchio::log3(R); }
 
 void ArmData::position(const CRef& q, Vec& X) {
   const auto& model = impl_->arm->model;

@@ -19,6 +19,7 @@ __all__ = [
     "high_frequency_energy",
     "summary",
     "METRIC_KEYS",
+    "ORIENTATION_METRIC_KEYS",
 ]
 
 METRIC_KEYS = (
@@ -39,6 +40,10 @@ METRIC_KEYS = (
     "simulated_s",
     "status",
 )
+
+
+#: Added to :func:`summary` when the run has an orientation channel.
+ORIENTATION_METRIC_KEYS = ("orientation_rms_deg", "orientation_peak_deg")
 
 
 def tangential_error_norm(result: SimulationResult) -> np.ndarray:
@@ -95,7 +100,9 @@ def summary(result: SimulationResult, t_from: float = 1.0) -> dict:
     force error RMS, peak and mean over the window [N]; ``max |φ|`` [m] and
     ``min λ`` [N] over the whole run; peak ``|τ|`` [N·m]; torque total
     variation per second and spectral fraction above 50 Hz; wall time and
-    wall time per simulated second [s]; simulated time [s]; ``status``.
+    wall time per simulated second [s]; simulated time [s]; ``status``.  With an
+    orientation channel also (``ORIENTATION_METRIC_KEYS``) the RMS and peak of
+    the orientation error angle over the window [deg].
     """
     t = result.t
     etan = tangential_error_norm(result)
@@ -120,4 +127,8 @@ def summary(result: SimulationResult, t_from: float = 1.0) -> dict:
         "simulated_s": sim_s,
         "status": result.status,
     }
+    if result.orientation_error is not None:
+        err = np.degrees(np.asarray(result.orientation_error)[window])
+        out["orientation_rms_deg"] = _rms(err)
+        out["orientation_peak_deg"] = float(np.max(err)) if err.size else math.nan
     return out

@@ -38,6 +38,9 @@ class Measurement(NamedTuple):
             the previous evaluation (a rigid contact makes ``λ`` depend on the
             torque being computed) and :meth:`Controller.state_derivative`
             receives the force consistent with the torque just applied.
+        R: The task frame's rotation (world ← tool), shape ``(3, 3)``, or ``None``
+            (given to controllers with an orientation channel).
+        omega: Its angular velocity in the world frame, shape ``(3,)`` [rad/s], or ``None``.
     """
 
     t: float
@@ -46,6 +49,8 @@ class Measurement(NamedTuple):
     X: np.ndarray
     Xdot: np.ndarray
     force: np.ndarray
+    R: np.ndarray | None = None
+    omega: np.ndarray | None = None
 
 
 def _sat(x):

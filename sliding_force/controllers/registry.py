@@ -102,8 +102,9 @@ class ControllerInfo:
         Raises:
             ValueError: For a gain the controller does not take.
         """
+        options = {k: gains.pop(k) for k in tuple(getattr(self.cls, "task_options", ())) if k in gains}
         self.check_gains(gains)
-        return self.cls(model, surface, reference, **gains)
+        return self.cls(model, surface, reference, **gains, **options)
 
 
 #: Registered controllers by name.
@@ -133,7 +134,8 @@ def register(cls: type, *, name: str | None = None) -> ControllerInfo:
     if len(positional) != 3:
         raise ValueError(f"controller {name!r}: __init__ must take (model, surface, reference, *, gains...); "
                          f"it takes {[p.name for p in positional]}")
-    defaults = {p.name: p.default for p in params if p.kind == p.KEYWORD_ONLY}
+    options = tuple(getattr(cls, "task_options", ()))  # keyword options that are not gains
+    defaults = {p.name: p.default for p in params if p.kind == p.KEYWORD_ONLY and p.name not in options}
     missing = [k for k, v in defaults.items() if v is inspect.Parameter.empty]
     if missing:
         raise ValueError(f"controller {name!r}: every gain needs a default; {', '.join(missing)} has none")

@@ -7,9 +7,12 @@ robots under Jacobian uncertainty", IFAC 2005, in the reading of ``docs/theory.m
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from ..model.robot import RobotModel
+from ..task.orientation import OrientationTask
 from ..task.reference import Reference
 from ..task.surfaces import Surface
 from .base import SWITCHING, Controller, Measurement, switching_function
@@ -69,7 +72,22 @@ class CartesianSlidingPD(Controller):
     ``k_n = 5``).  It uses ``Ĵ`` and ``q`` only: the law stays model-free.
     Neither term exists for a square arm.
 
-    Internal states ``z = (∫ sw(S_qp), ΔF, ∫ sw(S_qf))``, sizes ``(m, r, r)``.
+    Orientation (``orientation=``, an :class:`~sliding_force.task.orientation.OrientationTask`;
+    ``docs/theory.md``, "Orientation"): the same eq. 10 form on the tool's
+    rotation, in ``k`` rows (3 for SO(3), 2 for the tool axis only)::
+
+        e_o  = log3(R R_dᵀ)  (world frame; the axis task reads T e, e the shortest
+                             rotation a_d → a, T the tool's two other axes)
+        S_o  = T (ω − ω_d) + α_o e_o,   S_do = S_o(t₀) e^{−κ_o (t − t₀)},   S_qo = S_o − S_do
+        v_o  = T ω_d − α_o e_o + S_do − γ_o ∫ sw(S_qo)
+
+    stacked under the position rows: ``Ĵ = [Ĵ_p; T Ĵ_ω]`` (``m + k`` rows),
+    ``q̇_r`` of eq. 15 with ``[v_p; v_o]``.  The constraint, the force channel
+    and the tangent projection act on the position rows only
+    (``Ĵ_φ = J_φX Ĵ_p = [J_φX, 0] Ĵ``).  It needs ``R`` and ``ω`` in the
+    measurement (the simulator gives them).
+
+    Internal states ``z = (∫ sw(S_qp), ΔF, ∫ sw(S_qf), ∫ sw(S_qo))``, sizes ``(m, r, r, k)``.
 
     The law is computed by the compiled engine (:mod:`sliding_force._core`), the
     same code the simulator runs; its numpy statement is the tests' oracle
@@ -104,14 +122,19 @@ class CartesianSlidingPD(Controller):
         null_damping: ``K_null`` [N·m·s/rad] (redundant arms only).
         posture_gain: ``k_n`` [1/s] of the null-space posture (redundant arms only).
         posture: ``q_ref``, shape ``(nq,)``; default: ``q`` at :meth:`reset`.
+        orientation: The orientation channel (default none: the position-only law).
 
     Raises:
         ValueError: For an unknown ``switching`` or ``reading``, a surface whose
-            dimension differs from the task's, or non-positive widths.
+            dimension differs from the task's, non-positive widths, or an
+            orientation channel the arm cannot hold (more task rows than joints)
+            or whose target cannot be formed at ``t = 0``.
     """
 
     name = "sliding_pd"
     gain_choices = {"switching": SWITCHING, "reading": READINGS}
+    #: Keyword options that are not gains (the recipe's [orientation] section, not [controller]).
+    task_options = ("orientation",)
     needs_model = False
     needs_ik = False
 
@@ -139,6 +162,7 @@ class CartesianSlidingPD(Controller):
         null_damping: float = 10.0,
         posture_gain: float = 5.0,
         posture=None,
+        orientation: OrientationTask | None = None,
     ):
         if reading not in READINGS:
             raise ValueError(f"unknown reading {reading!r} of eq. 15; choose 'task' or 'joint'")
@@ -149,12 +173,28 @@ class CartesianSlidingPD(Controller):
                 f"the surface lives in {surface.dim}-D task space but the task has {jacobian_model.m} axes "
                 f"({jacobian_model.axes_names}); give the surface in task coordinates"
             )
+        if orientation is not None and not isinstance(orientation, OrientationTask):
+            raise ValueError(f"orientation must be an OrientationTask (sliding_force.task.orientation); got "
+                             f"{type(orientation).__name__}")
+        orientation = orientation if orientation is not None and orientation.enabled else None
         self.model = jacobian_model
         self.surface = surface
         self.reference = reference
         n, m, r = jacobian_model.nv, jacobian_model.m, surface.r
-        self.n, self.m, self.r = n, m, r
-        self.n_states = m + 2 * r
+        k = 0 if orientation is None else orientation.rows
+        if k and m + k > n:
+            raise ValueError(
+                f"orientation task {orientation.task!r} adds {k} rows to the {m} position rows "
+                f"({jacobian_model.axes_names}), but the arm has {n} joints: a task may have at most as many rows "
+                f"as joints. Use task = 'axis' (2 rows) on a 5-joint arm, 'full' (3 rows) on 6 or more, "
+                "or no [orientation] on a planar arm")
+        if k and orientation.target != "fixed" and (jacobian_model.axes_names != "xyz" or r != 1):
+            raise ValueError(f"orientation target {orientation.target!r} reads the surface normal in the world: "
+                             f"it needs the task axes 'xyz' and one constraint (got {jacobian_model.axes_names!r}, "
+                             f"r = {r})")
+        self.orientation = orientation
+        self.n, self.m, self.r, self.k = n, m, r, k
+        self.n_states = m + 2 * r + k
         self.alpha = float(alpha)
         self.Kd = np.asarray(Kd, dtype=float) * (np.eye(n) if np.ndim(Kd) == 0 else 1.0)
         if self.Kd.shape != (n, n):
@@ -184,12 +224,18 @@ class CartesianSlidingPD(Controller):
             if posture.shape != (jacobian_model.nq,):
                 raise ValueError(f"posture has shape {posture.shape}; the arm has nq = {jacobian_model.nq}")
         self.posture = posture
-        self.redundant = n > m
+        self.redundant = n > m + k
         # Set by reset():
         self.t0 = 0.0
         self.S_p0 = np.zeros(m)
+        self.S_o0 = np.zeros(k)
         self.dF0 = np.zeros(r)
         self._start = False  # reset() has run
+        if k:
+            try:  # the target must be formable (a tilt axis normal to the surface is not)
+                self.law.orientation_target(0.0)
+            except RuntimeError as exc:
+                raise ValueError(f"orientation target {orientation.target!r}: {exc}") from None
 
     @property
     def force_integral_index(self) -> int:
@@ -199,7 +245,7 @@ class CartesianSlidingPD(Controller):
     # -- the compiled law ------------------------------------------------------------
 
     #: Attributes that reset() sets; changing any other attribute rebuilds the compiled law.
-    _STATE_ATTRIBUTES = frozenset({"t0", "S_p0", "dF0", "posture"})
+    _STATE_ATTRIBUTES = frozenset({"t0", "S_p0", "S_o0", "dF0", "posture"})
 
     def __setattr__(self, name, value):
         super().__setattr__(name, value)
@@ -220,29 +266,57 @@ class CartesianSlidingPD(Controller):
 
             law = _core.compiled_law(self)
             if self._start:  # keep the last reset's start: t0, S_p(t0), posture
-                law.restore(self.t0, np.asarray(self.S_p0, dtype=float), np.asarray(self.posture, dtype=float))
+                law.restore(self.t0, np.asarray(self.S_p0, dtype=float), np.asarray(self.posture, dtype=float),
+                            np.asarray(self.S_o0, dtype=float))
             self.__dict__["_compiled"] = law
         return law
 
     # -- pieces of the law (public so that tests can check each) ----------------------
 
     def split_states(self, z: np.ndarray):
-        """``(∫sw(S_qp), ΔF, ∫sw(S_qf))`` views of ``z``."""
+        """``(∫sw(S_qp), ΔF, ∫sw(S_qf))`` views of ``z`` (and ``∫sw(S_qo)`` last, with orientation)."""
         m, r = self.m, self.r
+        if self.k:
+            return z[:m], z[m : m + r], z[m + r : m + 2 * r], z[m + 2 * r :]
         return z[:m], z[m : m + r], z[m + r :]
+
+    def _orientation_args(self, y: Measurement) -> tuple:
+        if not self.k:
+            return ()
+        if y.R is None or y.omega is None:
+            raise ValueError("this controller has an orientation channel: the measurement needs R (3 x 3) and omega")
+        return (np.asarray(y.R, dtype=float), np.asarray(y.omega, dtype=float))
 
     def pieces(self, t: float, z: np.ndarray, y: Measurement) -> dict:
         """Every intermediate quantity of eqs. 9-19 at ``(t, z, y)``, from the compiled law.
 
         Keys: ``S_p, S_dp, S_qp, dX, Q_X`` (eq. 10), ``qdot_r, Jh, Jphi, S_qf, S_vf``
-        (eqs. 9, 14, 15), ``tau`` (eq. 19), ``zdot``.
+        (eqs. 9, 14, 15), ``tau`` (eq. 19), ``zdot``; with orientation also
+        ``e_o, S_o, S_do, S_qo, omega_d, R_d`` (``R_d`` is the ``(3, 1)`` tool
+        axis ``a_d`` in the axis task) and ``T``.
         """
-        return self.law.pieces(t, z, y.q, y.v, y.X, y.Xdot, y.force)
+        return self.law.pieces(t, z, y.q, y.v, y.X, y.Xdot, y.force, *self._orientation_args(y))
+
+    def orientation_target(self, t: float):
+        """``(R_d, ω_d)`` at ``t``: ``R_d`` (3×3) or the tool axis ``a_d`` (3,), ``ω_d`` [rad/s] in the world.
+
+        Raises:
+            ValueError: If the controller has no orientation channel.
+        """
+        if not self.k:
+            raise ValueError("this controller has no orientation channel (orientation=None)")
+        R_d, w = self.law.orientation_target(float(t))
+        return (R_d[:, 0] if R_d.shape[1] == 1 else R_d), w
 
     def position_surface(self, t: float, y: Measurement):
         """``(S_p, S_dp, S_qp, ΔX, Q_X)`` at ``t``: eq. 10 and its sliding surfaces."""
         p = self.pieces(t, np.zeros(self.n_states), y)
         return p["S_p"], p["S_dp"], p["S_qp"], p["dX"], p["Q_X"]
+
+    def orientation_surface(self, t: float, y: Measurement):
+        """``(e_o, S_o, S_do, S_qo, T)`` at ``t``: the orientation channel's error and surfaces."""
+        p = self.pieces(t, np.zeros(self.n_states), y)
+        return p["e_o"], p["S_o"], p["S_do"], p["S_qo"], p["T"]
 
     def constraint_projector(self, Jphi: np.ndarray) -> np.ndarray:
         """Joint-space ``Q = I − J_φᵀ(J_φ J_φᵀ)⁻¹ J_φ`` (eq. 6), shape ``(n, n)``."""
@@ -260,10 +334,11 @@ class CartesianSlidingPD(Controller):
     def reset(self, t0: float, y0: Measurement) -> np.ndarray:
         """Store ``t₀``, ``S_p(t₀)`` and ``ΔF(t₀) = 0``; return ``z(t₀) = 0``."""
         law = self.law
-        z0 = law.reset(float(t0), y0.q, y0.v, y0.X, y0.Xdot, y0.force)
+        z0 = law.reset(float(t0), y0.q, y0.v, y0.X, y0.Xdot, y0.force, *self._orientation_args(y0))
         self._start = True
         self.t0 = float(t0)
         self.S_p0 = law.S_p0
+        self.S_o0 = law.S_o0
         self.dF0 = np.zeros(self.r)
         if not self._fixed_posture:
             self.posture = law.posture
@@ -272,12 +347,12 @@ class CartesianSlidingPD(Controller):
     def torque(self, t: float, z: np.ndarray, y: Measurement) -> np.ndarray:
         """Eq. 19."""
         law = self.__dict__.get("_compiled") or self.law
-        return law.torque(t, z, y.q, y.v, y.X, y.Xdot, y.force)
+        return law.torque(t, z, y.q, y.v, y.X, y.Xdot, y.force, *self._orientation_args(y))
 
     def state_derivative(self, t: float, z: np.ndarray, y: Measurement) -> np.ndarray:
         """``(sw(S_qp), λ − λ_d, sw(S_qf))``."""
         law = self.__dict__.get("_compiled") or self.law
-        return law.state_derivative(t, z, y.q, y.v, y.X, y.Xdot, y.force)
+        return law.state_derivative(t, z, y.q, y.v, y.X, y.Xdot, y.force, *self._orientation_args(y))
 
     def parameters(self) -> dict:
         Kd = self.Kd
@@ -288,4 +363,5 @@ class CartesianSlidingPD(Controller):
             "eps_p": self.eps_p, "eps_f": self.eps_f, "reading": self.reading,
             "tangent_projection": self.tangent_projection,
             **({"null_damping": self.null_damping, "posture_gain": self.posture_gain} if self.redundant else {}),
+            **({"orientation": dataclasses.asdict(self.orientation)} if self.k else {}),
         }

@@ -227,6 +227,15 @@ class RobotModel:
         """Task Jacobian ``J(q) = ∂f/∂q``, shape ``(m, n)``."""
         return pin.computeFrameJacobian(self.model, self.data, q, self.frame_id, _LWA)[self._rows]
 
+    def rotation(self, q: np.ndarray) -> np.ndarray:
+        """The task frame's rotation ``R(q)`` (world ← frame), shape ``(3, 3)``."""
+        pin.forwardKinematics(self.model, self.data, q)
+        return pin.updateFramePlacement(self.model, self.data, self.frame_id).rotation.copy()
+
+    def angular_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """``J_ω(q)``: the ``LOCAL_WORLD_ALIGNED`` angular rows (``ω = J_ω q̇`` in the world frame), shape ``(3, n)``."""
+        return pin.computeFrameJacobian(self.model, self.data, q, self.frame_id, _LWA)[3:].copy()
+
     def kinematics(self, q: np.ndarray, v: np.ndarray) -> Kinematics:
         """Task position, Jacobian, velocity and drift ``J̇q̇`` at ``(q, q̇)``.
 

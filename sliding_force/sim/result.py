@@ -39,6 +39,10 @@ class SimulationResult:
         wall_time_s: Wall-clock time of the run [s].
         info: Settings of the run (control mode, steps, controller parameters).
         recipe: The :class:`~sliding_force.recipe.Recipe` that ran, when the run was made from one.
+        tool_axis: With an orientation channel: the tool axis ``R e_k`` in the world, ``(N, 3)``.
+        tool_axis_d: Its desired direction, ``(N, 3)``.
+        orientation_error: The orientation error angle [rad], ``(N,)``: ``‖log3(R R_dᵀ)‖``
+            (full task) or the angle between the tool axis and its target (axis task).
     """
 
     t: np.ndarray
@@ -60,6 +64,9 @@ class SimulationResult:
     wall_time_s: float = 0.0
     info: dict = field(default_factory=dict)
     recipe: Any = None
+    tool_axis: np.ndarray | None = None
+    tool_axis_d: np.ndarray | None = None
+    orientation_error: np.ndarray | None = None
 
     @property
     def ok(self) -> bool:
