@@ -104,7 +104,8 @@ def add_recipe_options(p: argparse.ArgumentParser, base=None, *, where: str = "t
     p.add_argument("--null-damping", type=finite,
                    help=f"null-space damping in N·m·s/rad, redundant arms {default(g.get('null_damping'))}")
     p.add_argument("--set", type=parse_assignment, action="append", default=[], metavar="KEY=VALUE",
-                   help="any recipe key, e.g. controller.mu=2 or sim.output_period=0.002 (repeatable)")
+                   help="any recipe key, e.g. controller.mu=2, sim.output_period=0.002 or orientation.alpha_o=30 "
+                        "(repeatable)")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.add_argument("--overwrite", action="store_true",
                    help="replace a run already in --out (its files are deleted first); without it such a folder "

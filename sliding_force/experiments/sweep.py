@@ -244,9 +244,18 @@ class SweepSpec:
                 keys.append(k)
         return keys
 
+    def has_orientation(self) -> bool:
+        """Whether a run of this sweep has an orientation channel (its base scenario's, or one it sets)."""
+        keys = (*self.base, *self.grid, *self.random)
+        if any(k.startswith("orientation.") for k in keys):
+            return True
+        scenarios = [self.base.get("scenario", "paper_wall")] + list(self.grid.get("scenario", []))
+        return any(base_recipe(str(s)).orientation.enabled for s in scenarios)
+
     def columns(self) -> list[str]:
-        """The columns of this sweep's ``rows.csv``."""
-        return _META + list(PARAMETERS) + self.extra_keys() + _RESULT
+        """The columns of this sweep's ``rows.csv`` (the orientation metrics after the others when it has one)."""
+        extra = list(_metrics.ORIENTATION_METRIC_KEYS) if self.has_orientation() else []
+        return _META + list(PARAMETERS) + self.extra_keys() + _RESULT[:-1] + extra + _RESULT[-1:]
 
     def runs(self) -> list[dict]:
         """The runs, in order: each the full parameter dict of its recipe.
@@ -367,7 +376,7 @@ def _row(params: dict, result=None, error: Exception | None = None, wall: float 
         row.update(_metrics.summary(result, t_from=metrics_from))
         row["cause"] = "" if result.ok else result.status
     else:
-        row.update({k: math.nan for k in _metrics.METRIC_KEYS})
+        row.update({k: math.nan for k in (*_metrics.METRIC_KEYS, *_metrics.ORIENTATION_METRIC_KEYS)})
         row["status"] = "error"
         row["cause"] = f"{type(error).__name__}: {error}"
         row["wall_time_s"] = wall
@@ -411,7 +420,8 @@ def _batch_key(params: dict):
     and estimates may differ (each run brings its own).
     """
     shared = ("scenario", "control", "period", "dt", "duration", "integrator")
-    extra = sorted((k, repr(v)) for k, v in params.items() if "." in k and not k.startswith(("estimate.", "controller.")))
+    extra = sorted((k, repr(v)) for k, v in params.items()
+                   if "." in k and not k.startswith(("estimate.", "controller.", "orientation.")))
     return tuple(params.get(k) for k in shared) + tuple(extra)
 
 

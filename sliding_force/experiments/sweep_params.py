@@ -53,7 +53,7 @@ PARAMETERS: dict[str, str] = {
     "null_damping": "controller.null_damping",
 }
 
-_RESULT = set(_metrics.METRIC_KEYS) | {"cause"}
+_RESULT = set(_metrics.METRIC_KEYS) | set(_metrics.ORIENTATION_METRIC_KEYS) | {"cause"}
 _STR = {"scenario", "controller", "uncertainty", "estimate_urdf", "control", "integrator", "switching", "reading"}
 
 

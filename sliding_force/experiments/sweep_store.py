@@ -64,7 +64,7 @@ def read_rows(out_dir: str | Path, parse_parameters=None, *, bad: list | None = 
     if not lines or not lines[0]:
         return []
     header = next(csv.reader(lines[:1]))
-    results = set(_metrics.METRIC_KEYS) | {"cause", "index", "run_id"}
+    results = set(_metrics.METRIC_KEYS) | set(_metrics.ORIENTATION_METRIC_KEYS) | {"cause", "index", "run_id"}
     rows = []
     for number, line in enumerate(lines[1:], start=2):
         if line == "":
@@ -81,6 +81,9 @@ def read_rows(out_dir: str | Path, parse_parameters=None, *, bad: list | None = 
             for k in _metrics.METRIC_KEYS:
                 v = raw.get(k, "")
                 row[k] = v if k == "status" else (float(v) if v != "" else math.nan)
+            for k in _metrics.ORIENTATION_METRIC_KEYS:  # columns of sweeps with an orientation channel
+                if k in raw:
+                    row[k] = float(raw[k]) if raw[k] != "" else math.nan
             if not row.get("status"):
                 raise ValueError("no status")
             row["cause"] = raw.get("cause", "")

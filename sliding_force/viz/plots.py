@@ -15,7 +15,11 @@ import numpy as np
 from ..io import atomic_write
 from ..sim.simulator import SimulationResult
 
-__all__ = ["cartesian_errors", "joint_torques", "contact_force", "paper_figures", "overlay"]
+__all__ = ["cartesian_errors", "joint_torques", "contact_force", "orientation_error", "paper_figures", "overlay",
+           "ORIENTATION_FIGURE"]
+
+#: The figure :func:`paper_figures` adds for a run with an orientation channel.
+ORIENTATION_FIGURE = "fig4_orientation.png"
 
 
 def cartesian_errors(result: SimulationResult, title: str | None = None):
@@ -69,16 +73,45 @@ def contact_force(result: SimulationResult, title: str | None = None):
     return fig
 
 
+def orientation_error(result: SimulationResult, title: str | None = None):
+    """Orientation error angle [deg] (log scale) and the tool axis' components against their target.
+
+    Raises:
+        ValueError: If the run has no orientation channel.
+    """
+    if result.orientation_error is None:
+        raise ValueError("this run has no orientation channel (no [orientation] table)")
+    fig, axes = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
+    axes[0].semilogy(result.t, np.maximum(np.degrees(result.orientation_error), 1e-9), color="C3")
+    axes[0].axhline(0.5, color="k", lw=0.6, ls="--")
+    axes[0].set_ylabel("orientation error [deg]")
+    axes[0].grid(True, which="both", alpha=0.3)
+    for i, a in enumerate("xyz"):
+        axes[1].plot(result.t, result.tool_axis[:, i], color=f"C{i}", label=f"axis {a}")
+        axes[1].plot(result.t, result.tool_axis_d[:, i], "--", color=f"C{i}", lw=0.8, label=f"target {a}")
+    axes[1].set_ylabel("tool axis (world)")
+    axes[1].set_xlabel("t [s]")
+    axes[1].legend(loc="upper right", fontsize=7, ncol=3)
+    axes[1].grid(True, alpha=0.3)
+    fig.suptitle(title or "Tool orientation")
+    fig.tight_layout()
+    return fig
+
+
 def paper_figures(result: SimulationResult, out_dir: str | Path, title: str = "") -> list[Path]:
-    """Write ``fig1_cartesian_errors.png``, ``fig2_joint_torques.png``, ``fig3_force.png``."""
+    """Write ``fig1_cartesian_errors.png``, ``fig2_joint_torques.png``, ``fig3_force.png``
+    (and ``fig4_orientation.png`` for a run with an orientation channel)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = []
-    for fn, name, label in (
+    figures = [
         (cartesian_errors, "fig1_cartesian_errors.png", "Cartesian tracking errors"),
         (joint_torques, "fig2_joint_torques.png", "Joint torques"),
         (contact_force, "fig3_force.png", "Real and desired contact force"),
-    ):
+    ]
+    if result.orientation_error is not None:
+        figures.append((orientation_error, ORIENTATION_FIGURE, "Tool orientation"))
+    for fn, name, label in figures:
         fig = fn(result, title=f"{label}{' — ' + title if title else ''}")
         path = out / name
         try:
