@@ -275,3 +275,26 @@ def test_recipe_scenario_file_and_saved_run_carry_the_orientation(tmp_path):
     n = (X_d - np.array([0.45, 0.1, 0.0])) / 0.15
     np.testing.assert_allclose(result.tool_axis_d[-1], -n, atol=1e-9)
     assert "orientation" not in dataclasses.replace(r, orientation=OrientationTask()).to_dict()
+
+
+def test_viewer_draws_the_tool_frame_and_the_desired_axis():
+    pytest.importorskip("meshcat")
+    from sliding_force.viz import Frames, Viewer
+
+    recipe = Recipe.from_file("ur5_sphere_tool").with_overrides({"sim.duration": 0.2})
+    built = recipe.build()
+    result = recipe.run(built=built)
+    frames = Frames.from_result(result)
+    assert frames.tool_axis_d.shape == (len(result.t), 3) and frames.tool_axis_index == 2
+    assert frames.subsample(30.0).tool_axis_d.shape[0] == len(frames.subsample(30.0).t)
+    robot = built.scenario.robot
+    viewer = Viewer(robot, built.scenario.surface, live=False)
+    k = len(result.t) // 2
+    moving, _ = viewer._frame_transforms(frames.q[k], axis_d=frames.tool_axis_d[k])
+    np.testing.assert_allclose(moving["tool"][:3, :3], robot.rotation(frames.q[k]), atol=1e-12)
+    a = frames.tool_axis_d[k] / np.linalg.norm(frames.tool_axis_d[k])
+    np.testing.assert_allclose(moving["axis_d"][:3, 1], a, atol=1e-12)  # the arrow's y along a_d ...
+    np.testing.assert_allclose(moving["axis_d"][:3, 3] + 0.1 * a, moving["ee"][:3, 3], atol=1e-12)  # ... ends at X
+    assert viewer.snapshot_html(frames, float(result.t[k])).startswith("<!DOCTYPE html>")
+    plain = Frames.from_result(Recipe.from_file("ur5_sphere").with_overrides({"sim.duration": 0.05}).run())
+    assert plain.tool_axis_d is None

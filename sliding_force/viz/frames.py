@@ -25,6 +25,9 @@ class Frames:
         lam: Contact force ``λ`` [N], ``(N, r)``.
         normal: Unit outward normal, ``(N, r, m)``, or ``None`` (no arrow).
         axes: Task axis names, e.g. ``"xz"``.
+        tool_axis_d: Desired tool axis in the world, ``(N, 3)``, or ``None`` (a run
+            without orientation channel: no tool frame, no desired axis drawn).
+        tool_axis_index: Column of the tool rotation that is the tool axis (0, 1, 2).
     """
 
     t: np.ndarray
@@ -34,12 +37,19 @@ class Frames:
     lam: np.ndarray
     normal: np.ndarray | None
     axes: str
+    tool_axis_d: np.ndarray | None = None
+    tool_axis_index: int = 2
 
     @classmethod
     def from_result(cls, result) -> Frames:
         """From a :class:`~sliding_force.sim.simulator.SimulationResult`."""
+        axis_d = None if result.tool_axis_d is None else np.asarray(result.tool_axis_d)
+        index = 2
+        recipe = getattr(result, "recipe", None)
+        if axis_d is not None and recipe is not None and getattr(recipe, "orientation", None) is not None:
+            index = recipe.orientation.axis_index
         return cls(np.asarray(result.t), np.asarray(result.q), np.asarray(result.X), np.asarray(result.X_d),
-                   np.asarray(result.lam), np.asarray(result.normal), result.axes)
+                   np.asarray(result.lam), np.asarray(result.normal), result.axes, axis_d, index)
 
     @classmethod
     def from_trajectory(cls, columns: dict, axes: str, surface=None) -> Frames:
@@ -100,4 +110,5 @@ class Frames:
         keep.append(len(self.t) - 1)
         k = np.asarray(keep)
         return Frames(self.t[k], self.q[k], self.X[k], self.X_d[k], self.lam[k],
-                      None if self.normal is None else self.normal[k], self.axes)
+                      None if self.normal is None else self.normal[k], self.axes,
+                      None if self.tool_axis_d is None else self.tool_axis_d[k], self.tool_axis_index)

@@ -19,6 +19,10 @@ taking the world end-effector position and overwriting its task axes)::
     force      an arrow from the contact point along the outward normal, of
                length k·λ [m] (``force_scale`` k in [m/N]): the force the
                surface applies to the arm
+    tool       with an orientation channel: the task frame as a triad (x red,
+               y green, z blue) and the desired tool axis as a green arrow
+               ending at the end effector (replays and exports; a live view
+               draws neither)
 
 Three ways to use it:
 
@@ -56,6 +60,8 @@ _TRACE_COLOR = 0x2166ac
 _FORCE_COLOR = 0xd7191c
 _SURFACE_COLOR = 0x8c96a0
 _AXIS = {"x": 0, "y": 1, "z": 2}
+#: Length of the tool frame's triad and of the desired tool axis' arrow [m].
+_AXIS_LENGTH = 0.1
 
 
 class ViewerUnavailable(SlidingForceError, ImportError):
@@ -220,6 +226,17 @@ class Viewer:
         vis["force"]["head"].set_object(g.Cylinder(0.03, radiusTop=0.0, radiusBottom=0.014),
                                         g.MeshLambertMaterial(color=_FORCE_COLOR))
         vis["ee"].set_object(g.Sphere(0.012), g.MeshLambertMaterial(color=_TRACE_COLOR))
+        if frames is not None and frames.tool_axis_d is not None:
+            # The tool frame (a triad: x red, y green, z blue) and the desired tool axis (a thin
+            # arrow of _AXIS_LENGTH ending at the end effector, the path's colour).
+            self._tool_axis = frames.tool_axis_index
+            vis["tool"].set_object(g.triad(_AXIS_LENGTH))
+            vis["axis_d"]["shaft"].set_object(g.Cylinder(_AXIS_LENGTH, 0.003), g.MeshLambertMaterial(color=_PATH_COLOR))
+            vis["axis_d"]["shaft"].set_transform(_translation([0, 0.5 * _AXIS_LENGTH, 0]))
+            vis["axis_d"]["head"].set_object(g.Cylinder(0.02, radiusTop=0.0, radiusBottom=0.008),
+                                             g.MeshLambertMaterial(color=_PATH_COLOR))
+            vis["axis_d"]["head"].set_transform(_translation([0, _AXIS_LENGTH, 0]))
+            self.show(q0, axis_d=frames.tool_axis_d[0])
         self._drawn = True
 
     def _arm_shapes(self):
@@ -320,11 +337,18 @@ class Viewer:
 
     # -- one frame -------------------------------------------------------------------
 
-    def _frame_transforms(self, q, X=None, lam=None, normal=None, axes=None):
+    def _frame_transforms(self, q, X=None, lam=None, normal=None, axes=None, axis_d=None):
         """Transforms of the moving nodes at one instant: name -> 4×4, and the force length."""
         out = {f"arm/{name}": M for name, M in self.arm_placements(q).items()}
         ee = self.end_effector(q)
         out["ee"] = _translation(ee)
+        if axis_d is not None:
+            out["tool"] = self.data.oMf[self.robot.frame_id].homogeneous.copy()  # end_effector() updated it
+            a = np.asarray(axis_d, float)
+            a = a / max(np.linalg.norm(a), 1e-12)
+            # Where the tool should be: the arrow ends at the end effector, pointing along a_d (on a
+            # surface target it comes from outside, like the tool's body).
+            out["axis_d"] = _frame_y_along(ee - _AXIS_LENGTH * a, a)
         length = 0.0
         if lam is not None and normal is not None and axes is not None:
             n3 = np.zeros(3)
@@ -335,9 +359,10 @@ class Viewer:
             out["force"] = frame
         return out, length
 
-    def show(self, q, *, X=None, lam=None, normal=None, axes=None) -> None:
-        """Draw the arm at ``q`` (and the force arrow, if ``lam`` and ``normal`` are given)."""
-        moving, length = self._frame_transforms(q, X, lam, normal, axes)
+    def show(self, q, *, X=None, lam=None, normal=None, axes=None, axis_d=None) -> None:
+        """Draw the arm at ``q`` (and the force arrow, if ``lam`` and ``normal`` are given; the tool
+        frame and the desired tool axis, if ``axis_d`` is)."""
+        moving, length = self._frame_transforms(q, X, lam, normal, axes, axis_d)
         for path, M in moving.items():
             self.root[path].set_transform(M)
         if "force" in moving:
@@ -387,7 +412,8 @@ class Viewer:
         for i in range(len(fr.t)):
             frame = int(round((fr.t[i] - t0) * fps))
             moving, length = self._frame_transforms(
-                fr.q[i], fr.X[i], fr.lam[i], None if fr.normal is None else fr.normal[i], fr.axes)
+                fr.q[i], fr.X[i], fr.lam[i], None if fr.normal is None else fr.normal[i], fr.axes,
+                None if fr.tool_axis_d is None else fr.tool_axis_d[i])
             with anim.at_frame(self.root, frame) as f:
                 for path, M in moving.items():
                     f[path].set_transform(M)
@@ -428,7 +454,7 @@ class Viewer:
             self.add_trace_point(self.end_effector(q))
         self.add_trace_point(self.end_effector(frames.q[k]))
         self.show(frames.q[k], lam=frames.lam[k], normal=None if frames.normal is None else frames.normal[k],
-                  axes=frames.axes)
+                  axes=frames.axes, axis_d=None if frames.tool_axis_d is None else frames.tool_axis_d[k])
         return self.vis.static_html()
 
     def export_html(self, frames: Frames, path: str | Path, **options) -> Path:
