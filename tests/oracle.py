@@ -351,13 +351,21 @@ def _terms(sim, q, v):
     return kin, dist, Jphi, drift + (2.0 * w) * (Jphi @ v) + (w * w) * dist
 
 
+def _orientation(sim, ctrl, q, v):
+    """The measured tool rotation and world angular velocity, for a controller with an orientation channel."""
+    if getattr(ctrl, "orientation", None) is None:
+        return None, None
+    return sim.robot.rotation(q), sim.robot.angular_jacobian(q) @ v
+
+
 def _evaluate(sim, ctrl, t, q, v, z, tau_hold, force_prev, terms=None):
     kin, dist, Jphi, gamma = _terms(sim, q, v) if terms is None else terms
     robot = sim.robot
+    R, omega = _orientation(sim, ctrl, q, v)
     if tau_hold is None:
-        tau = ctrl.torque(t, z, Measurement(t, q, v, kin.X, kin.Xdot, force_prev))
+        tau = ctrl.torque(t, z, Measurement(t, q, v, kin.X, kin.Xdot, force_prev, R, omega))
         a, lam = robot.constrained_acceleration(tau, Jphi, gamma)
-        zdot = ctrl.state_derivative(t, z, Measurement(t, q, v, kin.X, kin.Xdot, lam))
+        zdot = ctrl.state_derivative(t, z, Measurement(t, q, v, kin.X, kin.Xdot, lam, R, omega))
     else:
         tau = tau_hold
         a, lam = robot.constrained_acceleration(tau, Jphi, gamma)
@@ -411,7 +419,8 @@ def python_run(sim, q0, v0=None, duration: float = 5.0, *, controller=None, t0: 
     q, v = sim.consistent_state(q0, v0)
     kin = robot.kinematics(q, v)
     force = _evaluate(sim, ctrl, t0, q, v, None, np.zeros(robot.nv), None)[3]
-    z = np.asarray(ctrl.reset(t0, Measurement(t0, q, v, kin.X, kin.Xdot, force)), dtype=float).copy()
+    z = np.asarray(ctrl.reset(t0, Measurement(t0, q, v, kin.X, kin.Xdot, force, *_orientation(sim, ctrl, q, v))),
+                   dtype=float).copy()
     sampled = sim.control == "sampled"
     log = ResultLog(n_steps // sim.steps_per_output + 1, robot, sim.surface, z.size)
     status, tau_hold, zdot_hold, force_prev = "ok", None, None, force
@@ -427,7 +436,7 @@ def python_run(sim, q0, v0=None, duration: float = 5.0, *, controller=None, t0: 
                 kin = terms[0]
                 if tau_hold is not None:
                     force_prev = robot.constrained_acceleration(tau_hold, terms[2], terms[3])[1]
-                y = Measurement(t, q, v, kin.X, kin.Xdot, force_prev)
+                y = Measurement(t, q, v, kin.X, kin.Xdot, force_prev, *_orientation(sim, ctrl, q, v))
                 tau_hold = np.asarray(ctrl.torque(t, z, y), dtype=float)
                 zdot_hold = np.asarray(ctrl.state_derivative(t, z, y), dtype=float)
                 first = _evaluate(sim, ctrl, t, q, v, z, tau_hold, force_prev, terms)

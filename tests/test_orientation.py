@@ -298,3 +298,28 @@ def test_viewer_draws_the_tool_frame_and_the_desired_axis():
     assert viewer.snapshot_html(frames, float(result.t[k])).startswith("<!DOCTYPE html>")
     plain = Frames.from_result(Recipe.from_file("ur5_sphere").with_overrides({"sim.duration": 0.05}).run())
     assert plain.tool_axis_d is None
+
+
+@pytest.mark.parametrize("name, control", [("ur5_sphere_tool", "sampled"), ("panda_table_tool", "continuous")])
+def test_engine_run_with_orientation_equals_the_python_loop_and_numpy_law(name, control):
+    """Whole runs: the compiled loop and law against tests/oracle.py's Python loop and numpy law."""
+    import oracle
+
+    import sliding_force as sf
+
+    recipe = Recipe.from_file(name)
+    built = recipe.build()
+    sc = built.scenario
+    opts = {**built.simulator_options, "control": control, "period": 2e-4, "dt": 1e-4}  # 1 ms loses contact
+    sim = sf.Simulator(sc.robot, sc.surface, built.controller, sc.reference, **opts)
+    a = sim.run(sc.q0, sc.v0, 0.05)
+    b = oracle.python_run(sim, sc.q0, sc.v0, 0.05, controller=oracle.numpy_twin(built.controller))
+    assert a.status == b.status == "ok"
+    for key in ("q", "v", "lam", "tau", "z"):
+        x, y = getattr(a, key), getattr(b, key)
+        assert float(np.max(np.abs(x - y))) <= 1e-8 * max(1.0, float(np.max(np.abs(y)))), key
+    # and scipy's solve_ivp on the compiled right-hand side carries the orientation too
+    c = sf.Simulator(sc.robot, sc.surface, built.controller, sc.reference,
+                     **{**opts, "integrator": "RK45"}).run(sc.q0, sc.v0, 0.01)
+    assert c.ok and c.orientation_error is not None
+    np.testing.assert_allclose(c.orientation_error, a.orientation_error[: len(c.t)], atol=1e-6)

@@ -31,6 +31,8 @@ The simulator never knows which controller it drives: it calls the
 
 from __future__ import annotations
 
+import dataclasses
+
 import math
 import time as _time
 from typing import NamedTuple
@@ -284,7 +286,8 @@ class Simulator:
         evaluate = plant.step_evaluate  # (q̈, ż, τ, λ, X, Ẋ, d)
         zero = np.zeros(robot.nv)
         _, _, _, force, X, Xdot, _ = evaluate(ctrl, t0, q, v, np.zeros(ctrl.n_states), zero, zero[:0])
-        z = np.asarray(ctrl.reset(t0, q, v, X, Xdot, force), dtype=float).copy()
+        at0 = plant.evaluate(q, v, zero)  # the tool's R and ω for an orientation channel
+        z = np.asarray(ctrl.reset(t0, q, v, X, Xdot, force, at0["R"], at0["omega"]), dtype=float).copy()
         sampled = self.control == "sampled"
         log = ResultLog(n_steps // self.steps_per_output + 1, robot, self.surface, z.size)
         status, tau_hold, zdot_hold, force_prev = "ok", None, None, force
@@ -300,8 +303,9 @@ class Simulator:
                     at = plant.evaluate(q, v, zero if tau_hold is None else tau_hold)
                     if tau_hold is not None:
                         force_prev = at["lam"]  # the force under the torque still held
-                    tau_hold = ctrl.torque(t, z, q, v, at["X"], at["Xdot"], force_prev)
-                    zdot_hold = ctrl.state_derivative(t, z, q, v, at["X"], at["Xdot"], force_prev)
+                    tau_hold = ctrl.torque(t, z, q, v, at["X"], at["Xdot"], force_prev, at["R"], at["omega"])
+                    zdot_hold = ctrl.state_derivative(t, z, q, v, at["X"], at["Xdot"], force_prev, at["R"],
+                                                      at["omega"])
                 first = evaluate(ctrl, t, q, v, z, tau_hold, force_prev)
                 a, _, tau, lam, X, Xdot, dist = first
                 force_prev = lam
@@ -336,6 +340,10 @@ class Simulator:
             wall_time_s=_time.perf_counter() - wall0,
             info={**self._info(self.controller, duration, t0), "engine": "scipy on the compiled right-hand side"},
         )
+        if getattr(self.controller, "orientation", None) is not None:
+            from ..analysis.orientation import orientation_track
+
+            result = dataclasses.replace(result, **orientation_track(robot, self.controller, result.t, result.q))
         if status == INTERRUPTED:
             raise SimulationInterrupted(t0 + k * dt, result)
         if status != "ok" and on_failure == "raise":
