@@ -323,3 +323,29 @@ def test_engine_run_with_orientation_equals_the_python_loop_and_numpy_law(name, 
                      **{**opts, "integrator": "RK45"}).run(sc.q0, sc.v0, 0.01)
     assert c.ok and c.orientation_error is not None
     np.testing.assert_allclose(c.orientation_error, a.orientation_error[: len(c.t)], atol=1e-6)
+
+
+def test_live_view_draws_the_desired_axis_at_the_measured_time():
+    from sliding_force.viz.live import LiveView
+
+    built = Recipe.from_file("ur5_sphere_tool").build()
+    ctrl = built.controller
+    seen = []
+
+    class Recorder:
+        robot, surface = built.scenario.robot, built.scenario.surface
+
+        def show(self, q, **kw):
+            seen.append(kw["axis_d"])
+
+        def add_trace_point(self, P):
+            pass
+
+        def end_effector(self, q):
+            return np.zeros(3)
+
+    live = LiveView(Recorder(), fps=1e9, background=False, axis_target=lambda t: ctrl.orientation_target(t)[0])
+    for t in (0.0, 1.3):
+        live(t, built.scenario.q0, np.array([20.0]), built.scenario.reference.sample(t).X)
+        np.testing.assert_array_equal(seen[-1], ctrl.orientation_target(t)[0])
+    assert not np.allclose(seen[0], seen[1])  # the normal turns along the latitude circle

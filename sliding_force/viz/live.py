@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import time
 from collections.abc import Callable
 
@@ -33,6 +35,8 @@ class LiveView:
         fps: Largest redraw rate [1/s].
         axes: Task axes of the measurements (for the force arrow).
         background: Draw in a daemon thread (``False``: in the caller's thread).
+        axis_target: ``t -> a_d`` (3,), the desired tool axis of a controller with an
+            orientation channel: the tool frame and that axis are drawn too.
 
     Attributes:
         frames_drawn: Frames sent so far.
@@ -40,12 +44,14 @@ class LiveView:
         last_q: The configuration of the last frame drawn.
     """
 
-    def __init__(self, viewer: Viewer, *, fps: float = 15.0, axes: str | None = None, background: bool = True):
+    def __init__(self, viewer: Viewer, *, fps: float = 15.0, axes: str | None = None, background: bool = True,
+                 axis_target: Callable | None = None):
         if not fps > 0:
             raise ValueError(f"frame rate must be positive; got {fps}")
         self.viewer = viewer
         self.period = 1.0 / fps
         self.axes = axes or viewer.robot.axes_names
+        self.axis_target = axis_target
         self._next = -np.inf
         self.last_q = None
         self.frames_drawn = 0
@@ -66,7 +72,7 @@ class LiveView:
             return
         self._next = now + self.period
         state = (np.array(q, dtype=float), None if force is None else np.array(force, dtype=float),
-                 None if X is None else np.array(X, dtype=float))
+                 None if X is None else np.array(X, dtype=float), float(t))
         if self._thread is None:
             self._draw(state)
         else:
@@ -75,12 +81,13 @@ class LiveView:
 
     def _draw(self, state) -> None:
         start = time.perf_counter()
-        q, force, X = state
+        q, force, X, t = state
         v = self.viewer
         normal = None
         if force is not None and X is not None and v.surface is not None:
             normal = v.surface.normal_jacobian(X)
-        v.show(q, lam=force, normal=normal, axes=self.axes)
+        axis_d = None if self.axis_target is None else self.axis_target(t)
+        v.show(q, lam=force, normal=normal, axes=self.axes, axis_d=axis_d)
         v.add_trace_point(v.end_effector(q))
         self.last_q = q
         self.frames_drawn += 1
@@ -154,11 +161,23 @@ def live_controller(scenario, controller: Controller, *, duration: float | None 
     """
     viewer = Viewer(scenario.robot, scenario.surface, live=True, zmq_url=zmq_url, host=host)
     print(f"viewer: {viewer.url}", flush=True)
-    viewer.draw(Frames.from_scenario(scenario, duration))
+    frames = Frames.from_scenario(scenario, duration)
+    axis_target = None
+    orientation = getattr(controller, "orientation", None)
+    if orientation is not None:  # the tool frame and the desired tool axis too
+        k = orientation.axis_index
+
+        def axis_target(t):
+            target = controller.orientation_target(t)[0]
+            return target[:, k] if target.ndim == 2 else target
+
+        frames = dataclasses.replace(frames, tool_axis_d=np.array([axis_target(t) for t in frames.t]),
+                                     tool_axis_index=k)
+    viewer.draw(frames)
     if wait:
         print("waiting for a browser to open the viewer (Ctrl-C to stop)...", flush=True)
         viewer.wait_for_browser()
-    live = LiveView(viewer, fps=fps)
+    live = LiveView(viewer, fps=fps, axis_target=axis_target)
     import atexit
 
     atexit.register(live.close)  # the last frame is drawn before meshcat's server is stopped (atexit is LIFO)

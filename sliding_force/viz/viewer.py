@@ -21,8 +21,7 @@ taking the world end-effector position and overwriting its task axes)::
                surface applies to the arm
     tool       with an orientation channel: the task frame as a triad (x red,
                y green, z blue) and the desired tool axis as a green arrow
-               ending at the end effector (replays and exports; a live view
-               draws neither)
+               ending at the end effector
 
 Three ways to use it:
 
