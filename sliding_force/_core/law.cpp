@@ -318,8 +318,9 @@ void SlidingPD::target_value(double t, Mat& out) {
     Eigen::Vector3d b = Q * o.tilt_axis;
     const double nb = b.norm();
     if (!(nb > 1e-9 * o.tilt_axis.norm()))
-      throw std::runtime_error("the tilt axis is normal to the surface at the desired point: it must have a part in "
-                               "the tangent plane");
+      throw std::runtime_error("the tilt axis is normal to the surface at the desired point (parallel to the "
+                               "untilted tool axis): give a tilt_axis with a part in the tangent plane, e.g. the "
+                               "path's direction");
     a = rotation_about(b / nb, o.tilt) * a;
   }
   if (o.target == OrientationTarget::Surface) {
