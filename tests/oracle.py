@@ -251,7 +251,7 @@ class NumpySlidingPD(Controller):
 
     def nominal_reference(self, t: float, z: np.ndarray, y: Measurement):
         """``(q̇_r, Ĵ, Ĵ_φ, S_qf)``: eq. 15 in the chosen reading."""
-        m, r = self.m, self.r
+        m = self.m
         I_p, dF, I_f, I_o = self.split_states(z)
         d = self.reference.sample(t)
         dX = y.X - d.X

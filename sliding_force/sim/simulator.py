@@ -32,7 +32,6 @@ The simulator never knows which controller it drives: it calls the
 from __future__ import annotations
 
 import dataclasses
-
 import math
 import time as _time
 from typing import NamedTuple
@@ -45,7 +44,6 @@ from ..model.robot import RobotModel
 from ..task.reference import Reference
 from ..task.surfaces import Surface
 from .result import ResultLog, SimulationResult
-
 
 
 class _Kin(NamedTuple):
