@@ -349,3 +349,18 @@ def test_live_view_draws_the_desired_axis_at_the_measured_time():
         live(t, built.scenario.q0, np.array([20.0]), built.scenario.reference.sample(t).X)
         np.testing.assert_array_equal(seen[-1], ctrl.orientation_target(t)[0])
     assert not np.allclose(seen[0], seen[1])  # the normal turns along the latitude circle
+
+
+@pytest.mark.parametrize("name", ["ur5_sphere_tool", "panda_table_tool"])
+def test_the_two_acceptance_runs(name):
+    """5 s, links x1.25 in Ĵ, metrics over [1 s, 5 s]: orientation below 0.5° RMS; the UR5 keeps the
+    position-only row's bounds (tangential RMS <= 1e-5 m, force RMS <= 0.05 N)."""
+    from sliding_force.analysis.metrics import summary
+
+    recipe = Recipe.from_file(name)
+    assert recipe.sim.duration == 5.0 and recipe.estimate.model == "scale" and recipe.estimate.scale == 1.25
+    s = summary(recipe.run())
+    assert s["status"] == "ok"
+    assert s["orientation_rms_deg"] < 0.5
+    if name == "ur5_sphere_tool":
+        assert s["tangential_rms_m"] <= 1e-5 and s["force_rms_N"] <= 0.05
