@@ -64,6 +64,7 @@ class PyController final : public sf::Controller {
     adapter_.reset();
   }
   int n_states() const override { return nz_; }
+  bool needs_orientation() const override { return orientation_; }
   std::unique_ptr<sf::Controller> clone() const override {
     return with_gil([&] { return std::make_unique<PyController>(adapter_, nz_, orientation_); });
   }
@@ -628,6 +629,7 @@ NB_MODULE(_engine, m) {
              check_state(p.plant, q, v);
              auto& ps = p.get();
              Vec a, lam;
+             ps.orientation = true;  // the dict gives R and omega too
              ps.terms(q, v);
              ps.solve(tau, a, lam);
              nb::dict d;

@@ -284,6 +284,9 @@ class Controller {
   virtual void reset(double t0, const Measurement& y0, Vec& z0) = 0;
   virtual void torque(double t, const CRef& z, const Measurement& y, Vec& tau) = 0;
   virtual void state_derivative(double t, const CRef& z, const Measurement& y, Vec& zdot) = 0;
+  // Whether the measurement must carry R and omega (an orientation channel); the plant computes
+  // them only then, so that position-only runs cost what they did.
+  virtual bool needs_orientation() const { return false; }
 };
 
 enum class Switching { Sign = 0, Tanh = 1, Sat = 2 };
@@ -332,6 +335,7 @@ class SlidingPD final : public Controller {
   void reset(double t0, const Measurement& y0, Vec& z0) override;
   void torque(double t, const CRef& z, const Measurement& y, Vec& tau) override;
   void state_derivative(double t, const CRef& z, const Measurement& y, Vec& zdot) override;
+  bool needs_orientation() const override { return k_ > 0; }
 
   // Pieces of the law (tests check each against the numpy oracle).
   void position_surface(double t, const Measurement& y, Vec& S_p, Vec& S_qp);
@@ -420,6 +424,8 @@ class PlantState {
  public:
   explicit PlantState(const Plant& plant);
   void terms(const CRef& q, const CRef& v);
+  // Also compute R and omega in terms() (for a controller with an orientation channel).
+  bool orientation = false;
   void solve(const Vec& tau, Vec& a, Vec& lam);
   ArmData& data() { return data_; }
   const Surface& surface() const { return *surface_; }

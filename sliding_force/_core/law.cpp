@@ -632,7 +632,7 @@ PlantState::PlantState(const Plant& plant) : data_(plant.arm), surface_(plant.su
 void PlantState::terms(const CRef& q, const CRef& v) {
   data_.dynamics_terms(q, v, X, J, Jdq);
   Xdot.noalias() = J * v;
-  data_.frame_orientation(v, R, omega);
+  if (orientation) data_.frame_orientation(v, R, omega);
   surface_->constraint_terms(X, Xdot, J, Jdq, dist, Jphi, gamma);
   gamma.noalias() += (2.0 * w_) * (Jphi * v);
   gamma += (w_ * w_) * dist;
@@ -671,7 +671,9 @@ class Loop {
  public:
   Loop(const Plant& plant, Controller& ctrl, const Reference& ref, const RunConfig& cfg, RunLog& log,
        const Observer* observer, const InterruptCheck* interrupted)
-      : ps_(plant), ctrl_(ctrl), ref_(ref), cfg_(cfg), log_(log), observer_(observer), interrupted_(interrupted) {}
+      : ps_(plant), ctrl_(ctrl), ref_(ref), cfg_(cfg), log_(log), observer_(observer), interrupted_(interrupted) {
+    ps_.orientation = ctrl.needs_orientation();
+  }
 
   void run(const Vec& q0, const Vec& v0);
 
@@ -871,6 +873,7 @@ void Loop::run(const Vec& q0, const Vec& v0) {
 
 void evaluate(PlantState& ps, Controller& ctrl, double t, const CRef& q, const CRef& v, const CRef& z,
               const Vec* tau_hold, const Vec& force_prev, Evaluation& out) {
+  ps.orientation = ps.orientation || ctrl.needs_orientation();
   ps.terms(q, v);
   Stage s;
   evaluate_at(ps, ctrl, t, q, v, z, tau_hold, force_prev, s);
