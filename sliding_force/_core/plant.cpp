@@ -76,6 +76,7 @@ struct ArmData::Impl {
   std::shared_ptr<const Arm> arm;
   pinocchio::Data data;
   pinocchio::Data::Matrix6x J6;
+  Mat3 oRf = Mat3::Identity();  // the task frame's rotation at the last dynamics_terms
   // World-frame pass (Arm::one_dof_joints): per joint its velocity, acceleration at qdd = 0
   // shifted by gravity, force, inertia and composite inertia, all at the world origin.
   pinocchio::container::aligned_vector<pinocchio::Motion> ov, oa;
@@ -202,6 +203,7 @@ void ArmData::dynamics_terms(const CRef& q, const CRef& v, Vec& X, Mat& J, Vec& 
     J.row(i) = impl_->J6.row(rows[i]);
     Jdq[i] = acc.linear()[rows[i]];
   }
+  impl_->oRf = oMf.rotation();
 }
 
 DynamicsCheck ArmData::check_dynamics(const CRef& q, const CRef& v) {
@@ -283,9 +285,8 @@ void ArmData::jacobian(const CRef& q, Mat& J) {
 }
 
 void ArmData::frame_orientation(const CRef& v, Vec& R9, Vec& omega) const {
-  const auto& Rf = impl_->data.oMf[impl_->arm->frame].rotation();
   R9.resize(9);
-  Eigen::Map<Mat3>(R9.data()) = Rf;
+  Eigen::Map<Mat3>(R9.data()) = impl_->oRf;
   omega.noalias() = impl_->J6.bottomRows<3>() * v;
 }
 
