@@ -220,6 +220,14 @@ def test_axis_task_leaves_the_spin_free(arms):
     assert np.linalg.norm(_error_at(full, sc, q)["Jh"] @ spin) > 0.5 * np.linalg.norm(a)
 
 
+def paper_like_line(sc):
+    """``sc``'s reference with a line path through its start (it stops and turns back at its ends)."""
+    from sliding_force.task.reference import Reference, SinusoidalPath
+
+    d = sc.reference.sample(0.0)
+    return Reference(SinusoidalPath(d.X, np.array([1.0, 0.0, 0.0]), 0.05, 1.0), sc.reference.force)
+
+
 def test_bad_orientation_input_is_refused(arms):
     paper, panda = arms["paper"], arms["panda_table"]
     with pytest.raises(ValueError, match=r"adds 3 rows to the 2 position rows \(xz\), but the arm has 2 joints"):
@@ -229,6 +237,10 @@ def test_bad_orientation_input_is_refused(arms):
         CartesianSlidingPD(panda.robot.copy(), panda.surface, panda.reference,
                            orientation=OrientationTask(task="axis", target="surface", tilt_deg=5.0,
                                                        tilt_axis=(0.0, 0.0, 2.0)))
+    with pytest.raises(ValueError, match="this path stops and turns back"):
+        ur5 = arms["ur5_table"]
+        CartesianSlidingPD(ur5.robot.copy(), ur5.surface, paper_like_line(ur5),
+                           orientation=OrientationTask(task="full", target="path"))
     with pytest.raises(ValueError, match="sets the tool axis only"):
         OrientationTask(task="full", target="surface")
     with pytest.raises(ValueError, match="needs tilt_axis"):

@@ -22,6 +22,17 @@ __all__ = ["CartesianSlidingPD", "READINGS"]
 READINGS = ("task", "joint")
 
 
+def _path_reverses(reference) -> bool:
+    """Whether a shipped path stops and turns back (its velocity passes through zero)."""
+    from ..task.paths import CirclePath, ProjectedPath
+    from ..task.reference import SinusoidalPath
+
+    path = getattr(reference, "path", None)
+    if isinstance(path, ProjectedPath):
+        path = path.path
+    return isinstance(path, SinusoidalPath) or (isinstance(path, CirclePath) and path.sweep is not None)
+
+
 class CartesianSlidingPD(Controller):
     r"""Cartesian sliding PD force-position control under Jacobian uncertainty.
 
@@ -188,6 +199,11 @@ class CartesianSlidingPD(Controller):
                 f"({jacobian_model.axes_names}), but the arm has {n} joints: a task may have at most as many rows "
                 f"as joints. Use task = 'axis' (2 rows) on a 5-joint arm, 'full' (3 rows) on 6 or more, "
                 "or no [orientation] on a planar arm")
+        if k and orientation.target == "path" and orientation.task == "full" and _path_reverses(reference):
+            raise ValueError("orientation target 'path' takes the tool's spin from the path's velocity, but this "
+                             "path stops and turns back (a line, or a circle with a sweep): the frame would flip "
+                             "by 180 degrees there. Use a path that keeps moving (a full circle), or task = 'axis' "
+                             "with target = 'surface', or a fixed target")
         if k and orientation.target != "fixed" and (jacobian_model.axes_names != "xyz" or r != 1):
             raise ValueError(f"orientation target {orientation.target!r} reads the surface normal in the world: "
                              f"it needs the task axes 'xyz' and one constraint (got {jacobian_model.axes_names!r}, "
