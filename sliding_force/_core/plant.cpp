@@ -13,6 +13,7 @@
 #include <pinocchio/algorithm/jacobian.hpp>
 #include <pinocchio/algorithm/joint-configuration.hpp>
 #include <pinocchio/algorithm/kinematics.hpp>
+#include <pinocchio/spatial/explog.hpp>
 
 #include <chrono>
 
@@ -99,6 +100,7 @@ struct ArmData::Impl {
   std::shared_ptr<const Arm> arm;
   pinocchio::Data data;
   pinocchio::Data::Matrix6x J6;
+  Mat3 oRf = Mat3::Identity();  // the task frame's rotation at the last dynamics_terms
   // World-frame pass (Arm::one_dof_joints): per joint its velocity, acceleration at qdd = 0
   // shifted by gravity, force, inertia and composite inertia, all at the world origin.
   pinocchio::container::aligned_vector<pinocchio::Motion> ov, oa;
@@ -287,6 +289,7 @@ void ArmData::dynamics_terms(const CRef& q, const CRef& v, Vec& X, Mat& J, Vec& 
     J.row(i) = impl_->J6.row(rows[i]);
     Jdq[i] = acc.linear()[rows[i]];
   }
+  impl_->oRf = oMf.rotation();
 }
 
 DynamicsCheck ArmData::check_dynamics(const CRef& q, const CRef& v) {
@@ -372,6 +375,24 @@ void ArmData::jacobian(const CRef& q, Mat& J) {
   }
   for (int i = 0; i < m_; ++i) J.row(i) = impl_->J6.row(rows[i]);
 }
+
+void ArmData::frame_orientation(const CRef& v, Vec& R9, Vec& omega) const {
+  R9.resize(9);
+  Eigen::Map<Mat3>(R9.data()) = impl_->oRf;
+  omega.noalias() = impl_->J6.bottomRows<3>() * v;
+}
+
+void ArmData::jacobian_with_angular(const CRef& q, Mat& J, Mat& Jw) {
+  const auto& model = impl_->arm->model;
+  auto& data = impl_->data;
+  const auto& rows = impl_->arm->rows;
+  impl_->J6.setZero();
+  pinocchio::computeFrameJacobian(model, data, q, impl_->arm->frame, pinocchio::LOCAL_WORLD_ALIGNED, impl_->J6);
+  for (int i = 0; i < m_; ++i) J.row(i) = impl_->J6.row(rows[i]);
+  Jw = impl_->J6.bottomRows<3>();
+}
+
+Eigen::Vector3d log3(const Mat3& R) { return pinocchio::log3(R); }
 
 void ArmData::position(const CRef& q, Vec& X) {
   const auto& model = impl_->arm->model;
