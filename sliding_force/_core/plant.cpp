@@ -386,8 +386,14 @@ void ArmData::jacobian_with_angular(const CRef& q, Mat& J, Mat& Jw) {
   const auto& model = impl_->arm->model;
   auto& data = impl_->data;
   const auto& rows = impl_->arm->rows;
-  impl_->J6.setZero();
-  pinocchio::computeFrameJacobian(model, data, q, impl_->arm->frame, pinocchio::LOCAL_WORLD_ALIGNED, impl_->J6);
+  if (impl_->arm->one_dof_joints) {  // J6's columns outside the frame's chain stay 0
+    pinocchio::SE3 oMf;
+    impl_->kinematics(q);
+    impl_->frame_columns(oMf);
+  } else {
+    impl_->J6.setZero();
+    pinocchio::computeFrameJacobian(model, data, q, impl_->arm->frame, pinocchio::LOCAL_WORLD_ALIGNED, impl_->J6);
+  }
   for (int i = 0; i < m_; ++i) J.row(i) = impl_->J6.row(rows[i]);
   Jw = impl_->J6.bottomRows<3>();
 }
