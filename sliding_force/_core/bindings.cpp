@@ -422,6 +422,26 @@ NB_MODULE(_engine, m) {
              return z0;
            },
            "t0"_a, "q"_a, "v"_a, "X"_a, "Xdot"_a, "force"_a, "R"_a = Mat(), "omega"_a = Vec())
+      // Position-only overloads first: a call without R and omega converts no default arguments
+      // (the torque called from Python is timed by the benchmark).
+      .def("torque",
+           [](ControllerHandle& c, double t, sf::CRef z, sf::CRef q, sf::CRef v, sf::CRef X, sf::CRef Xdot, sf::CRef force) {
+             Vec tau;
+             const Vec none;
+             const sf::Measurement y{t, q, v, X, Xdot, force, none, none};
+             c.ptr->torque(t, z, y, tau);
+             return tau;
+           },
+           "t"_a, "z"_a, "q"_a, "v"_a, "X"_a, "Xdot"_a, "force"_a)
+      .def("state_derivative",
+           [](ControllerHandle& c, double t, sf::CRef z, sf::CRef q, sf::CRef v, sf::CRef X, sf::CRef Xdot, sf::CRef force) {
+             Vec zdot;
+             const Vec none;
+             const sf::Measurement y{t, q, v, X, Xdot, force, none, none};
+             c.ptr->state_derivative(t, z, y, zdot);
+             return zdot;
+           },
+           "t"_a, "z"_a, "q"_a, "v"_a, "X"_a, "Xdot"_a, "force"_a)
       .def("torque",
            [](ControllerHandle& c, double t, sf::CRef z, sf::CRef q, sf::CRef v, sf::CRef X, sf::CRef Xdot, sf::CRef force,
               const Mat& R, const Vec& omega) {
@@ -431,7 +451,7 @@ NB_MODULE(_engine, m) {
              c.ptr->torque(t, z, y, tau);
              return tau;
            },
-           "t"_a, "z"_a, "q"_a, "v"_a, "X"_a, "Xdot"_a, "force"_a, "R"_a = Mat(), "omega"_a = Vec())
+           "t"_a, "z"_a, "q"_a, "v"_a, "X"_a, "Xdot"_a, "force"_a, "R"_a, "omega"_a)
       .def("state_derivative",
            [](ControllerHandle& c, double t, sf::CRef z, sf::CRef q, sf::CRef v, sf::CRef X, sf::CRef Xdot, sf::CRef force,
               const Mat& R, const Vec& omega) {
@@ -441,7 +461,7 @@ NB_MODULE(_engine, m) {
              c.ptr->state_derivative(t, z, y, zdot);
              return zdot;
            },
-           "t"_a, "z"_a, "q"_a, "v"_a, "X"_a, "Xdot"_a, "force"_a, "R"_a = Mat(), "omega"_a = Vec())
+           "t"_a, "z"_a, "q"_a, "v"_a, "X"_a, "Xdot"_a, "force"_a, "R"_a, "omega"_a)
       .def("nominal_reference",
            [](ControllerHandle& c, double t, sf::CRef z, sf::CRef q, sf::CRef v, sf::CRef X, sf::CRef Xdot, sf::CRef force,
               const Mat& R, const Vec& omega) {

@@ -363,12 +363,16 @@ class CartesianSlidingPD(Controller):
     def torque(self, t: float, z: np.ndarray, y: Measurement) -> np.ndarray:
         """Eq. 19."""
         law = self.__dict__.get("_compiled") or self.law
-        return law.torque(t, z, y.q, y.v, y.X, y.Xdot, y.force, *self._orientation_args(y))
+        if self.k:
+            return law.torque(t, z, y.q, y.v, y.X, y.Xdot, y.force, *self._orientation_args(y))
+        return law.torque(t, z, y.q, y.v, y.X, y.Xdot, y.force)
 
     def state_derivative(self, t: float, z: np.ndarray, y: Measurement) -> np.ndarray:
         """``(sw(S_qp), λ − λ_d, sw(S_qf))``."""
         law = self.__dict__.get("_compiled") or self.law
-        return law.state_derivative(t, z, y.q, y.v, y.X, y.Xdot, y.force, *self._orientation_args(y))
+        if self.k:
+            return law.state_derivative(t, z, y.q, y.v, y.X, y.Xdot, y.force, *self._orientation_args(y))
+        return law.state_derivative(t, z, y.q, y.v, y.X, y.Xdot, y.force)
 
     def parameters(self) -> dict:
         Kd = self.Kd
