@@ -91,7 +91,7 @@ def test_overrides_and_round_trip(tmp_path):
 @pytest.mark.parametrize("overrides, message", [
     ({"controller.alpah": 1.0}, r"unknown recipe key 'controller.alpah'.*alpha"),
     ({"sim.step": 1e-4}, r"unknown recipe key 'sim.step'.*control, period, dt"),
-    ({"gripper.width": 1.0}, r"must start with one of scenario, estimate, controller, sim, plant, sensor"),
+    ({"gripper.width": 1.0}, r"must start with one of scenario, estimate, controller, sim, orientation, plant, sensor"),
     ({"plant.friction": 1.0}, r"plant.friction is '1.0'; choose one of none, urdf, given"),
     ({"scenario.colour": 1}, r"scenario keys are"),
     ({"estimate.model": "gaussian"}, r"estimate.model is 'gaussian'; choose one of exact, scale"),
@@ -119,7 +119,7 @@ def test_bad_tables_are_refused():
         ControllerRecipe(name="impedance", Kd_inertia_rate=2.0)
     with pytest.raises(ValueError, match="link_scale"):
         Recipe.from_dict({"estimate": {"link_scale": 1.2, "scale": 1.3}})
-    with pytest.raises(FileNotFoundError, match="shipped scenarios: panda_table, paper"):
+    with pytest.raises(FileNotFoundError, match="shipped scenarios: panda_table, panda_table_tool, paper"):
         Recipe.from_file("nowhere")
 
 
@@ -296,5 +296,5 @@ def test_a_new_section_is_a_dataclass_and_one_field(tmp_path):
     assert RecipeWithGripper.from_toml(tmp_path / "r.toml").to_dict() == r.to_dict()
     with pytest.raises(ValueError, match=r"unknown recipe key 'gripper.mass'; \[gripper\] has: width, delay"):
         r.with_overrides({"gripper.mass": 1.0})
-    with pytest.raises(ValueError, match="must start with one of scenario, estimate, controller, sim, plant, sensor$"):
+    with pytest.raises(ValueError, match="must start with one of scenario, estimate, controller, sim, orientation, plant, sensor$"):
         Recipe.from_file("paper").with_overrides({"gripper.width": 0.5})

@@ -21,6 +21,7 @@ __all__ = [
     "contact_fraction",
     "summary",
     "METRIC_KEYS",
+    "ORIENTATION_METRIC_KEYS",
 ]
 
 METRIC_KEYS = (
@@ -43,6 +44,10 @@ METRIC_KEYS = (
     "simulated_s",
     "status",
 )
+
+
+#: Added to :func:`summary` when the run has an orientation channel.
+ORIENTATION_METRIC_KEYS = ("orientation_rms_deg", "orientation_peak_deg")
 
 
 def tangential_error_norm(result: SimulationResult) -> np.ndarray:
@@ -120,7 +125,9 @@ def summary(result: SimulationResult, t_from: float = 1.0) -> dict:
     ``min λ`` [N] over the whole run; peak ``|τ|`` [N·m]; torque total
     variation per second and spectral fraction above 50 Hz; the fractions of
     time at a torque limit and in contact (whole run); wall time and
-    wall time per simulated second [s]; simulated time [s]; ``status``.
+    wall time per simulated second [s]; simulated time [s]; ``status``.  With an
+    orientation channel also (``ORIENTATION_METRIC_KEYS``) the RMS and peak of
+    the orientation error angle over the window [deg].
     """
     t = result.t
     etan = tangential_error_norm(result)
@@ -147,4 +154,8 @@ def summary(result: SimulationResult, t_from: float = 1.0) -> dict:
         "simulated_s": sim_s,
         "status": result.status,
     }
+    if result.orientation_error is not None:
+        err = np.degrees(np.asarray(result.orientation_error)[window])
+        out["orientation_rms_deg"] = _rms(err)
+        out["orientation_peak_deg"] = float(np.max(err)) if err.size else math.nan
     return out
