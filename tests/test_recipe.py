@@ -296,5 +296,6 @@ def test_a_new_section_is_a_dataclass_and_one_field(tmp_path):
     assert RecipeWithGripper.from_toml(tmp_path / "r.toml").to_dict() == r.to_dict()
     with pytest.raises(ValueError, match=r"unknown recipe key 'gripper.mass'; \[gripper\] has: width, delay"):
         r.with_overrides({"gripper.mass": 1.0})
-    with pytest.raises(ValueError, match="must start with one of scenario, estimate, controller, sim, orientation, plant, sensor$"):
+    with pytest.raises(ValueError,
+                       match="must start with one of scenario, estimate, controller, sim, orientation, plant, sensor$"):
         Recipe.from_file("paper").with_overrides({"gripper.width": 0.5})
