@@ -125,12 +125,17 @@ def test_a_run_that_raises_is_an_error_row_reported_apart(tmp_path, capsys):
 
 
 def test_two_sweeps_on_one_folder(tmp_path):
-    # 10 s runs (about 0.5 s each in the compiled engine): the first sweep still holds the lock
-    # when the second has started up.
-    spec = spec_file(tmp_path, "[base]\nduration = 10.0\n[grid]\ndelta = [0.0, 0.01, 0.02, 0.03, 0.04, 0.05]\n"
+    # The second sweep starts once the first holds the lock; 30 s runs (about 1 s each in the
+    # compiled engine) keep the first one holding it while the second starts up (~1-2 s).
+    spec = spec_file(tmp_path, "[base]\nduration = 30.0\n[grid]\ndelta = [0.0, 0.01, 0.02, 0.03, 0.04, 0.05]\n"
                                'uncertainty = ["per_link"]\n')
     out = tmp_path / "s"
-    procs = [spawn(["sweep", spec, "--out", out, "--workers", "1", "--quiet"]) for _ in range(2)]
+    procs = [spawn(["sweep", spec, "--out", out, "--workers", "1", "--quiet"])]
+    deadline = time.monotonic() + 60
+    while not ((out / ".lock").exists() and "pid" in (out / ".lock").read_text()):
+        assert procs[0].poll() is None and time.monotonic() < deadline, procs[0].communicate()
+        time.sleep(0.02)
+    procs.append(spawn(["sweep", spec, "--out", out, "--workers", "1", "--quiet"]))
     results = [p.communicate(timeout=180) + (p.returncode,) for p in procs]
     codes = sorted(r[2] for r in results)
     assert codes == [0, 2], results
