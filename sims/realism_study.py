@@ -122,24 +122,33 @@ def compliance_study(out: Path):
     sc = base.build_scenario()
     m_eff = PlantOptions(contact="compliant").effective_mass(sc.robot, sc.surface, sc.q0)
     print(f"\nm_eff = {m_eff:.4g} kg along the wall normal at the start")
-    print("\n| k [N/m] | d [N·s/m] | dt [s] | RMS(λ − λ_rigid) over [0.15, 0.3] s [N] |")
-    print("|---|---|---|---|")
-    ks, errs = [1e8, 3e8, 1e9, 3e9, 1e10], []
+    print("\n| k [N/m] | d [N·s/m] | dt [s] | ω dt | RMS(λ − λ_rigid) over [0.15, 0.3] s [N] | the same at dt / 2 [N] |")
+    print("|---|---|---|---|---|---|")
+    # The step resolves the wall's mode (ω dt <= 0.025); the dt / 2 column shows that the error is
+    # the model's, not the integrator's (a coarser step, ω dt ~ 0.1, adds the integrator's error).
+    ks, errs = [1e7, 1e8, 1e9, 1e10], []
     for k in ks:
-        dt = 1e-4 / 2 ** math.ceil(math.log2(1e-4 * math.sqrt(k / m_eff) / 0.1))
+        omega = math.sqrt(k / m_eff)
+        dt = 1e-4 / 2 ** math.ceil(math.log2(1e-4 * omega / 0.025))
         d = 2 * math.sqrt(k * m_eff)
-        rigid = base.with_overrides({"sim.dt": dt}).run()
-        soft = base.with_overrides({"sim.dt": dt, "plant.contact": "compliant", "plant.stiffness": k,
-                                    "plant.damping": d}).run()
-        w = rigid.t >= 0.15
-        errs.append(float(np.sqrt(np.mean((soft.lam[w] - rigid.lam[w]) ** 2))))
-        print(f"| {k:.0e} | {d:.3g} | {dt:.3g} | {errs[-1]:.3g} |")
-    order = -np.polyfit(np.log(ks), np.log(errs), 1)[0]
+        pair = []
+        for step in (dt, dt / 2):
+            rigid = base.with_overrides({"sim.dt": step}).run()
+            soft = base.with_overrides({"sim.dt": step, "plant.contact": "compliant", "plant.stiffness": k,
+                                        "plant.damping": d}).run()
+            w = rigid.t >= 0.15
+            pair.append(float(np.sqrt(np.mean((soft.lam[w] - rigid.lam[w]) ** 2))))
+        errs.append(pair[0])
+        print(f"| {k:.0e} | {d:.3g} | {dt:.3g} | {omega * dt:.3f} | {pair[0]:.3g} | {pair[1]:.3g} |", flush=True)
+    order = -np.polyfit(np.log(ks[:3]), np.log(errs[:3]), 1)[0]
     local = -np.diff(np.log(errs)) / np.diff(np.log(ks))
-    print(f"\nfitted order {order:.2f}; between neighbours: {', '.join(f'{x:.2f}' for x in local)}")
+    print(f"\nfitted order over 1e7-1e9 N/m {order:.2f}; between neighbours: {', '.join(f'{x:.2f}' for x in local)}")
+    X0 = sc.robot.kinematics(sc.q0, sc.v0).X
+    print(f"rounding of the penetration amplified by k at 1e10 N/m: k·eps·|X| = "
+          f"{1e10 * np.finfo(float).eps * np.linalg.norm(X0):.2g} N")
     fig, ax = plt.subplots(figsize=(5, 3.6))
     ax.loglog(ks, errs, "o-", label="RMS(λ − λ_rigid)")
-    ax.loglog(ks, errs[0] * (np.array(ks) / ks[0]) ** -0.5, "k--", lw=0.7, label="k^(−1/2)")
+    ax.loglog(ks, errs[0] * (np.array(ks) / ks[0]) ** -1.0, "k--", lw=0.7, label="k^(−1)")
     ax.set_xlabel("k [N/m] (critical damping)")
     ax.set_ylabel("[N]")
     ax.legend(fontsize=8)

@@ -157,16 +157,20 @@ def test_saturation_is_never_exceeded(paper, options):
 
 
 def test_compliant_lambda_converges_to_the_rigid_lambda(paper):
-    """RMS of λ − λ_rigid over [0.15, 0.3] s for k = 1e8, 3e8, 1e9 N/m (critical damping, ω dt ≈ 0.05-0.1).
+    """RMS of λ − λ_rigid over [0.15, 0.3] s for k = 1e7, 1e8, 1e9 N/m (critical damping): first order in 1/k.
 
-    Each pair shares its step (the rigid run at the same dt), so what shrinks is the model's
-    difference, not the integrator's.  Measured: 2.8e-6, 1.2e-6, 7.2e-7 N, order 0.59; the start
-    (λ = 0 at zero penetration for about 1/ω) leaves the force integral an offset ∝ 1/ω ∝ k^(−1/2).
+    Each pair shares its step (the rigid run at the same dt), and the step resolves the wall's
+    mode (ω dt <= 0.025, ω = sqrt(k / m_eff)): halving it changes none of these errors by more
+    than 5 % (``python sims/realism_study.py --only compliance``), so what shrinks is the model's
+    difference, not the integrator's.  The contact coordinate obeys m δ̈ = F − λ with
+    λ = k δ + d δ̇, so λ − F = −m δ̈ ≈ −m F̈ / k: first order.  Measured: 4.2e-5, 2.8e-6,
+    2.6e-7 N, order 1.1.  (A coarser step, ω dt ≈ 0.1, adds the integrator's error of the wall's
+    mode and shows an apparent order 0.5.)
     """
     m = PlantOptions(contact="compliant").effective_mass(paper.robot, paper.surface, paper.q0)
-    ks, errors = [1e8, 3e8, 1e9], []
+    ks, errors = [1e7, 1e8, 1e9], []
     for k in ks:
-        dt = 1e-4 / 2 ** math.ceil(math.log2(1e-4 * math.sqrt(k / m) / 0.1))
+        dt = 1e-4 / 2 ** math.ceil(math.log2(1e-4 * math.sqrt(k / m) / 0.025))
         rigid = run(paper, pd(paper, **SMOOTH), 0.3, dt=dt)
         soft = run(paper, pd(paper, **SMOOTH), 0.3, dt=dt, plant_options=PlantOptions(
             contact="compliant", stiffness=k, damping=2 * math.sqrt(k * m)))
@@ -175,8 +179,8 @@ def test_compliant_lambda_converges_to_the_rigid_lambda(paper):
         errors.append(float(np.sqrt(np.mean((soft.lam[w] - rigid.lam[w]) ** 2))))
     order = -np.polyfit(np.log(ks), np.log(errors), 1)[0]
     assert errors[0] > errors[1] > errors[2]
-    assert order > 0.5, (errors, order)
-    assert errors[-1] < 1e-6  # N, against λ ≈ 20 N
+    assert order > 0.9, (errors, order)
+    assert errors[-1] < 5e-7  # N, against λ ≈ 20 N
 
 
 def test_a_compliant_contact_may_open(paper):
