@@ -124,6 +124,7 @@ struct ArmData::Impl {
   }
   void kinematics(const CRef& q);
   void frame_columns(pinocchio::SE3& oMf);
+  void frame_jacobian(const CRef& q);
   void world_terms(const CRef& q, const CRef& v, pinocchio::SE3& oMf, pinocchio::Motion& acc);
   void pinocchio_terms(const CRef& q, const CRef& v, pinocchio::SE3& oMf, pinocchio::Motion& acc);
 };
@@ -368,19 +369,21 @@ void ArmData::solve_free(const Vec& rhs, Vec& a) {
   pinocchio::cholesky::solve(impl_->arm->model, impl_->data, a);  // H^-1 (rhs - b)
 }
 
-void ArmData::jacobian(const CRef& q, Mat& J) {
-  const auto& model = impl_->arm->model;
-  auto& data = impl_->data;
-  const auto& rows = impl_->arm->rows;
-  if (impl_->arm->one_dof_joints) {  // J6's columns outside the frame's chain stay 0
+// The task frame's 6-row LOCAL_WORLD_ALIGNED Jacobian at q into J6 (the law's J-hat).
+void ArmData::Impl::frame_jacobian(const CRef& q) {
+  if (arm->one_dof_joints) {  // J6's columns outside the frame's chain stay 0
     pinocchio::SE3 oMf;
-    impl_->kinematics(q);
-    impl_->frame_columns(oMf);
+    kinematics(q);
+    frame_columns(oMf);
   } else {
-    impl_->J6.setZero();
-    pinocchio::computeFrameJacobian(model, data, q, impl_->arm->frame, pinocchio::LOCAL_WORLD_ALIGNED, impl_->J6);
+    J6.setZero();
+    pinocchio::computeFrameJacobian(arm->model, data, q, arm->frame, pinocchio::LOCAL_WORLD_ALIGNED, J6);
   }
-  for (int i = 0; i < m_; ++i) J.row(i) = impl_->J6.row(rows[i]);
+}
+
+void ArmData::jacobian(const CRef& q, Mat& J) {
+  impl_->frame_jacobian(q);
+  for (int i = 0; i < m_; ++i) J.row(i) = impl_->J6.row(impl_->arm->rows[i]);
 }
 
 void ArmData::frame_orientation(const CRef& v, Vec& R9, Vec& omega) const {
@@ -390,18 +393,8 @@ void ArmData::frame_orientation(const CRef& v, Vec& R9, Vec& omega) const {
 }
 
 void ArmData::jacobian_with_angular(const CRef& q, Mat& J, Mat& Jw) {
-  const auto& model = impl_->arm->model;
-  auto& data = impl_->data;
-  const auto& rows = impl_->arm->rows;
-  if (impl_->arm->one_dof_joints) {  // J6's columns outside the frame's chain stay 0
-    pinocchio::SE3 oMf;
-    impl_->kinematics(q);
-    impl_->frame_columns(oMf);
-  } else {
-    impl_->J6.setZero();
-    pinocchio::computeFrameJacobian(model, data, q, impl_->arm->frame, pinocchio::LOCAL_WORLD_ALIGNED, impl_->J6);
-  }
-  for (int i = 0; i < m_; ++i) J.row(i) = impl_->J6.row(rows[i]);
+  impl_->frame_jacobian(q);
+  for (int i = 0; i < m_; ++i) J.row(i) = impl_->J6.row(impl_->arm->rows[i]);
   Jw = impl_->J6.bottomRows<3>();
 }
 
