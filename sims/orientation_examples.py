@@ -41,6 +41,10 @@ RUNS = [
     ("panda_table", {}, "panda_table_tool"),
     ("panda_table", {"controller.Kd_inertia": "full"}, "panda_table_tool"),
     ("panda_table_tool", {}, None),
+    # Joint-axis and link-direction errors too (every joint frame of Ĵ's model tilted 5 degrees about
+    # a random axis): link-length errors alone leave the angular rows of Ĵ exact.
+    ("ur5_sphere_tool", {"estimate.axis_tilt_deg": 5.0}, None),
+    ("panda_table_tool", {"estimate.axis_tilt_deg": 5.0}, None),
 ]
 
 
@@ -80,8 +84,8 @@ def main(argv=None) -> int:
                 drift[(name, tuple(overrides.items()), scale)] = (result.t, np.degrees(track["orientation_error"]))
             else:
                 rms, peak = s["orientation_rms_deg"], s["orientation_peak_deg"]
-                drift[(name, (), scale)] = (result.t, np.degrees(result.orientation_error))
-                if scale == 1.25:
+                drift[(name, tuple(overrides.items()), scale)] = (result.t, np.degrees(result.orientation_error))
+                if scale == 1.25 and not overrides:
                     fig = orientation_error(result, title=f"Tool orientation — {name}, links x{scale:g} in Ĵ")
                     fig.savefig(out / f"{name}_orientation.png", dpi=110)
                     plt.close(fig)

@@ -152,6 +152,9 @@ class EstimateRecipe:
         delta: ``δ`` (``per_link``, ``multiplicative``).
         seed: Seed of the draw (``per_link``, ``multiplicative``).
         urdf: Path of the estimate's URDF (``urdf``).
+        axis_tilt_deg: Every joint frame of the ``exact``, ``scale`` or ``per_link``
+            model also rotated by this angle [deg] about a random axis (seeded):
+            joint-axis and link-direction errors, which reach the angular rows of ``Ĵ``.
     """
 
     model: str = "exact"
@@ -159,6 +162,7 @@ class EstimateRecipe:
     delta: float = 0.0
     seed: int = 0
     urdf: str = ""
+    axis_tilt_deg: float = 0.0
 
     def __post_init__(self):
         if self.model not in MODELS:
@@ -170,9 +174,19 @@ class EstimateRecipe:
         delta = finite_numbers(self.delta, "estimate.delta", "a finite number >= 0")
         if delta.ndim != 0 or not delta >= 0:
             raise ValueError(f"estimate.delta must be a finite number >= 0; got {self.delta!r}")
+        tilt = finite_numbers(self.axis_tilt_deg, "estimate.axis_tilt_deg", "a finite angle in [0, 90] degrees")
+        if tilt.ndim != 0 or not 0 <= tilt <= 90:
+            raise ValueError(f"estimate.axis_tilt_deg must be a finite angle in [0, 90] degrees; got "
+                             f"{self.axis_tilt_deg!r}")
+        if tilt > 0 and self.model not in ("exact", "scale", "per_link"):
+            raise ValueError(f"estimate.axis_tilt_deg tilts the joint frames of the true model; the {self.model!r} "
+                             "model does not start from it. Use model = 'exact', 'scale' or 'per_link' with a tilt")
 
     def label(self) -> str:
         """``"exact"``, ``"links x1.25"``, ``"per-link delta 0.1 (seed 3)"``, ... for summaries."""
+        if self.axis_tilt_deg:
+            base = dataclasses.replace(self, axis_tilt_deg=0.0).label()
+            return f"{base}, joint frames tilted {self.axis_tilt_deg:g} deg (seed {self.seed})"
         if self.model == "exact":
             return "exact"
         if self.model == "scale":
@@ -393,6 +407,8 @@ class Recipe:
             est.update(delta=e.delta, seed=e.seed)
         elif e.model == "urdf":
             est["urdf"] = e.urdf
+        if e.axis_tilt_deg:  # written only when set: position-only recipes keep their text
+            est.update(axis_tilt_deg=e.axis_tilt_deg, seed=e.seed)
         out["estimate"] = est
         c = self.controller
         ctrl = {"name": c.name}
@@ -542,9 +558,9 @@ class Recipe:
 
         e = self.estimate
         if e.model == "scale" and np.all(np.asarray(e.scale) == 1.0):
-            return make_estimate(scenario.robot, "exact")
+            return make_estimate(scenario.robot, "exact", seed=e.seed, axis_tilt_deg=e.axis_tilt_deg)
         return make_estimate(scenario.robot, e.model, scale=e.scale, delta=e.delta, seed=e.seed,
-                             path=e.urdf or None)
+                             path=e.urdf or None, axis_tilt_deg=e.axis_tilt_deg)
 
     def build_controller(self, scenario, estimate_model):
         """The controller on ``scenario`` with the model ``estimate_model``."""
@@ -660,7 +676,7 @@ def _absolute_urdf(text: str, base: Path | None) -> str:
 
 
 def _estimate_from_table(table: dict, base: Path | None) -> EstimateRecipe:
-    _check(table, {"model", "scale", "delta", "seed", "urdf", "link_scale"}, "[estimate]")
+    _check(table, {f.name for f in dataclasses.fields(EstimateRecipe)} | {"link_scale"}, "[estimate]")
     if "link_scale" in table:
         if "scale" in table or table.get("model", "scale") != "scale":
             raise ValueError("[estimate] takes link_scale (the older spelling of model = 'scale', scale = s) "

@@ -376,3 +376,18 @@ def test_the_two_acceptance_runs(name):
     assert s["orientation_rms_deg"] < 0.5
     if name == "ur5_sphere_tool":
         assert s["tangential_rms_m"] <= 1e-5 and s["force_rms_N"] <= 0.05
+
+
+def test_the_tool_axis_holds_when_the_angular_rows_of_j_hat_are_wrong_too():
+    """Link-length errors leave Ĵ's angular rows exact; tilting every joint frame of Ĵ's model by 5°
+    (about seeded random axes) on top of the x1.25 links perturbs them: the UR5 still holds the tool
+    axis below 0.5° RMS and keeps the position-only bounds."""
+    from sliding_force.analysis.metrics import summary
+
+    recipe = Recipe.from_file("ur5_sphere_tool").with_overrides({"estimate.axis_tilt_deg": 5.0})
+    scenario = recipe.build_scenario()
+    est = recipe.build_estimate(scenario)
+    assert not np.allclose(est.angular_jacobian(scenario.q0), scenario.robot.angular_jacobian(scenario.q0), atol=1e-2)
+    s = summary(recipe.run())
+    assert s["status"] == "ok" and s["orientation_rms_deg"] < 0.5
+    assert s["tangential_rms_m"] <= 1e-5 and s["force_rms_N"] <= 0.05

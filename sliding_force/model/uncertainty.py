@@ -9,12 +9,13 @@ map between joint and task velocities is uncertain.
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 
 from .robot import RobotModel
 
 __all__ = [
-    "exact", "scaled_link_lengths", "per_link_scales", "multiplicative", "MultiplicativeJacobianError", "second_urdf",
-    "make_estimate", "MODELS",
+    "exact", "scaled_link_lengths", "per_link_scales", "tilted_joint_frames", "multiplicative",
+    "MultiplicativeJacobianError", "second_urdf", "make_estimate", "MODELS",
 ]
 
 
@@ -91,6 +92,35 @@ class MultiplicativeJacobianError(RobotModel):
         return self._I_plus_Delta @ super().jacobian(q)
 
 
+def tilted_joint_frames(robot: RobotModel, tilt_deg: float, seed: int) -> RobotModel:
+    """A copy of ``robot`` whose every joint frame is rotated by ``tilt_deg`` about a random axis (seeded).
+
+    An uncalibrated arm's joint axes and link directions: joint ``k``'s placement on its
+    parent becomes ``M_k R_k``, ``R_k = exp(θ u_k)``, ``θ = tilt_deg``, ``u_k`` a unit
+    vector drawn uniformly on the sphere.  Each joint axis then leans by up to
+    ``tilt_deg`` (``θ`` times the sine of its angle with ``u_k``) and so does every link
+    after it: unlike link-length errors, this reaches the angular rows of ``Ĵ`` (an
+    orientation channel's).  The first joint's tilt is a mounting error of the base.
+
+    Raises:
+        ValueError: If ``tilt_deg`` is not a finite number in ``[0, 90]``.
+    """
+    if not (np.isfinite(tilt_deg) and 0.0 <= tilt_deg <= 90.0):
+        raise ValueError(f"estimate.axis_tilt_deg must be a finite angle in [0, 90] degrees; got {tilt_deg!r}")
+    est = robot.copy()
+    model = est.model
+    rng = np.random.default_rng([int(seed), 0x7117])  # its own stream: per_link's draws stay as they are
+    theta = np.radians(tilt_deg)
+    for j in range(1, model.njoints):
+        u = rng.standard_normal(3)
+        u /= np.linalg.norm(u)
+        placement = model.jointPlacements[j]
+        placement.rotation = placement.rotation @ pin.exp3(theta * u)
+        model.jointPlacements[j] = placement
+    est.data = model.createData()
+    return est
+
+
 def multiplicative(robot: RobotModel, delta: float, *, seed: int | None = None, direction=None) -> RobotModel:
     """``Ĵ = (I + Δ) J`` with spectral norm ``‖Δ‖₂ = δ``.
 
@@ -143,7 +173,7 @@ MODELS = ("exact", "scale", "per_link", "multiplicative", "urdf")
 
 
 def make_estimate(robot: RobotModel, model: str = "scale", *, scale: float = 1.0, delta: float = 0.0,
-                  seed: int = 0, path=None) -> RobotModel:
+                  seed: int = 0, path=None, axis_tilt_deg: float = 0.0) -> RobotModel:
     """The controller's model for one of :data:`MODELS`.
 
     * ``"exact"``: the true model; ``"scale"``: all links times ``scale``;
@@ -151,19 +181,30 @@ def make_estimate(robot: RobotModel, model: str = "scale", *, scale: float = 1.0
     * ``"multiplicative"``: ``Ĵ = (I + Δ) J``, ``‖Δ‖₂ = δ``, random direction (seeded);
     * ``"urdf"``: another URDF at ``path``.
 
+    ``axis_tilt_deg > 0`` also rotates every joint frame of the ``exact``, ``scale`` or
+    ``per_link`` model by that angle about a random axis (:func:`tilted_joint_frames`,
+    seeded by ``seed``).
+
     Raises:
         ValueError: For an unknown model name or bad parameters.
     """
+    tilt = float(axis_tilt_deg)
+    if tilt != 0.0 and model not in ("exact", "scale", "per_link"):
+        raise ValueError(f"estimate.axis_tilt_deg tilts the joint frames of the true model; the {model!r} model "
+                         "does not start from it. Use model = 'exact', 'scale' or 'per_link' with a tilt, or "
+                         "axis_tilt_deg = 0")
     if model == "exact":
-        return exact(robot)
-    if model == "scale":
-        return scaled_link_lengths(robot, scale)
-    if model == "per_link":
-        return scaled_link_lengths(robot, per_link_scales(robot, delta, seed))
-    if model == "multiplicative":
+        est = exact(robot)
+    elif model == "scale":
+        est = scaled_link_lengths(robot, scale)
+    elif model == "per_link":
+        est = scaled_link_lengths(robot, per_link_scales(robot, delta, seed))
+    elif model == "multiplicative":
         return multiplicative(robot, delta, seed=seed)
-    if model == "urdf":
+    elif model == "urdf":
         if path is None:
             raise ValueError("uncertainty model 'urdf' needs the path of the estimate's URDF")
         return second_urdf(robot, path)
-    raise ValueError(f"unknown uncertainty model {model!r}; choose one of {', '.join(MODELS)}")
+    else:
+        raise ValueError(f"unknown uncertainty model {model!r}; choose one of {', '.join(MODELS)}")
+    return tilted_joint_frames(est, tilt, seed) if tilt != 0.0 else est
