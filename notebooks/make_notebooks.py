@@ -171,10 +171,70 @@ notebook_html(Viewer(robot, floor, live=False).animation_html(Frames.from_result
 """),
 ]
 
+REAL_ARM = [
+    md("""
+# A real arm's task: the tool held on the normal, on a plant with friction, noise and delay
+
+Two options of a run's recipe beyond the paper's position task:
+
+* `[orientation]`: the tool axis held along the surface normal while the UR5 traces a latitude
+  circle on a sphere (`ur5_sphere_tool`), with `Ĵ`'s links 25 % too long and its joint frames
+  tilted 5° (so the angular rows of `Ĵ` are wrong too);
+* `[plant]` and `[sensor]`: the paper's task sampled at 1 ms with joint friction, a noisy,
+  filtered force sensor and one sample of measurement delay, with the paper's gains and with
+  gains tuned for that plant.
+"""),
+    code("""
+%matplotlib inline
+from sliding_force.analysis.metrics import summary
+from sliding_force.recipe import Recipe
+from sliding_force.viz.plots import contact_force, orientation_error
+"""),
+    code("""
+tool = Recipe.from_file("ur5_sphere_tool").with_overrides({"sim.duration": 2.0, "estimate.axis_tilt_deg": 5.0})
+print(tool.estimate.label(), "|", tool.orientation.task, "axis, target", tool.orientation.target)
+result = tool.run()
+m = summary(result)
+print(result.status, {k: float(f"{m[k]:.3g}") for k in ("tangential_rms_m", "force_rms_N", "orientation_rms_deg",
+                                                         "orientation_peak_deg")})
+"""),
+    code("orientation_error(result, title='UR5 on the sphere: tool axis against the normal');"),
+    code("""
+from sliding_force.viz import Frames, Viewer, notebook_html
+
+built = tool.build()
+notebook_html(Viewer(built.scenario.robot, built.scenario.surface, live=False).animation_html(
+    Frames.from_result(result)), height=380)
+"""),
+    md("""
+## The paper's task on a plant like a real arm
+
+Joint friction (viscous and smoothed Coulomb), a 0.2 N force sensor behind a 200 Hz
+second-order filter, and one sample of measurement delay, sampled at 1 ms
+(`docs/realism.md` has every effect alone and together).
+"""),
+    code("""
+real = {"sim.control": "sampled", "sim.period": 1e-3, "sim.duration": 2.0,
+        "controller.switching": "tanh", "controller.eps_p": 0.01, "controller.eps_f": 0.01,
+        "plant.friction": "given", "plant.viscous": [1.0, 0.5], "plant.coulomb": [2.0, 1.0],
+        "sensor.force_noise": 0.2, "sensor.force_filter": 2, "sensor.force_cutoff": 200.0,
+        "sensor.measurement_delay": 1}
+paper = Recipe.from_file("paper").with_overrides(real)
+tuned = Recipe.from_file("../sims/realism/real_arm_gains.toml").with_overrides(real)
+for label, recipe in (("paper gains", paper), ("tuned for this plant", tuned)):
+    r = recipe.run()   # a run that loses contact returns with its cause in r.status
+    s = summary(r)
+    print(f"{label:22s} {r.status:40s} force RMS {s['force_rms_N']:.3g} N, tangential RMS {s['tangential_rms_m']:.3g} m")
+contact_force(r, title='Paper task, real-arm plant, tuned gains');
+"""),
+]
+
+
 NOTEBOOKS = {
     "paper_reproduction.ipynb": PAPER,
     "uncertainty_study.ipynb": UNCERTAINTY,
     "any_urdf.ipynb": ANY_URDF,
+    "real_arm_and_tool.ipynb": REAL_ARM,
 }
 
 

@@ -14,7 +14,8 @@ pytest.importorskip("ipykernel")
 NOTEBOOKS = Path(__file__).resolve().parents[1] / "notebooks"
 NAMES = sorted(p.name for p in NOTEBOOKS.glob("*.ipynb"))
 #: Figures each notebook must show (inline PNG outputs), at least.
-MIN_FIGURES = {"paper_reproduction.ipynb": 3, "uncertainty_study.ipynb": 2, "any_urdf.ipynb": 2}
+MIN_FIGURES = {"paper_reproduction.ipynb": 3, "uncertainty_study.ipynb": 2, "any_urdf.ipynb": 2,
+               "real_arm_and_tool.ipynb": 2}
 
 
 def test_every_notebook_is_listed():
