@@ -736,19 +736,7 @@ NB_MODULE(_engine, m) {
              nb::gil_scoped_release release;
              return sf::time_raw_jacobian(*p.plant.arm, q, repeats);
            },
-           "q"_a, "repeats"_a = 10000, "Seconds per computeFrameJacobian (the law's Pinocchio call), straight in Pinocchio.")
-      .def("time_lean_pinocchio",
-           [](PlantHandle& p, const Vec& q, const Vec& v, const Vec& tau, int repeats) {
-             check_state(p.plant, q, v);
-             auto& ps = p.get();
-             ps.terms(q, v);
-             const Mat Jphi = ps.Jphi;
-             const Vec gamma = ps.gamma;
-             nb::gil_scoped_release release;
-             return sf::time_lean_plant(*p.plant.arm, q, v, tau, Jphi, gamma, repeats);
-           },
-           "q"_a, "v"_a, "tau"_a, "repeats"_a = 10000,
-           "Seconds per computeAllTerms + frame terms + constrained forwardDynamics, straight in Pinocchio.");
+           "q"_a, "repeats"_a = 10000, "Seconds per computeFrameJacobian (the law's Pinocchio call), straight in Pinocchio.");
   m.def(
       "plant",
       [](const ArmHandle& arm, const SurfaceHandle& surface, double baumgarte, const Vec& viscous, const Vec& coulomb,

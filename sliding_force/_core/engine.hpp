@@ -129,9 +129,6 @@ double time_raw_plant(const Arm& arm, const Vec& q, const Vec& v, const Vec& tau
                       const Vec& gamma, int repeats);
 // Raw Pinocchio cost of the law's one Pinocchio call, J-hat = computeFrameJacobian [s per call].
 double time_raw_jacobian(const Arm& arm, const Vec& q, int repeats);
-// The same terms the way the engine computes them (nonLinearEffects + crba, no computeAllTerms).
-double time_lean_plant(const Arm& arm, const Vec& q, const Vec& v, const Vec& tau, const Mat& Jphi,
-                       const Vec& gamma, int repeats);
 
 // ------------------------------------------------------------------------------------------
 // Surfaces phi(X) = 0. Immutable: shared between runs (a Python surface takes the GIL).

@@ -40,20 +40,29 @@ class Arm {
 };
 
 namespace {
-bool one_dof_constant_subspace(const pinocchio::Model& model) {
-  static const char* const kinds[] = {"JointModelRX",  "JointModelRY",  "JointModelRZ",
-                                      "JointModelRevoluteUnaligned",   "JointModelRUBX",
-                                      "JointModelRUBY", "JointModelRUBZ", "JointModelRevoluteUnboundedUnaligned",
-                                      "JointModelPX",  "JointModelPY",  "JointModelPZ",
-                                      "JointModelPrismaticUnaligned"};
-  for (pinocchio::JointIndex i = 1; i < static_cast<pinocchio::JointIndex>(model.njoints); ++i) {
-    if (model.joints[i].nv() != 1) return false;
-    const std::string kind = model.joints[i].shortname();
-    bool known = false;
-    for (const char* k : kinds) known = known || kind == k;
-    if (!known) return false;
-  }
-  return true;
+// The engine's own pass takes these joint kinds (one degree of freedom, motion subspace constant
+// in the joint's frame); false for any other.
+bool one_dof_kind(const std::string& name, Arm::Kind& kind) {
+  static const std::pair<const char*, Arm::Kind> kinds[] = {
+      {"JointModelRX", Arm::Kind::Revolute},
+      {"JointModelRY", Arm::Kind::Revolute},
+      {"JointModelRZ", Arm::Kind::Revolute},
+      {"JointModelRevoluteUnaligned", Arm::Kind::Revolute},
+      {"JointModelRUBX", Arm::Kind::RevoluteUnbounded},
+      {"JointModelRUBY", Arm::Kind::RevoluteUnbounded},
+      {"JointModelRUBZ", Arm::Kind::RevoluteUnbounded},
+      {"JointModelRevoluteUnboundedUnaligned", Arm::Kind::RevoluteUnbounded},
+      {"JointModelPX", Arm::Kind::Prismatic},
+      {"JointModelPY", Arm::Kind::Prismatic},
+      {"JointModelPZ", Arm::Kind::Prismatic},
+      {"JointModelPrismaticUnaligned", Arm::Kind::Prismatic},
+  };
+  for (const auto& [n, k] : kinds)
+    if (name == n) {
+      kind = k;
+      return true;
+    }
+  return false;
 }
 }  // namespace
 
@@ -68,26 +77,21 @@ std::shared_ptr<const Arm> make_arm(const std::string& serialized_model, int fra
     if (i < 0 || i > 2) throw std::invalid_argument("task axis index " + std::to_string(i) + " is not 0, 1 or 2");
   arm->frame = static_cast<pinocchio::FrameIndex>(frame_id);
   arm->rows = rows;
-  arm->one_dof_joints = one_dof_constant_subspace(arm->model);
-  arm->vector_space = arm->one_dof_joints && arm->model.nq == arm->model.nv;
+  const auto& model = arm->model;
+  arm->kinds.assign(model.njoints, Arm::Kind::Revolute);
+  arm->one_dof_joints = true;
+  for (pinocchio::JointIndex i = 1; i < static_cast<pinocchio::JointIndex>(model.njoints); ++i)
+    arm->one_dof_joints = arm->one_dof_joints && model.joints[i].nv() == 1 &&
+                          one_dof_kind(model.joints[i].shortname(), arm->kinds[i]);
+  arm->vector_space = arm->one_dof_joints && model.nq == model.nv;
   if (arm->one_dof_joints) {
     // Each joint's axis from its motion subspace S (6 x 1: linear, angular), constant in its frame.
-    const auto& model = arm->model;
     pinocchio::Data data(model);
     pinocchio::computeJointJacobians(model, data, pinocchio::neutral(model));
-    arm->kinds.resize(model.njoints, Arm::Kind::Revolute);
-    arm->axes.resize(model.njoints, Eigen::Vector3d::Zero());
+    arm->axes.assign(model.njoints, Eigen::Vector3d::Zero());
     for (pinocchio::JointIndex i = 1; i < static_cast<pinocchio::JointIndex>(model.njoints); ++i) {
-      const std::string kind = model.joints[i].shortname();
       const Eigen::Matrix<double, 6, 1> S = data.joints[i].S().matrix().col(0);
-      if (kind.rfind("JointModelP", 0) == 0) {
-        arm->kinds[i] = Arm::Kind::Prismatic;
-        arm->axes[i] = S.head<3>();
-      } else {
-        const bool unbounded = kind.rfind("JointModelRUB", 0) == 0 || kind == "JointModelRevoluteUnboundedUnaligned";
-        arm->kinds[i] = unbounded ? Arm::Kind::RevoluteUnbounded : Arm::Kind::Revolute;
-        arm->axes[i] = S.tail<3>();
-      }
+      arm->axes[i] = arm->kinds[i] == Arm::Kind::Prismatic ? Eigen::Vector3d(S.head<3>()) : Eigen::Vector3d(S.tail<3>());
     }
   }
   for (auto j = arm->model.frames[arm->frame].parentJoint; j > 0; j = arm->model.parents[j]) arm->chain.push_back(j);
@@ -459,24 +463,6 @@ double time_raw_jacobian(const Arm& arm, const Vec& q, int repeats) {
   return seconds_per_call(repeats, [&] {
     pinocchio::computeFrameJacobian(model, data, q, arm.frame, pinocchio::LOCAL_WORLD_ALIGNED, J6);
     return J6(0, 0);
-  });
-}
-
-double time_lean_plant(const Arm& arm, const Vec& q, const Vec& v, const Vec& tau, const Mat& Jphi, const Vec& gamma,
-                       int repeats) {
-  const auto& model = arm.model;
-  pinocchio::Data data(model);
-  pinocchio::Data::Matrix6x J6 = pinocchio::Data::Matrix6x::Zero(6, model.nv);
-  const auto j = model.frames[arm.frame].parentJoint;
-  return seconds_per_call(repeats, [&] {
-    pinocchio::nonLinearEffects(model, data, q, v);
-    pinocchio::crba(model, data, q, pinocchio::Convention::WORLD);
-    data.a[j] = data.a_gf[j] + data.oMi[j].actInv(model.gravity);
-    const auto& oMf = pinocchio::updateFramePlacement(model, data, arm.frame);
-    pinocchio::getFrameJacobian(model, data, arm.frame, pinocchio::LOCAL_WORLD_ALIGNED, J6);
-    const auto acc = pinocchio::getFrameClassicalAcceleration(model, data, arm.frame, pinocchio::LOCAL_WORLD_ALIGNED);
-    const auto& a = pinocchio::forwardDynamics(model, data, tau, Jphi, gamma, 0.0);
-    return a[0] + oMf.translation()[0] + acc.linear()[0] + J6(0, 0);
   });
 }
 
