@@ -859,6 +859,10 @@ class Loop {
   }
   void record(double t, const Vec& q, const Vec& v, const Vec& z, const Stage& first);
   bool check(const Vec& q, const Vec& v, const Vec& z, const Stage& first);
+  // One trial stage of a step from (q_, v_, z_): advanced by h along (vel, from.a, from.zdot),
+  // then evaluated at t (z stays at z_ under a held torque: the sampled law's state is held).
+  void trial(double t, double h, const Vec& vel, const Stage& from, const Vec* hold, Vec& qk, Vec& vk, Vec& zk,
+             Stage& out);
   void step_rk4(double t, const Vec* hold, const Stage& first);
   void step_midpoint(double t, const Vec* hold, const Stage& first);
 
@@ -924,47 +928,37 @@ bool Loop::check(const Vec& q, const Vec& v, const Vec& z, const Stage& first) {
   return bad;
 }
 
+void Loop::trial(double t, double h, const Vec& vel, const Stage& from, const Vec* hold, Vec& qk, Vec& vk,
+                 Vec& zk, Stage& out) {
+  const bool cont = hold == nullptr;
+  dq_ = h * vel;
+  ps_.data().integrate(q_, dq_, qk);
+  vk = v_ + h * from.a;
+  if (cont) zk = z_ + h * from.zdot;
+  eval(t, qk, vk, cont ? zk : z_, hold, from.lam, out);
+}
+
 void Loop::step_rk4(double t, const Vec* hold, const Stage& first) {
   const double dt = cfg_.dt, h2 = 0.5 * cfg_.dt;
-  const bool cont = hold == nullptr;
-  ArmData& arm = ps_.data();
-  dq_ = h2 * v_;
-  arm.integrate(q_, dq_, q2_);
-  v2_ = v_ + h2 * first.a;
-  if (cont) z2_ = z_ + h2 * first.zdot;
-  eval(t + h2, q2_, v2_, cont ? z2_ : z_, hold, first.lam, s2_);
-  dq_ = h2 * v2_;
-  arm.integrate(q_, dq_, q3_);
-  v3_ = v_ + h2 * s2_.a;
-  if (cont) z3_ = z_ + h2 * s2_.zdot;
-  eval(t + h2, q3_, v3_, cont ? z3_ : z_, hold, s2_.lam, s3_);
-  dq_ = dt * v3_;
-  arm.integrate(q_, dq_, q4_);
-  v4_ = v_ + dt * s3_.a;
-  if (cont) z4_ = z_ + dt * s3_.zdot;
-  eval(t + dt, q4_, v4_, cont ? z4_ : z_, hold, s3_.lam, s4_);
+  trial(t + h2, h2, v_, first, hold, q2_, v2_, z2_, s2_);
+  trial(t + h2, h2, v2_, s2_, hold, q3_, v3_, z3_, s3_);
+  trial(t + dt, dt, v3_, s3_, hold, q4_, v4_, z4_, s4_);
   const double s = dt / 6.0;
   dq_ = s * (v_ + 2.0 * v2_ + 2.0 * v3_ + v4_);
-  arm.integrate(q_, dq_, q_new_);
+  ps_.data().integrate(q_, dq_, q_new_);
   v_ += s * (first.a + 2.0 * s2_.a + 2.0 * s3_.a + s4_.a);
-  if (cont) z_ += s * (first.zdot + 2.0 * s2_.zdot + 2.0 * s3_.zdot + s4_.zdot);
+  if (hold == nullptr) z_ += s * (first.zdot + 2.0 * s2_.zdot + 2.0 * s3_.zdot + s4_.zdot);
   q_.swap(q_new_);
   force_prev_ = s4_.lam;
 }
 
 void Loop::step_midpoint(double t, const Vec* hold, const Stage& first) {
   const double dt = cfg_.dt, h2 = 0.5 * cfg_.dt;
-  const bool cont = hold == nullptr;
-  ArmData& arm = ps_.data();
-  dq_ = h2 * v_;
-  arm.integrate(q_, dq_, q2_);
-  v2_ = v_ + h2 * first.a;
-  if (cont) z2_ = z_ + h2 * first.zdot;
-  eval(t + h2, q2_, v2_, cont ? z2_ : z_, hold, first.lam, s2_);
+  trial(t + h2, h2, v_, first, hold, q2_, v2_, z2_, s2_);
   dq_ = dt * v2_;
-  arm.integrate(q_, dq_, q_new_);
+  ps_.data().integrate(q_, dq_, q_new_);
   v_ += dt * s2_.a;
-  if (cont) z_ += dt * s2_.zdot;
+  if (hold == nullptr) z_ += dt * s2_.zdot;
   q_.swap(q_new_);
   force_prev_ = s2_.lam;
 }
