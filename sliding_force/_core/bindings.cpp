@@ -194,6 +194,12 @@ struct ControllerHandle {
   std::shared_ptr<sf::Controller> ptr;
   bool python = false;
 };
+// The compiled sliding PD law behind a controller handle, or an error naming the method asked for.
+sf::SlidingPD& sliding_pd(const ControllerHandle& c, const char* method) {
+  auto* pd = dynamic_cast<sf::SlidingPD*>(c.ptr.get());
+  if (pd == nullptr) throw std::invalid_argument(std::string(method) + ": not the compiled sliding PD law");
+  return *pd;
+}
 struct PlantHandle {
   sf::Plant plant;
   std::shared_ptr<sf::PlantState> state;  // for evaluate() from Python
@@ -465,8 +471,7 @@ NB_MODULE(_engine, m) {
       .def("nominal_reference",
            [](ControllerHandle& c, double t, sf::CRef z, sf::CRef q, sf::CRef v, sf::CRef X, sf::CRef Xdot, sf::CRef force,
               const Mat& R, const Vec& omega) {
-             auto* pd = dynamic_cast<sf::SlidingPD*>(c.ptr.get());
-             if (pd == nullptr) throw std::invalid_argument("nominal_reference: not the compiled sliding PD law");
+             auto* pd = &sliding_pd(c, "nominal_reference");
              Vec qdot_r;
              const Vec R9 = rot9(R);
              const sf::Measurement y{t, q, v, X, Xdot, force, R9, omega};
@@ -477,8 +482,7 @@ NB_MODULE(_engine, m) {
       .def("pieces",
            [](ControllerHandle& c, double t, sf::CRef z, sf::CRef q, sf::CRef v, sf::CRef X, sf::CRef Xdot, sf::CRef force,
               const Mat& R, const Vec& omega) {
-             auto* pd = dynamic_cast<sf::SlidingPD*>(c.ptr.get());
-             if (pd == nullptr) throw std::invalid_argument("pieces: not the compiled sliding PD law");
+             auto* pd = &sliding_pd(c, "pieces");
              sf::SlidingPD::Pieces P;
              const Vec R9 = rot9(R);
              const sf::Measurement y{t, q, v, X, Xdot, force, R9, omega};
@@ -521,14 +525,12 @@ NB_MODULE(_engine, m) {
            "t"_a, "(R_d or the tool axis a_d as (3, 1), omega_d [rad/s, world]) of the orientation channel at t.")
       .def_prop_ro("S_o0",
                    [](const ControllerHandle& c) {
-                     auto* pd = dynamic_cast<sf::SlidingPD*>(c.ptr.get());
-                     if (pd == nullptr) throw std::invalid_argument("S_o0: not the compiled sliding PD law");
+                     auto* pd = &sliding_pd(c, "S_o0");
                      return Vec(pd->S_o0());
                    })
       .def("restore",
            [](ControllerHandle& c, double t0, const Vec& S_p0, const Vec& posture, const Vec& S_o0) {
-             auto* pd = dynamic_cast<sf::SlidingPD*>(c.ptr.get());
-             if (pd == nullptr) throw std::invalid_argument("restore: not the compiled sliding PD law");
+             auto* pd = &sliding_pd(c, "restore");
              const Vec So = S_o0.size() == 0 ? Vec::Zero(pd->k()) : S_o0;
              if (S_p0.size() != pd->m() || posture.size() != pd->posture().size() || So.size() != pd->k())
                throw std::invalid_argument("restore: S_p0, posture or S_o0 of the wrong size");
@@ -537,14 +539,12 @@ NB_MODULE(_engine, m) {
            "t0"_a, "S_p0"_a, "posture"_a, "S_o0"_a = Vec(), "Set what reset() stores (t0, S_p(t0), the posture, S_o(t0)).")
       .def_prop_ro("S_p0",
                    [](const ControllerHandle& c) {
-                     auto* pd = dynamic_cast<sf::SlidingPD*>(c.ptr.get());
-                     if (pd == nullptr) throw std::invalid_argument("S_p0: not the compiled sliding PD law");
+                     auto* pd = &sliding_pd(c, "S_p0");
                      return Vec(pd->S_p0());
                    })
       .def_prop_ro("posture",
                    [](const ControllerHandle& c) {
-                     auto* pd = dynamic_cast<sf::SlidingPD*>(c.ptr.get());
-                     if (pd == nullptr) throw std::invalid_argument("posture: not the compiled sliding PD law");
+                     auto* pd = &sliding_pd(c, "posture");
                      return Vec(pd->posture());
                    })
       .def("time_law",
