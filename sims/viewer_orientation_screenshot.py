@@ -8,21 +8,18 @@ triad and the desired tool axis as a green arrow along the inward normal).
 """
 
 import argparse
-import shutil
-import subprocess
 import tempfile
 from pathlib import Path
 
 from sliding_force.recipe import Recipe
-from sliding_force.viz import Frames, Viewer
+from sliding_force.viz import Frames, Viewer, find_chromium, screenshot
 
 p = argparse.ArgumentParser()
 p.add_argument("--duration", type=float, default=5.0)
 p.add_argument("--time", type=float, default=2.5, help="instant shown [s]")
 p.add_argument("--out", type=Path, default=Path("docs/orientation"))
 args = p.parse_args()
-chromium = shutil.which("chromium") or shutil.which("chromium-browser")
-if chromium is None:
+if find_chromium() is None:
     raise SystemExit("needs chromium (apt-get install chromium)")
 
 recipe = Recipe.from_file("ur5_sphere_tool").with_overrides({"sim.duration": args.duration})
@@ -35,9 +32,5 @@ name = "viewer_ur5_sphere_tool.png"
 with tempfile.TemporaryDirectory() as tmp:
     page = Path(tmp) / "page.html"
     page.write_text(Viewer(sc.robot, sc.surface, live=False).snapshot_html(frames, args.time))
-    subprocess.run([chromium, "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-                    "--disable-quic", "--no-first-run", "--disable-component-update", "--disable-sync",
-                    f"--user-data-dir={tmp}/chrome", "--window-size=900,640", "--hide-scrollbars",
-                    "--virtual-time-budget=4000", "--run-all-compositor-stages-before-draw",
-                    f"--screenshot={args.out / name}", page.as_uri()], check=True, capture_output=True)
+    screenshot(page.as_uri(), args.out / name)
 print(f"wrote {args.out / name} (t = {args.time:.2f} s)")

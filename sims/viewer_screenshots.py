@@ -7,22 +7,19 @@ arrow), viewer_paper_end.png (at the end) and viewer_paper.html (the animation).
 """
 
 import argparse
-import shutil
-import subprocess
 import tempfile
 from pathlib import Path
 
 from sliding_force import CartesianSlidingPD, paper_wall, simulate
 from sliding_force.model.uncertainty import scaled_link_lengths
-from sliding_force.viz import Frames, Viewer
+from sliding_force.viz import Frames, Viewer, find_chromium, screenshot
 
 p = argparse.ArgumentParser()
 p.add_argument("--duration", type=float, default=5.0)
 p.add_argument("--out", type=Path, default=Path("docs"))
 p.add_argument("--html", action="store_true", help="also write the animation as viewer_paper.html")
 args = p.parse_args()
-chromium = shutil.which("chromium") or shutil.which("chromium-browser")
-if chromium is None:
+if find_chromium() is None:
     raise SystemExit("needs chromium (apt-get install chromium)")
 
 sc = paper_wall()
@@ -34,11 +31,7 @@ with tempfile.TemporaryDirectory() as tmp:
     for name, t in (("viewer_paper.png", 1.2), ("viewer_paper_end.png", result.t[-1])):
         page = Path(tmp) / "page.html"
         page.write_text(Viewer(sc.robot, sc.surface, live=False).snapshot_html(frames, t))
-        subprocess.run([chromium, "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-                        "--disable-quic", "--no-first-run", "--disable-component-update", "--disable-sync",
-                        f"--user-data-dir={tmp}/chrome", "--window-size=900,640", "--hide-scrollbars",
-                        "--virtual-time-budget=4000", "--run-all-compositor-stages-before-draw",
-                        f"--screenshot={args.out / name}", page.as_uri()], check=True, capture_output=True)
+        screenshot(page.as_uri(), args.out / name)
         print(f"wrote {args.out / name} (t = {t:.2f} s)")
 if args.html:
     path = Viewer(sc.robot, sc.surface, live=False).export_html(frames, args.out / "viewer_paper.html")

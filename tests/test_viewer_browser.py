@@ -7,7 +7,6 @@ the page's corners.  Skipped when no Chromium is installed.
 
 from __future__ import annotations
 
-import shutil
 import subprocess
 import sys
 
@@ -22,23 +21,17 @@ from sliding_force.controllers import CartesianSlidingPD  # noqa: E402
 from sliding_force.model.uncertainty import scaled_link_lengths  # noqa: E402
 from sliding_force.sim.simulator import simulate  # noqa: E402
 from sliding_force.task.scenario import paper_wall  # noqa: E402
-from sliding_force.viz import Frames, LiveView, Viewer, watch  # noqa: E402
+from sliding_force.viz import Frames, LiveView, Viewer, find_chromium, watch  # noqa: E402
+from sliding_force.viz import screenshot as render  # noqa: E402
 
 W, H = 800, 600
-CHROMIUM = next((shutil.which(n) for n in ("chromium", "chromium-browser", "google-chrome") if shutil.which(n)), None)
+CHROMIUM = find_chromium()
 pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="no chromium on PATH (apt-get install chromium)")
 
 
 def screenshot(url: str, out, user_dir) -> np.ndarray:
     """RGB pixels of ``url`` rendered by headless Chromium, ``(H, W, 3)``."""
-    cmd = [
-        CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-        "--disable-quic", "--no-first-run", "--disable-component-update", "--disable-sync",
-        f"--user-data-dir={user_dir}", f"--window-size={W},{H}", "--hide-scrollbars",
-        "--virtual-time-budget=4000", "--run-all-compositor-stages-before-draw", f"--screenshot={out}", url,
-    ]
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=90)
-    assert proc.returncode == 0 and out.is_file(), proc.stderr[-2000:]
+    render(url, out, size=(W, H), user_dir=user_dir, chromium=CHROMIUM)
     return np.asarray(Image.open(out).convert("RGB")).astype(int)
 
 

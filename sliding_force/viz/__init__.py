@@ -10,9 +10,11 @@ from .frames import Frames
 from .live import LiveView, live_controller, watch
 from .offline import OfflineWindow, notebook_html
 from .replay import load_saved_run
+from .screenshot import find_chromium, screenshot
 from .viewer import ARM_COLOR_FALLBACK, INSTALL_HINT, Viewer, ViewerUnavailable, require_meshcat
 
 __all__ = [
     "Frames", "LiveView", "live_controller", "watch", "OfflineWindow", "notebook_html",
     "ARM_COLOR_FALLBACK", "INSTALL_HINT", "Viewer", "ViewerUnavailable", "load_saved_run", "require_meshcat",
+    "find_chromium", "screenshot",
 ]
