@@ -29,7 +29,18 @@ from sliding_force.sim.simulator import _whole_multiple, divergence_cause
 from sliding_force.task.reference import Reference
 from sliding_force.task.surfaces import Surface
 
-__all__ = ["NumpySlidingPD", "numpy_twin", "python_run"]
+__all__ = ["NumpySlidingPD", "numpy_twin", "python_run", "rel", "close"]
+
+
+def rel(a, b) -> float:
+    """Largest difference of ``a`` from ``b``, relative to ``max(1, max |b|)``: how the tests compare with an oracle."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    return float(np.max(np.abs(a - b))) / max(1.0, float(np.max(np.abs(b))))
+
+
+def close(a, b, rtol: float = 1e-12) -> bool:
+    """``rel(a, b) <= rtol``."""
+    return rel(a, b) <= rtol
 
 #: What the oracle takes from the package controller's constructor: gains, options and sizes.
 _PACKAGE_ATTRIBUTES = frozenset({
@@ -41,90 +52,13 @@ _PACKAGE_ATTRIBUTES = frozenset({
 
 
 class NumpySlidingPD(Controller):
-    r"""Cartesian sliding PD force-position control under Jacobian uncertainty.
+    """``CartesianSlidingPD``'s law (its docstring and ``docs/theory.md`` state the equations) in numpy.
 
-    Errors ``ΔX = X − X_d``, ``ΔẊ = Ẋ − Ẋ_d``, ``ΔF = ∫(λ − λ_d)``.  Position
-    channel (eq. 10)::
-
-        S_p  = ΔẊ + α ΔX                      (Q_X S_p with tangent projection)
-        S_dp = S_p(t₀) e^{−κ_p (t − t₀)}
-        S_qp = S_p − S_dp
-        v_p  = Ẋ_d − α ΔX + S_dp − γ_p ∫ sw(S_qp)     (Q_X v_p with tangent projection)
-
-    Force channel (eqs. 9, 14)::
-
-        S_qf = ΔF − ΔF(t₀) e^{−κ_f (t − t₀)}
-        S_vf = S_qf + γ_F ∫ sw(S_qf)
-
-    Nominal reference (eq. 15), in one of two readings (``docs/theory.md``, "Readings of eq. 15")::
-
-        "joint" (a, literal):  q̇_r = Q Ĵ⁻¹ v_p + β Ĵ_φᵀ S_vf,  Q = I − Ĵ_φᵀ(Ĵ_φ Ĵ_φᵀ)⁻¹ Ĵ_φ
-        "task"  (b):           q̇_r = Ĵ⁻¹ (v_p + β J_φXᵀ S_vf)
-
-    and the torque (eq. 19, ``J_{φ+}`` read as ``J_φ``)::
-
-        Ŝ = q̇ − q̇_r
-        τ = −K_d Ŝ + Ĵ_φᵀ(−λ_d + η ΔF) + γ_F Ĵ_φᵀ (tanh(μ S_qf) + η ∫ sw(S_qf))
-
-    ``sw`` is ``sign`` in the paper; a boundary layer (``tanh`` or ``sat``) is
-    offered (``docs/theory.md``, "Boundary layers").  The controller knows the surface and an estimate
-    ``Ĵ`` of the Jacobian only, so every joint-space constraint Jacobian in the
-    law is the estimate ``Ĵ_φ = J_φX Ĵ`` (the paper writes ``J_φ``; it does not
-    say which one a controller without ``J`` would use).  ``X`` and ``Ẋ`` are
-    measured.  No ``H``, ``C``, ``g`` and no inverse kinematics are used.
-
-    Tangent projection (``docs/theory.md``, "Tangent projection"; on by default): on the surface the normal
-    parts of ``ΔX`` and ``ΔẊ`` are solver residue, and ``∫ sgn(S_qp)`` winds up
-    along the normal.  With ``tangent_projection=True``, ``S_p`` and ``v_p`` are
-    projected with ``Q_X``, so the position channel acts only in the tangent
-    plane; ``False`` gives the paper's plain form.
-
-    Redundant arms (``n > m``): ``Ĵ⁻¹`` is the damped pseudo-inverse
-    ``Ĵᵀ(Ĵ Ĵᵀ + d² I)⁻¹``; ``−K_null (I − Ĵ⁺Ĵ) q̇`` damps the null space, and
-    the nominal reference gets the null-space posture term
-    ``q̇_r ← q̇_r − k_n (I − Ĵ⁺Ĵ)(q ⊖ q_ref)`` (``q_ref``: the configuration at
-    :meth:`reset` unless given), so that ``−K_d Ŝ`` holds a posture.  Damping
-    alone leaves the self-motion free: gravity, which the law does not
-    compensate, drifts it (``sims/null_space_20s.py``: 0.06 → 0.09 rad per
-    path period over 20 s for the 3-DOF planar arm without it, 1e-7 rad with
-    ``k_n = 5``).  It uses ``Ĵ`` and ``q`` only: the law stays model-free.
-    Neither term exists for a square arm.
-
-    Internal states ``z = (∫ sw(S_qp), ΔF, ∫ sw(S_qf))``, sizes ``(m, r, r)``.
-
-    Args:
-        jacobian_model: The controller's model; its Jacobian is ``Ĵ``
-            (see :mod:`sliding_force.model.uncertainty`).  Used for nothing else.
-        surface: The known surface.
-        reference: Desired path and force.
-        alpha: ``α`` [1/s] (paper: 20).
-        Kd: ``K_d`` [N·m·s/rad], scalar or ``(n, n)`` SPD (paper: 150 I).
-        eta: ``η`` [1/s] (paper: 10).
-        gamma_p: ``γ_p`` [m/s²] (paper: 5).
-        gamma_F: ``γ_F`` [N] (paper: 4).
-        beta: ``β`` [(rad/s)/(N·s)] (paper: 2).
-        kappa_p: ``κ_p`` [1/s], not given in the paper (default 10).
-        kappa_f: ``κ_f`` [1/s], not given in the paper (default 10).
-        mu: ``μ`` [1/(N·s)] in ``tanh(μ S_qf)``, not given in the paper (default 1).
-        switching: ``"sign"`` (paper), ``"tanh"`` or ``"sat"``.
-        eps_p: Boundary-layer width for ``S_qp`` [m/s] (smoothed switching only).
-        eps_f: Boundary-layer width for ``S_qf`` [N·s] (smoothed switching only).
-        reading: ``"joint"`` (default) or ``"task"`` (see above).  Measured on the
-            paper's task (``sims/paper_table.py``, README): with ``sign``
-            switching, continuous control and 25 % error, "joint" leaves a
-            force RMS error of 0.30-0.33 N and "task" 0.39-0.55 N; "task" has a
-            force-loop gain about 10x higher (:mod:`sliding_force.analysis.force_loop`),
-            so it needs a control period 10x shorter when sampled.
-        tangent_projection: Project the position channel on the tangent plane.
-        damping: ``d`` of the damped pseudo-inverse [m]; 0 uses the exact inverse
-            for a square ``Ĵ``.
-        null_damping: ``K_null`` [N·m·s/rad] (redundant arms only).
-        posture_gain: ``k_n`` [1/s] of the null-space posture (redundant arms only).
-        posture: ``q_ref``, shape ``(nq,)``; default: ``q`` at :meth:`reset`.
-
-    Raises:
-        ValueError: For an unknown ``switching`` or ``reading``, a surface whose
-            dimension differs from the task's, or non-positive widths.
+    Errors, the position, force and orientation channels, the nominal reference in
+    both readings of eq. 15, the tangent projection, the damped pseudo-inverse with
+    null damping and posture term, and the torque of eq. 19, written again from the
+    equations, line by line, so that the compiled law has something independent to
+    equal.
     """
 
     name = "sliding_pd (numpy oracle)"

@@ -15,6 +15,7 @@ import warnings
 import numpy as np
 import pinocchio as pin
 import pytest
+from oracle import rel
 
 import sliding_force as sf
 from sliding_force import _core
@@ -24,9 +25,6 @@ from sliding_force.task.surfaces import Plane
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
-
-def rel(a, b):
-    return float(np.max(np.abs(np.asarray(a) - np.asarray(b)))) / max(1.0, float(np.max(np.abs(b))))
 
 
 def pinocchio_terms(robot, q, v):

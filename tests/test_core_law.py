@@ -7,7 +7,7 @@ import zlib
 
 import numpy as np
 import pytest
-from oracle import NumpySlidingPD
+from oracle import NumpySlidingPD, close
 
 from sliding_force import _core
 from sliding_force.controllers import CartesianSlidingPD
@@ -26,11 +26,6 @@ def arms(paper):
         out[name] = load_scenario_file(shipped_scenario(name)).scenario
     return out
 
-
-def close(a, b, rtol=RTOL):
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    scale = max(1.0, float(np.max(np.abs(b))))
-    return float(np.max(np.abs(a - b))) <= rtol * scale
 
 
 def random_measurement(rng, sc, t):

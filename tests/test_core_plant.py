@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from oracle import rel
 
 from sliding_force import _core
 from sliding_force.model.robot import RobotModel
@@ -22,9 +23,6 @@ def python_plant(robot, surface, q, v, tau, w):
     a, lam = robot.constrained_acceleration(tau, Jphi, gamma)
     return a, lam, kin, d, Jphi, gamma
 
-
-def rel(a, b):
-    return float(np.max(np.abs(np.asarray(a) - np.asarray(b)))) / max(1.0, float(np.max(np.abs(b))))
 
 
 SURFACES_3D = {
