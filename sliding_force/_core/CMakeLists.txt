@@ -55,6 +55,7 @@ set(SLIDING_FORCE_PINOCCHIO_SOURCES
   plant.cpp)
 # The rest of the engine: add a new concept's .cpp here (one line), it joins the engine's unity group.
 set(SLIDING_FORCE_ENGINE_SOURCES
+  chain.cpp
   surfaces.cpp
   reference.cpp
   sliding_pd.cpp

@@ -2,6 +2,7 @@
 // and the constrained forward dynamics (KKT solve).
 #include "arm.hpp"
 #include "bench.hpp"
+#include "chain.hpp"
 
 #include <pinocchio/multibody.hpp>
 #include <pinocchio/serialization.hpp>
@@ -35,9 +36,9 @@ class Arm {
   // The task frame's chain: its parent joint and that joint's ancestors, frame joint first.
   std::vector<pinocchio::JointIndex> chain;
   // One-degree-of-freedom joints (index 1..njoints-1): kind and unit axis in the joint's frame.
-  enum class Kind { Revolute, RevoluteUnbounded, Prismatic };
-  std::vector<Kind> kinds;
-  std::vector<Eigen::Vector3d> axes;
+  using Kind = ChainJoint::Kind;
+  // The model as the engine's own pass reads it (chain.hpp), when one_dof_joints.
+  Chain chain_model;
 };
 
 namespace {
@@ -79,23 +80,47 @@ std::shared_ptr<const Arm> make_arm(const std::string& serialized_model, int fra
   arm->frame = static_cast<pinocchio::FrameIndex>(frame_id);
   arm->rows = rows;
   const auto& model = arm->model;
-  arm->kinds.assign(model.njoints, Arm::Kind::Revolute);
+  auto& joints = arm->chain_model.joints;
+  joints.assign(model.njoints, ChainJoint{});
   arm->one_dof_joints = true;
   for (pinocchio::JointIndex i = 1; i < static_cast<pinocchio::JointIndex>(model.njoints); ++i)
     arm->one_dof_joints = arm->one_dof_joints && model.joints[i].nv() == 1 &&
-                          one_dof_kind(model.joints[i].shortname(), arm->kinds[i]);
+                          one_dof_kind(model.joints[i].shortname(), joints[i].kind);
   arm->vector_space = arm->one_dof_joints && model.nq == model.nv;
+  for (auto j = arm->model.frames[arm->frame].parentJoint; j > 0; j = arm->model.parents[j]) arm->chain.push_back(j);
   if (arm->one_dof_joints) {
-    // Each joint's axis from its motion subspace S (6 x 1: linear, angular), constant in its frame.
+    // Each joint's axis from its motion subspace S (6 x 1: linear, angular), constant in its frame;
+    // its placement and body as the model states them.
     pinocchio::Data data(model);
     pinocchio::computeJointJacobians(model, data, pinocchio::neutral(model));
-    arm->axes.assign(model.njoints, Eigen::Vector3d::Zero());
+    Chain& c = arm->chain_model;
+    c.nv = model.nv;
+    c.gravity_linear = model.gravity.linear();
+    c.gravity_angular = model.gravity.angular();
+    const auto& frame = model.frames[arm->frame];
+    c.frame_joint = static_cast<int>(frame.parentJoint);
+    c.frame_R = frame.placement.rotation();
+    c.frame_p = frame.placement.translation();
+    c.path.assign(arm->chain.begin(), arm->chain.end());
     for (pinocchio::JointIndex i = 1; i < static_cast<pinocchio::JointIndex>(model.njoints); ++i) {
+      ChainJoint& J = joints[i];
       const Eigen::Matrix<double, 6, 1> S = data.joints[i].S().matrix().col(0);
-      arm->axes[i] = arm->kinds[i] == Arm::Kind::Prismatic ? Eigen::Vector3d(S.head<3>()) : Eigen::Vector3d(S.tail<3>());
+      J.axis = J.kind == Arm::Kind::Prismatic ? Eigen::Vector3d(S.head<3>()) : Eigen::Vector3d(S.tail<3>());
+      for (int k = 0; k < 3; ++k)
+        if (J.axis == Eigen::Vector3d::Unit(k)) J.axis_k = k;
+      J.parent = static_cast<int>(model.parents[i]);
+      J.iq = model.idx_qs[i];
+      J.iv = model.idx_vs[i];
+      const auto& placement = model.jointPlacements[i];
+      J.R0 = placement.rotation();
+      J.p0 = placement.translation();
+      J.rotated = !J.R0.isIdentity(0.0);
+      const auto& inertia = model.inertias[i];
+      J.mass = inertia.mass();
+      J.com = inertia.lever();
+      J.Ic = inertia.inertia().matrix();
     }
   }
-  for (auto j = arm->model.frames[arm->frame].parentJoint; j > 0; j = arm->model.parents[j]) arm->chain.push_back(j);
   return arm;
 }
 
@@ -106,11 +131,8 @@ struct ArmData::Impl {
   pinocchio::Data data;
   pinocchio::Data::Matrix6x J6;
   Mat3 oRf = Mat3::Identity();  // the task frame's rotation at the last dynamics_terms
-  // World-frame pass (Arm::one_dof_joints): per joint its velocity, acceleration at qdd = 0
-  // shifted by gravity, force, inertia and composite inertia, all at the world origin.
-  pinocchio::container::aligned_vector<pinocchio::Motion> ov, oa;
-  pinocchio::container::aligned_vector<pinocchio::Force> of;
-  pinocchio::container::aligned_vector<pinocchio::Inertia> oI, oYc;
+  // The engine's own world-frame pass (Arm::one_dof_joints; chain.hpp).
+  ChainPass pass;
   // H = L D L^T of an arm of at most kSmall joints (Pinocchio's sparse U D U^T above that).
   static constexpr int kSmall = 7;
   bool small = false;
@@ -131,142 +153,29 @@ struct ArmData::Impl {
       : arm(std::move(a)),
         data(arm->model),
         J6(6, arm->model.nv),
-        ov(arm->model.njoints),
-        oa(arm->model.njoints),
-        of(arm->model.njoints),
-        oI(arm->model.njoints),
-        oYc(arm->model.njoints),
+        pass(arm->chain_model),
         small(arm->model.nv <= kSmall) {
     J6.setZero();
   }
-  void kinematics(const CRef& q);
-  void frame_columns(pinocchio::SE3& oMf);
   void frame_jacobian(const CRef& q);
   void world_terms(const CRef& q, const CRef& v, pinocchio::SE3& oMf, pinocchio::Motion& acc);
   void pinocchio_terms(const CRef& q, const CRef& v, pinocchio::SE3& oMf, pinocchio::Motion& acc);
 };
 
-namespace {
-// Rotation by the angle of (c, s) = (cos, sin) about the unit axis a (Rodrigues' formula).
-inline Mat3 axis_rotation(const Eigen::Vector3d& a, double c, double s) {
-  const double t = 1.0 - c;
-  Mat3 R;
-  R << t * a.x() * a.x() + c, t * a.x() * a.y() - s * a.z(), t * a.x() * a.z() + s * a.y(),
-      t * a.x() * a.y() + s * a.z(), t * a.y() * a.y() + c, t * a.y() * a.z() - s * a.x(),
-      t * a.x() * a.z() - s * a.y(), t * a.y() * a.z() + s * a.x(), t * a.z() * a.z() + c;
-  return R;
-}
-}  // namespace
-
-// Placements data.oMi and world-frame joint axes data.J (twists at the world origin: (o x w, w)
-// for a revolute joint of world axis w through o, (w, 0) for a prismatic one) of an arm of
-// one-degree-of-freedom joints, without Pinocchio's joint visitors: what computeJointJacobians
-// gives for these joints.
-void ArmData::Impl::kinematics(const CRef& q) {
-  const auto& model = arm->model;
-  const auto nj = static_cast<pinocchio::JointIndex>(model.njoints);
-  for (pinocchio::JointIndex i = 1; i < nj; ++i) {
-    const auto& placement = model.jointPlacements[i];
-    const Eigen::Vector3d& a = arm->axes[i];
-    const int iq = model.idx_qs[i];
-    pinocchio::SE3 liMi;
-    switch (arm->kinds[i]) {
-      case Arm::Kind::Revolute:
-        liMi.rotation() = placement.rotation() * axis_rotation(a, std::cos(q[iq]), std::sin(q[iq]));
-        liMi.translation() = placement.translation();
-        break;
-      case Arm::Kind::RevoluteUnbounded:
-        liMi.rotation() = placement.rotation() * axis_rotation(a, q[iq], q[iq + 1]);
-        liMi.translation() = placement.translation();
-        break;
-      case Arm::Kind::Prismatic:
-        liMi.rotation() = placement.rotation();
-        liMi.translation() = placement.translation() + placement.rotation() * (a * q[iq]);
-        break;
-    }
-    const auto p = model.parents[i];
-    data.oMi[i] = p > 0 ? data.oMi[p] * liMi : liMi;
-    const Eigen::Vector3d w = data.oMi[i].rotation() * a;
-    auto col = data.J.col(model.idx_vs[i]);
-    if (arm->kinds[i] == Arm::Kind::Prismatic) {
-      col.head<3>() = w;
-      col.tail<3>().setZero();
-    } else {
-      col.head<3>() = data.oMi[i].translation().cross(w);
-      col.tail<3>() = w;
-    }
-  }
-}
-
-// The task frame's placement and its 6-row LOCAL_WORLD_ALIGNED Jacobian (J6) from data.oMi and
-// data.J: columns (v + w x o, w) of the frame's chain at the frame's origin o.
-void ArmData::Impl::frame_columns(pinocchio::SE3& oMf) {
-  const auto& model = arm->model;
-  const auto& frame = model.frames[arm->frame];
-  oMf = data.oMi[frame.parentJoint] * frame.placement;
-  const Eigen::Vector3d o = oMf.translation();
-  for (const auto i : arm->chain) {
-    const int k = model.idx_vs[i];
-    const auto col = data.J.col(k);
-    J6.col(k).head<3>() = col.head<3>() + col.tail<3>().cross(o);
-    J6.col(k).tail<3>() = col.tail<3>();
-  }
-}
-
 // H (data.M, both triangles), C qd + g (data.nle), the task frame's placement, its 6-row
 // LOCAL_WORLD_ALIGNED Jacobian (J6) and classical acceleration at qdd = 0 (acc), for arms of
-// one-degree-of-freedom joints. One kinematic pass (kinematics: placements and the joints'
-// world-frame motion subspaces s_i), then, in the world frame at its origin,
-//   v_i = v_p + s_i qd_i,  a_i = a_p + v_i x s_i qd_i (a_0 = -g),  f_i = I_i a_i + v_i x* I_i v_i,
-//   nle_i = s_i . sum of f over the subtree of i,  H_ji = s_j . (composite I_i) s_i (j ancestor of i):
-// the recursive Newton-Euler and composite-rigid-body algorithms with world-frame quantities
-// (Featherstone, Rigid Body Dynamics Algorithms, 2008, secs. 5.3 and 6.2), with
-// ds_i/dt = v_i x s_i since s_i is constant in the joint's frame.
+// one-degree-of-freedom joints: the engine's own pass (chain.hpp).
 void ArmData::Impl::world_terms(const CRef& q, const CRef& v, pinocchio::SE3& oMf, pinocchio::Motion& acc) {
-  const auto& model = arm->model;
-  kinematics(q);
-  const auto nj = static_cast<pinocchio::JointIndex>(model.njoints);
-  ov[0].setZero();
-  oa[0] = -model.gravity;
-  for (pinocchio::JointIndex i = 1; i < nj; ++i) {
-    const auto p = model.parents[i];
-    const int k = model.idx_vs[i];
-    const pinocchio::Motion s(data.J.col(k));
-    const pinocchio::Motion vJ = s * v[k];
-    ov[i] = ov[p] + vJ;
-    oa[i] = oa[p] + ov[i].cross(vJ);
-    oI[i] = data.oMi[i].act(model.inertias[i]);
-    of[i] = oI[i] * oa[i] + ov[i].cross(oI[i] * ov[i]);
-    oYc[i] = oI[i];
-  }
-  for (pinocchio::JointIndex i = nj - 1; i > 0; --i) {
-    const auto p = model.parents[i];
-    const int k = model.idx_vs[i];
-    const pinocchio::Motion s(data.J.col(k));
-    data.nle[k] = s.dot(of[i]);
-    const pinocchio::Force F = oYc[i] * s;
-    for (auto j = i; j > 0; j = model.parents[j]) {
-      const int kj = model.idx_vs[j];
-      const double h = pinocchio::Motion(data.J.col(kj)).dot(F);
-      data.M(kj, k) = h;
-      data.M(k, kj) = h;
-    }
-    if (p > 0) {
-      of[p] += of[i];
-      oYc[p] += oYc[i];
-    }
-  }
-  // The task frame: placement and Jacobian, and at its origin point o the velocity
-  // v_o = v + w x o and the classical acceleration a_o = a + alpha x o + w x v_o (a, alpha: the
-  // joint's acceleration without gravity's shift; v, w: its velocity, both at the world origin).
-  frame_columns(oMf);
-  const auto j = model.frames[arm->frame].parentJoint;
-  const Eigen::Vector3d o = oMf.translation();
-  const pinocchio::Motion a = oa[j] + model.gravity;
-  const Eigen::Vector3d w = ov[j].angular();
-  const Eigen::Vector3d v_o = ov[j].linear() + w.cross(o);
-  acc.linear() = a.linear() + a.angular().cross(o) + w.cross(v_o);
-  acc.angular() = a.angular();
+  pass.kinematics(q);
+  pass.dynamics(v, data.M, data.nle);
+  Mat3 R;
+  Eigen::Vector3d o, linear, angular;
+  pass.frame(R, o, J6);
+  pass.frame_acceleration(o, linear, angular);
+  oMf.rotation() = R;
+  oMf.translation() = o;
+  acc.linear() = linear;
+  acc.angular() = angular;
 }
 
 // The same terms with Pinocchio's algorithms (any joint): nonLinearEffects gives C qd + g and
@@ -431,9 +340,10 @@ double ArmData::kinetic_energy(const CRef& v) const {
 // The task frame's 6-row LOCAL_WORLD_ALIGNED Jacobian at q into J6 (the law's J-hat).
 void ArmData::Impl::frame_jacobian(const CRef& q) {
   if (arm->one_dof_joints) {  // J6's columns outside the frame's chain stay 0
-    pinocchio::SE3 oMf;
-    kinematics(q);
-    frame_columns(oMf);
+    Mat3 R;
+    Eigen::Vector3d o;
+    pass.kinematics(q);
+    pass.frame(R, o, J6);
   } else {
     J6.setZero();
     qa = q;

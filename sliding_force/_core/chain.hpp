@@ -1,0 +1,78 @@
+// The engine's own pass over an arm of one-degree-of-freedom joints (revolute, unbounded revolute,
+// prismatic; any axis), in plain 3-vectors and 3x3 matrices: the joints' placements and world-frame
+// motion subspaces, H and C qd + g (RNEA and CRBA in the world frame), and the task frame's
+// placement, Jacobian and classical acceleration. No Pinocchio types: plant.cpp fills the Chain from
+// the Pinocchio model once (make_arm), and tests/test_core_dynamics.py checks every term against
+// Pinocchio's algorithms (ArmData::check_dynamics) to 1e-12.
+#pragma once
+
+#include "types.hpp"
+
+#include <vector>
+
+namespace sf {
+
+using Vec3 = Eigen::Vector3d;
+using Mat6X = Eigen::Matrix<double, 6, Eigen::Dynamic>;
+
+// One joint of the chain and the body it carries, as the model states them (constant).
+struct ChainJoint {
+  enum class Kind { Revolute, RevoluteUnbounded, Prismatic };
+  Kind kind = Kind::Revolute;
+  int parent = 0;  // the parent joint's index (0: the world); a parent's index is below its child's
+  int iq = 0, iv = 0;
+  Vec3 axis = Vec3::UnitZ();  // unit, in the joint's frame
+  int axis_k = -1;            // k when axis is exactly e_k (a URDF's usual joints), else -1
+  bool rotated = true;        // false: the placement's rotation is exactly the identity
+  Mat3 R0 = Mat3::Identity();  // the joint's placement in its parent's frame
+  Vec3 p0 = Vec3::Zero();
+  double mass = 0.0;  // the body: mass, centre of mass and rotational inertia about it, joint frame
+  Vec3 com = Vec3::Zero();
+  Mat3 Ic = Mat3::Zero();
+};
+
+struct Chain {
+  std::vector<ChainJoint> joints;  // index 0 is the world (unused)
+  int nv = 0;
+  Vec3 gravity_linear = Vec3::Zero(), gravity_angular = Vec3::Zero();
+  int frame_joint = 0;  // the task frame's parent joint and its placement there
+  Mat3 frame_R = Mat3::Identity();
+  Vec3 frame_p = Vec3::Zero();
+  std::vector<int> path;  // the frame's joint and its ancestors, frame joint first
+};
+
+// The per-run workspace of the pass (one per ArmData).
+class ChainPass {
+ public:
+  explicit ChainPass(const Chain& chain);
+  // Placements and world-frame motion subspaces s_i at q (all joints).
+  void kinematics(const CRef& q);
+  // After kinematics: H (n x n, both triangles) and C qd + g at (q, v). The recursive Newton-Euler
+  // and composite-rigid-body algorithms with world-frame quantities at the world origin (Featherstone,
+  // Rigid Body Dynamics Algorithms, 2008, secs. 5.3 and 6.2; ds_i/dt = v_i x s_i since s_i is
+  // constant in its joint's frame):
+  //   v_i = v_p + s_i qd_i,  a_i = a_p + v_i x s_i qd_i (a_0 = -g),  f_i = I_i a_i + v_i x* I_i v_i,
+  //   nle_i = s_i . (sum of f over the subtree of i),  H_ji = s_j . (composite I_i) s_i (j ancestor of i).
+  // Spatial inertias are kept about the world origin as (m, h = m c, I_O = I_c + m [c]x^T [c]x), in
+  // which a composite inertia is a plain sum.
+  void dynamics(const CRef& v, Mat& H, Vec& nle);
+  // After kinematics: the task frame's rotation and origin, and its 6-row LOCAL_WORLD_ALIGNED
+  // Jacobian (linear rows first) in the columns of the frame's path (the others are left as they are).
+  void frame(Mat3& R, Vec3& o, Mat6X& J6) const;
+  // After dynamics and frame: the task frame's classical acceleration at qdd = 0 at its origin o.
+  void frame_acceleration(const Vec3& o, Vec3& linear, Vec3& angular) const;
+
+ private:
+  const Chain& c_;
+  struct Body {
+    Mat3 R;
+    Vec3 p, sl, sa;  // placement; motion subspace (linear at the world origin, angular)
+    Vec3 vl, va, al, aa, fl, fa;  // velocity, acceleration at qdd = 0 shifted by gravity, force
+    double m;  // composite inertia of the subtree, about the world origin
+    Vec3 h;
+    Mat3 I;
+  };
+  std::vector<Body> b_;
+};
+
+}  // namespace sf
