@@ -8,6 +8,11 @@
     valgrind --tool=callgrind python sims/callgrind_paper_run.py floor 10
 
 Both run ``paper_floor.paper_simulator()``: links ×1.25 in Ĵ, tanh (ε 0.01), sampled at 1 ms, RK4 1 ms.
+``ur5_table N`` / ``panda_table N`` run the set-up of ``sims/bench_engine.py``'s MuJoCo ratio instead (the
+scenario's recipe continuous at dt 0.1 ms, 2000 RK4 steps, the law and the KKT solve at every stage), N times:
+
+    valgrind --tool=callgrind --collect-atstart=no --toggle-collect='sf::Loop::advance*' \
+        python sims/callgrind_paper_run.py ur5_table 1
 """
 
 from __future__ import annotations
@@ -21,6 +26,9 @@ import paper_floor  # noqa: E402
 
 def main() -> None:
     which, runs = sys.argv[1], int(sys.argv[2])
+    if which in ("ur5_table", "panda_table"):
+        arm_run(which, runs)
+        return
     paper, sim = paper_floor.paper_simulator()
     q, v = sim.consistent_state(paper.q0, paper.v0)
     if which == "floor":
@@ -34,6 +42,24 @@ def main() -> None:
 
     p, c, ref = handles(sim)
     cfg = run_config(sim, 5000, 0.0)
+    for _ in range(runs):
+        engine.run(p, c, ref, q, v, cfg)
+
+
+def arm_run(name: str, runs: int, steps: int = 2000) -> None:
+    import sliding_force as sf
+    from sliding_force._core import engine
+    from sliding_force.recipe import load_scenario_file
+    from sliding_force.sim.engine_run import handles, run_config
+    from sliding_force.task.scenario_file import shipped_scenario
+
+    spec = load_scenario_file(shipped_scenario(name))
+    sc = spec.scenario
+    sim = sf.Simulator(sc.robot, sc.surface, spec.make_controller(estimate=spec.estimate.copy()), sc.reference,
+                       dt=1e-4)
+    q, v = sim.consistent_state(sc.q0, sc.v0)
+    p, c, ref = handles(sim)
+    cfg = run_config(sim, steps, 0.0)
     for _ in range(runs):
         engine.run(p, c, ref, q, v, cfg)
 

@@ -2,7 +2,8 @@
 
 For arms of one-degree-of-freedom joints the engine computes H, C q̇ + g, the
 task frame's placement, 6-row Jacobian and classical acceleration at q̈ = 0 in
-one kinematic pass of its own (plant.cpp, ``world_terms``); any other arm goes
+one kinematic pass of its own (chain.cpp; a planar chain, every joint revolute about parallel axes,
+through 2-D recursions); any other arm goes
 through Pinocchio's nonLinearEffects + crba.  Both are checked here against
 Pinocchio's Python bindings (crba, nonLinearEffects, getFrameJacobian,
 getFrameClassicalAcceleration), an independent implementation.
@@ -29,7 +30,7 @@ LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
 def pinocchio_terms(robot, q, v):
-    """H, C q̇ + g, frame position, J (6 rows, LOCAL_WORLD_ALIGNED), classical acceleration at q̈ = 0."""
+    """H, C q̇ + g, frame position and rotation, J (6 rows, LOCAL_WORLD_ALIGNED), classical acceleration at q̈ = 0."""
     model = robot.model
     data = model.createData()
     H = pin.crba(model, data, q)
@@ -40,18 +41,18 @@ def pinocchio_terms(robot, q, v):
     fid = robot.frame_id
     J6 = pin.computeFrameJacobian(model, data, q, fid, LWA)
     acc = pin.getFrameClassicalAcceleration(model, data, fid, LWA).vector
-    return H, nle, data.oMf[fid].translation.copy(), J6, acc
+    return H, nle, data.oMf[fid].translation.copy(), data.oMf[fid].rotation.copy(), J6, acc
 
 
 def check(robot, surface, q, v):
     plant = _core.plant(robot, surface, 50.0)
     out = plant.check_dynamics(q, v)
-    H, nle, pos, J6, acc = pinocchio_terms(robot, q, v)
-    for name, want in (("H", H), ("nle", nle), ("position", pos), ("J6", J6), ("acc", acc)):
+    H, nle, pos, R, J6, acc = pinocchio_terms(robot, q, v)
+    for name, want in (("H", H), ("nle", nle), ("position", pos), ("rotation", R), ("J6", J6), ("acc", acc)):
         engine, inner = out[name]
         assert rel(engine, want) < 1e-12, (name, engine, want)
         assert rel(inner, want) < 1e-12, (name, inner, want)
-    return out["one_dof_joints"]
+    return out["one_dof_joints"], out["planar"]
 
 
 SHIPPED = ["ur5_table", "panda_table", "planar_incline"]
@@ -64,7 +65,9 @@ def test_world_frame_pass_equals_pinocchio_on_the_shipped_arms(name):
     for _ in range(10):
         q = sc.q0 + 0.6 * rng.standard_normal(sc.robot.nq)
         v = 3.0 * rng.standard_normal(sc.robot.nv)
-        assert check(sc.robot, sc.surface, q, v), "the shipped arms have one-degree-of-freedom joints"
+        one_dof, planar = check(sc.robot, sc.surface, q, v)
+        assert one_dof, "the shipped arms have one-degree-of-freedom joints"
+        assert planar == (name in ("paper", "planar_incline")), "the paper's arm and the incline's are planar chains"
 
 
 def _chain(joints) -> pin.Model:
@@ -90,7 +93,7 @@ def test_every_one_dof_joint_kind_takes_the_world_frame_pass():
     for _ in range(10):
         q = pin.randomConfiguration(robot.model, -np.ones(robot.nq), np.ones(robot.nq))
         v = 2.0 * rng.standard_normal(robot.nv)
-        assert check(robot, Plane([0.0, 0.0, 0.0], [0.0, 0.0, 1.0]), q, v)
+        assert check(robot, Plane([0.0, 0.0, 0.0], [0.0, 0.0, 1.0]), q, v) == (True, False)
 
 
 def test_other_joints_go_through_pinocchios_algorithms():
@@ -102,10 +105,58 @@ def test_other_joints_go_through_pinocchios_algorithms():
     rng = np.random.default_rng(8)
     q = pin.randomConfiguration(robot.model, -np.ones(robot.nq), np.ones(robot.nq))
     v = rng.standard_normal(robot.nv)
-    assert not check(robot, Plane([0.0, 0.0, 0.0], [0.0, 0.0, 1.0]), q, v)
+    assert not check(robot, Plane([0.0, 0.0, 0.0], [0.0, 0.0, 1.0]), q, v)[0]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         robot = RobotModel(_chain([pin.JointModelRZ(), pin.JointModelUniversal(np.array([1.0, 0, 0]), np.array([0, 1.0, 0]))]),
                            "tool", "xyz")
     q = pin.randomConfiguration(robot.model, -np.ones(robot.nq), np.ones(robot.nq))
-    assert not check(robot, Plane([0.0, 0.0, 0.0], [0.0, 0.0, 1.0]), q, rng.standard_normal(robot.nv))
+    assert not check(robot, Plane([0.0, 0.0, 0.0], [0.0, 0.0, 1.0]), q, rng.standard_normal(robot.nv))[0]
+
+
+def _planar(base_rpy, tilt=0.0, tree=False) -> pin.Model:
+    """Revolute joints about parallel axes: the base placement turned by ``base_rpy``, each next placement
+    turned about the joint's z only (and one by pi about x, which flips its axis), offsets and centres of
+    mass out of the plane, full body inertias; ``tilt`` [rad] turns one placement off the plane; ``tree``
+    hangs a second branch on the first joint."""
+    model = pin.Model()
+    joints = [pin.JointModelRZ(), pin.JointModelRevoluteUnaligned(np.array([0.0, 0.0, -1.0])), pin.JointModelRUBZ(),
+              pin.JointModelRZ()]
+    turns = [pin.rpy.rpyToMatrix(*base_rpy), pin.rpy.rpyToMatrix(0, 0, 0.4), pin.rpy.rpyToMatrix(np.pi, 0, -0.7),
+             pin.rpy.rpyToMatrix(tilt, 0, 1.1)]
+    inertia = np.array([[0.03, 0.004, -0.002], [0.004, 0.035, 0.001], [-0.002, 0.001, 0.025]])
+    parent, ids = 0, []
+    for k, (joint, turn) in enumerate(zip(joints, turns)):
+        placement = pin.SE3(turn, np.array([0.3, 0.05 * k, 0.02 * k]) if k else np.array([0.1, -0.2, 0.3]))
+        parent = model.addJoint(parent, joint, placement, f"j{k}")
+        ids.append(parent)
+        model.appendBodyToJoint(parent, pin.Inertia(1.0 + k, np.array([0.15, 0.02, 0.05]), inertia), pin.SE3.Identity())
+    if tree:  # a branch on the first joint, after the chain's joints (Pinocchio's order: parents first)
+        b = model.addJoint(ids[0], pin.JointModelRZ(), pin.SE3(pin.rpy.rpyToMatrix(0, 0, -0.3), np.array([0.2, 0.1, 0.0])),
+                           "branch")
+        model.appendBodyToJoint(b, pin.Inertia(0.7, np.array([0.1, 0.0, 0.02]), inertia), pin.SE3.Identity())
+    model.addFrame(pin.Frame("tool", ids[-1], 0, pin.SE3(pin.rpy.rpyToMatrix(0.2, 0.3, -0.1), np.array([0.0, 0.05, 0.2])),
+                             pin.FrameType.OP_FRAME))
+    return model
+
+
+@pytest.mark.parametrize("base_rpy, tree", [((0.0, 0.0, 0.3), False), ((0.3, -0.2, 0.5), False), ((0.3, -0.2, 0.5), True)])
+def test_planar_chains_take_the_planar_pass(base_rpy, tree):
+    # Parallel axes in the world's z (the plane's basis is the world's) or turned off every world axis
+    # (gravity then has components in the plane and out of it), an axis flipped, an unbounded joint, a
+    # branch that carries no task frame.
+    robot = RobotModel(_planar(base_rpy, tree=tree), "tool", "xyz")
+    rng = np.random.default_rng(11)
+    for _ in range(10):
+        q = pin.randomConfiguration(robot.model, -np.pi * np.ones(robot.nq), np.pi * np.ones(robot.nq))
+        v = 3.0 * rng.standard_normal(robot.nv)
+        assert check(robot, Plane([0.0, 0.0, 0.0], [0.0, 0.0, 1.0]), q, v) == (True, True)
+
+
+def test_an_axis_off_the_plane_takes_the_3d_pass():
+    # One placement tilted by 1e-6 rad: the axes are no longer parallel (to 1e-14), so the 3-D pass runs,
+    # and it still equals Pinocchio.
+    robot = RobotModel(_planar((0.0, 0.0, 0.3), tilt=1e-6), "tool", "xyz")
+    rng = np.random.default_rng(12)
+    q = pin.randomConfiguration(robot.model, -np.pi * np.ones(robot.nq), np.pi * np.ones(robot.nq))
+    assert check(robot, Plane([0.0, 0.0, 0.0], [0.0, 0.0, 1.0]), q, rng.standard_normal(robot.nv)) == (True, False)

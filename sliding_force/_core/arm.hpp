@@ -24,7 +24,8 @@ ArmInfo arm_info(const Arm& arm);
 // algorithms (for tests). H is filled in both triangles.
 struct DynamicsCheck {
   bool one_dof_joints = false;  // false: the engine uses Pinocchio's algorithms (the second set is theirs too)
-  Mat H, H_pinocchio, J6, J6_pinocchio;
+  bool planar = false;          // the engine's planar-chain pass (chain.hpp, PlanarChain)
+  Mat H, H_pinocchio, J6, J6_pinocchio, R, R_pinocchio;  // R: the task frame's rotation
   Vec nle, nle_pinocchio, acc, acc_pinocchio, pos, pos_pinocchio;
 };
 
@@ -36,6 +37,8 @@ class ArmData {
   ArmData& operator=(const ArmData&) = delete;
 
   int nq() const { return nq_; }
+  // Configurations form a vector space (nq = nv, no unbounded joints): integrate is q + dq.
+  bool vector_space() const;
   int nv() const { return nv_; }
   int m() const { return m_; }
 

@@ -52,15 +52,18 @@ void bind_plant(nb::module_& m) {
              const sf::DynamicsCheck c = p.get().data().check_dynamics(q, v);
              nb::dict d;
              d["one_dof_joints"] = c.one_dof_joints;
+             d["planar"] = c.planar;
              d["H"] = std::make_pair(c.H, c.H_pinocchio);
              d["nle"] = std::make_pair(c.nle, c.nle_pinocchio);
              d["J6"] = std::make_pair(c.J6, c.J6_pinocchio);
              d["acc"] = std::make_pair(c.acc, c.acc_pinocchio);
              d["position"] = std::make_pair(c.pos, c.pos_pinocchio);
+             d["rotation"] = std::make_pair(c.R, c.R_pinocchio);
              return d;
            },
            "q"_a, "v"_a,
-           "The plant's terms (H, C q̇ + g, frame position, 6-row Jacobian, classical acceleration at q̈ = 0) "
+           "The plant's terms (H, C q̇ + g, frame position and rotation, 6-row Jacobian, classical acceleration at "
+           "q̈ = 0) "
            "as the engine computes them and by Pinocchio's algorithms: {name: (engine, pinocchio)}.");
   nb::class_<sf::PlantConfig>(m, "PlantConfig", "The plant's options (plant_state.hpp).")
       .def(nb::init<>())

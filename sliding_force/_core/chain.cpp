@@ -1,11 +1,13 @@
 // The engine's own pass over an arm of one-degree-of-freedom joints (chain.hpp).
 #include "chain.hpp"
 
+#include <Eigen/Geometry>
+
 #include <cmath>
 
 namespace sf {
 
-ChainPass::ChainPass(const Chain& chain) : c_(chain), b_(chain.joints.size()) {
+ChainPass::ChainPass(const Chain& chain) : c_(chain), b_(chain.joints.size()), pl_(chain.planar.on ? chain.joints.size() : 0) {
   b_[0].R.setIdentity();
   b_[0].p.setZero();
 }
@@ -32,6 +34,10 @@ inline Mat3 axis_rotation(const Vec3& a, double c, double s) {
 }  // namespace
 
 void ChainPass::kinematics(const CRef& q) {
+  if (c_.planar.on) {
+    planar_kinematics(q);
+    return;
+  }
   const auto nj = c_.joints.size();
   for (std::size_t i = 1; i < nj; ++i) {
     const ChainJoint& J = c_.joints[i];
@@ -80,6 +86,10 @@ void ChainPass::kinematics(const CRef& q) {
 }
 
 void ChainPass::dynamics(const CRef& v, Mat& H, Vec& nle) {
+  if (c_.planar.on) {
+    planar_dynamics(v, H, nle);
+    return;
+  }
   const auto nj = c_.joints.size();
   Body& W = b_[0];
   W.vl.setZero();
@@ -138,6 +148,10 @@ void ChainPass::dynamics(const CRef& v, Mat& H, Vec& nle) {
 }
 
 void ChainPass::frame(Mat3& R, Vec3& o, Mat6X& J6) const {
+  if (c_.planar.on) {
+    planar_frame(R, o, J6);
+    return;
+  }
   const Body& F = b_[c_.frame_joint];
   R.noalias() = F.R * c_.frame_R;
   o = F.p;
@@ -153,11 +167,226 @@ void ChainPass::frame(Mat3& R, Vec3& o, Mat6X& J6) const {
 void ChainPass::frame_acceleration(const Vec3& o, Vec3& linear, Vec3& angular) const {
   // At the frame's origin o: v_o = v + w x o and a_o = a + alpha x o + w x v_o (a, alpha: the
   // joint's acceleration without gravity's shift; v, w: its velocity, both at the world origin).
+  if (c_.planar.on) {
+    planar_frame_acceleration(o, linear);
+    angular.setZero();
+    return;
+  }
   const Body& F = b_[c_.frame_joint];
   const Vec3 al = F.al + c_.gravity_linear, aa = F.aa + c_.gravity_angular;
   const Vec3 v_o = F.vl + F.va.cross(o);
   linear = al + aa.cross(o) + F.va.cross(v_o);
   angular = aa;
+}
+
+// ---------------------------------------------------------------------------------------
+// Planar chains (PlanarChain). In the plane, with a x b = a_x b_y - a_y b_x and Rot(phi) the planar
+// rotation, for joint i of parent p (o_0 = 0, phi_0 = 0, phi-dot_0 = 0, a_0 = -g):
+//   phi_i = phi_p + sigma_i q_i,  o_i = o_p + Rot(phi_p) d_i,  c_i = o_i + Rot(phi_i) r_i,
+//   phi-dot_i = phi-dot_p + sigma_i qd_i,
+//   a_i = a_p - phi-dot_p^2 (o_i - o_p)      (the angular accelerations vanish at qdd = 0),
+//   F_i = m_i (a_i - phi-dot_i^2 (c_i - o_i)), its moment about o_i (c_i - o_i) x F_i,
+// and, from the leaves, f_p += f_i, n_p += n_i + (o_i - o_p) x f_i, nle_i = sigma_i n_i (the body's
+// own I phi-ddot vanishes and its gyroscopic moment omega x I omega is normal to n). H from composite
+// inertias about the world origin (mass M, first moment h, inertia J = sum of I_nn + m |c|^2):
+// the moment about o_j of the subtree of i turning at unit rate about o_i,
+//   H_ji = sigma_i sigma_j (J_i - h_i . (o_i + o_j) + M_i o_i . o_j)   (j = i and its ancestors).
+namespace {
+inline double cross2(double ax, double ay, double bx, double by) { return ax * by - ay * bx; }
+}  // namespace
+
+void ChainPass::planar_kinematics(const CRef& q) {
+  const auto& pc = c_.planar;
+  const auto nj = pc.joints.size();
+  for (std::size_t i = 1; i < nj; ++i) {
+    const auto& J = pc.joints[i];
+    const Planar& P = pl_[J.parent];
+    Planar& B = pl_[i];
+    double cq, sq;
+    if (J.unbounded) {
+      cq = q[J.iq];
+      sq = q[J.iq + 1];
+    } else {
+      cq = std::cos(q[J.iq]);
+      sq = std::sin(q[J.iq]);
+    }
+    sq *= J.sigma;
+    B.ox = P.ox + P.c * J.dx - P.s * J.dy;
+    B.oy = P.oy + P.s * J.dx + P.c * J.dy;
+    B.c = P.c * cq - P.s * sq;
+    B.s = P.s * cq + P.c * sq;
+    B.cx = B.ox + B.c * J.rx - B.s * J.ry;
+    B.cy = B.oy + B.s * J.rx + B.c * J.ry;
+  }
+}
+
+void ChainPass::planar_dynamics(const CRef& v, Mat& H, Vec& nle) {
+  const auto& pc = c_.planar;
+  const auto nj = pc.joints.size();
+  pl_[0].w = 0.0;
+  pl_[0].ax = -pc.gx;
+  pl_[0].ay = -pc.gy;
+  for (std::size_t i = 1; i < nj; ++i) {
+    const auto& J = pc.joints[i];
+    const Planar& P = pl_[J.parent];
+    Planar& B = pl_[i];
+    B.w = P.w + J.sigma * v[J.iv];
+    const double w2p = P.w * P.w, w2 = B.w * B.w;
+    B.ax = P.ax - w2p * (B.ox - P.ox);
+    B.ay = P.ay - w2p * (B.oy - P.oy);
+    const double rx = B.cx - B.ox, ry = B.cy - B.oy;
+    B.fx = J.mass * (B.ax - w2 * rx);
+    B.fy = J.mass * (B.ay - w2 * ry);
+    B.n = cross2(rx, ry, B.fx, B.fy);
+    B.M = J.mass;
+    B.hx = J.mass * B.cx;
+    B.hy = J.mass * B.cy;
+    B.J = J.inertia + J.mass * (B.cx * B.cx + B.cy * B.cy);
+  }
+  for (std::size_t i = nj - 1; i > 0; --i) {
+    const auto& J = pc.joints[i];
+    Planar& B = pl_[i];
+    const int k = J.iv;
+    nle[k] = J.sigma * B.n;
+    const double base = B.J - B.hx * B.ox - B.hy * B.oy;  // J_i - h_i . o_i
+    const double lx = B.M * B.ox - B.hx, ly = B.M * B.oy - B.hy;  // M_i o_i - h_i
+    for (int j = static_cast<int>(i); j > 0; j = pc.joints[j].parent) {
+      const Planar& A = pl_[j];
+      const double h = J.sigma * pc.joints[j].sigma * (base + lx * A.ox + ly * A.oy);
+      H(pc.joints[j].iv, k) = h;
+      H(k, pc.joints[j].iv) = h;
+    }
+    if (J.parent > 0) {
+      Planar& P = pl_[J.parent];
+      P.n += B.n + cross2(B.ox - P.ox, B.oy - P.oy, B.fx, B.fy);
+      P.fx += B.fx;
+      P.fy += B.fy;
+      P.M += B.M;
+      P.hx += B.hx;
+      P.hy += B.hy;
+      P.J += B.J;
+    }
+  }
+}
+
+void ChainPass::planar_frame(Mat3& R, Vec3& o, Mat6X& J6) const {
+  const auto& pc = c_.planar;
+  const Planar& F = pl_[c_.frame_joint];
+  const double ox = F.ox + F.c * pc.fx - F.s * pc.fy, oy = F.oy + F.s * pc.fx + F.c * pc.fy;
+  // Rot_n(phi) G in the basis: its first two rows turned, the third kept.
+  const Mat3& G = pc.G;
+  Mat3 RG;
+  for (int j = 0; j < 3; ++j) {
+    RG(0, j) = F.c * G(0, j) - F.s * G(1, j);
+    RG(1, j) = F.s * G(0, j) + F.c * G(1, j);
+    RG(2, j) = G(2, j);
+  }
+  double* col0 = J6.data();
+  if (pc.world_basis) {
+    o << ox, oy, pc.fz;
+    R = RG;
+    for (const int i : c_.path) {
+      const auto& J = pc.joints[i];
+      const Planar& B = pl_[i];
+      double* col = col0 + 6 * J.iv;  // sigma n x (o_f - o_i), sigma n
+      col[0] = -J.sigma * (oy - B.oy);
+      col[1] = J.sigma * (ox - B.ox);
+      col[2] = col[3] = col[4] = 0.0;
+      col[5] = J.sigma;
+    }
+    return;
+  }
+  o = pc.B.col(0) * ox + pc.B.col(1) * oy + pc.B.col(2) * pc.fz;
+  R.noalias() = pc.B * RG;
+  for (const int i : c_.path) {
+    const auto& J = pc.joints[i];
+    const Planar& B = pl_[i];
+    const double sx = -J.sigma * (oy - B.oy), sy = J.sigma * (ox - B.ox);
+    double* col = col0 + 6 * J.iv;
+    for (int r = 0; r < 3; ++r) {
+      col[r] = pc.B(r, 0) * sx + pc.B(r, 1) * sy;
+      col[3 + r] = J.sigma * pc.B(r, 2);
+    }
+  }
+}
+
+void ChainPass::planar_frame_acceleration(const Vec3& o, Vec3& linear) const {
+  const auto& pc = c_.planar;
+  const Planar& F = pl_[c_.frame_joint];
+  const double ox = pc.world_basis ? o.x() : pc.B.col(0).dot(o), oy = pc.world_basis ? o.y() : pc.B.col(1).dot(o);
+  const double w2 = F.w * F.w;
+  const double ax = F.ax + pc.gx - w2 * (ox - F.ox), ay = F.ay + pc.gy - w2 * (oy - F.oy);
+  if (pc.world_basis)
+    linear << ax, ay, 0.0;
+  else
+    linear = pc.B.col(0) * ax + pc.B.col(1) * ay;
+}
+
+void plan_planar(Chain& chain) {
+  PlanarChain& pc = chain.planar;
+  pc = PlanarChain{};
+  const auto nj = chain.joints.size();
+  if (nj < 2 || chain.gravity_angular != Vec3::Zero()) return;
+  for (std::size_t i = 1; i < nj; ++i)
+    if (chain.joints[i].kind == ChainJoint::Kind::Prismatic) return;
+  // The chain at q = 0 (unbounded joints at (cos, sin) = (1, 0)) through the 3-D pass.
+  Vec q0 = Vec::Zero(static_cast<Eigen::Index>(nj) * 2);
+  for (std::size_t i = 1; i < nj; ++i)
+    if (chain.joints[i].kind == ChainJoint::Kind::RevoluteUnbounded) q0[chain.joints[i].iq] = 1.0;
+  ChainPass pass(chain);
+  pass.kinematics(q0);
+  const Vec3 n = pass.b_[1].sa;
+  pc.joints.assign(nj, PlanarChain::Joint{});
+  for (std::size_t i = 1; i < nj; ++i) {
+    const Vec3& w = pass.b_[i].sa;
+    const double sigma = w.dot(n) > 0 ? 1.0 : -1.0;
+    if ((w - sigma * n).cwiseAbs().maxCoeff() > 1e-14) return;
+    pc.joints[i].sigma = sigma;
+  }
+  // The basis: a cyclic permutation of the world's axes when n is one of them, else completed.
+  int k = -1;
+  for (int a = 0; a < 3; ++a)
+    if (n == Vec3::Unit(a)) k = a;
+  if (k >= 0) {
+    pc.B.col(0) = Vec3::Unit((k + 1) % 3);
+    pc.B.col(1) = Vec3::Unit((k + 2) % 3);
+  } else {
+    Vec3 e1 = std::abs(n.x()) < 0.9 ? Vec3::UnitX() : Vec3::UnitY();
+    e1 = (e1 - e1.dot(n) * n).normalized();
+    pc.B.col(0) = e1;
+    pc.B.col(1) = n.cross(e1);
+  }
+  pc.B.col(2) = n;
+  pc.world_basis = pc.B == Mat3::Identity();
+  const Mat3 Bt = pc.B.transpose();
+  const Vec3 g = Bt * chain.gravity_linear;
+  pc.gx = g.x();
+  pc.gy = g.y();
+  for (std::size_t i = 1; i < nj; ++i) {
+    const ChainJoint& J = chain.joints[i];
+    auto& P = pc.joints[i];
+    const auto& b = pass.b_[i];
+    P.parent = J.parent;
+    P.iq = J.iq;
+    P.iv = J.iv;
+    P.unbounded = J.kind == ChainJoint::Kind::RevoluteUnbounded;
+    const Vec3 d = Bt * (b.p - pass.b_[J.parent].p);
+    P.dx = d.x();
+    P.dy = d.y();
+    const Vec3 r = Bt * (b.R * J.com);
+    P.rx = r.x();
+    P.ry = r.y();
+    P.mass = J.mass;
+    P.inertia = n.dot(b.R * J.Ic * b.R.transpose() * n);
+  }
+  const auto& F = pass.b_[chain.frame_joint];
+  const Vec3 f = Bt * (F.R * chain.frame_p);
+  const Vec3 of = Bt * (F.p + F.R * chain.frame_p);
+  pc.fx = f.x();
+  pc.fy = f.y();
+  pc.fz = of.z();
+  pc.G = Bt * F.R * chain.frame_R;
+  pc.on = true;
 }
 
 }  // namespace sf

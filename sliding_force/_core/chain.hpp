@@ -31,6 +31,29 @@ struct ChainJoint {
   Mat3 Ic = Mat3::Zero();
 };
 
+// A planar chain: every joint revolute about parallel axes (w_i = sigma_i n, sigma_i = +-1, in the
+// world at every q). Each body then moves in planes normal to n, its rotation R_i(q) = Rot_n(phi_i) R_i(0)
+// with phi_i = phi_parent + sigma_i q_i, and the joint torques (along n) see of each body only its mass,
+// its centre of mass in the plane and its inertia about n through it: H and C qd + g follow from 2-D
+// recursions (see ChainPass::planar_dynamics). Coordinates in the basis B = [e1 e2 n].
+struct PlanarChain {
+  bool on = false;
+  Mat3 B = Mat3::Identity();
+  bool world_basis = false;  // B is the identity (n = e_z): the plane's coordinates are the world's
+  double gx = 0.0, gy = 0.0;  // gravity's in-plane components
+  struct Joint {
+    int parent = 0, iq = 0, iv = 0;
+    bool unbounded = false;
+    double sigma = 1.0;
+    double dx = 0.0, dy = 0.0;  // o_i - o_parent at q = 0 (in the plane)
+    double rx = 0.0, ry = 0.0;  // c_i - o_i at q = 0: the body's centre of mass from the joint's origin
+    double mass = 0.0, inertia = 0.0;  // inertia about n through the centre of mass
+  };
+  std::vector<Joint> joints;  // index 0 is the world
+  double fx = 0.0, fy = 0.0, fz = 0.0;  // the task frame's origin from its joint's at q = 0; its n-coordinate
+  Mat3 G = Mat3::Identity();  // B^T R_f(0): the task frame's rotation at q = 0 in the basis
+};
+
 struct Chain {
   std::vector<ChainJoint> joints;  // index 0 is the world (unused)
   int nv = 0;
@@ -39,7 +62,12 @@ struct Chain {
   Mat3 frame_R = Mat3::Identity();
   Vec3 frame_p = Vec3::Zero();
   std::vector<int> path;  // the frame's joint and its ancestors, frame joint first
+  PlanarChain planar;
 };
+
+// Fills chain.planar when the chain is planar (all joints revolute, their world axes at q = 0 parallel
+// to 1e-14, no angular gravity); leaves chain.planar.on false otherwise.
+void plan_planar(Chain& chain);
 
 // The per-run workspace of the pass (one per ArmData).
 class ChainPass {
@@ -61,9 +89,23 @@ class ChainPass {
   void frame(Mat3& R, Vec3& o, Mat6X& J6) const;
   // After dynamics and frame: the task frame's classical acceleration at qdd = 0 at its origin o.
   void frame_acceleration(const Vec3& o, Vec3& linear, Vec3& angular) const;
+  bool planar() const { return c_.planar.on; }
 
  private:
+  friend void plan_planar(Chain& chain);  // reads the 3-D pass's placements at q = 0
   const Chain& c_;
+  void planar_kinematics(const CRef& q);
+  void planar_dynamics(const CRef& v, Mat& H, Vec& nle);
+  void planar_frame(Mat3& R, Vec3& o, Mat6X& J6) const;
+  void planar_frame_acceleration(const Vec3& o, Vec3& linear) const;
+  struct Planar {  // in the plane's coordinates
+    double c = 1.0, s = 0.0;  // cos, sin of phi_i
+    double ox = 0.0, oy = 0.0, cx = 0.0, cy = 0.0;  // joint origin, centre of mass
+    double w = 0.0, ax = 0.0, ay = 0.0;  // phi_i-dot; the origin's acceleration at qdd = 0 shifted by gravity
+    double fx = 0.0, fy = 0.0, n = 0.0;  // force of the subtree, its moment about the origin (along n)
+    double M = 0.0, hx = 0.0, hy = 0.0, J = 0.0;  // composite mass, first moment, inertia about the world origin
+  };
+  std::vector<Planar> pl_;
   struct Body {
     Mat3 R;
     Vec3 p, sl, sa;  // placement; motion subspace (linear at the world origin, angular)

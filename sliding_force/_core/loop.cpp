@@ -89,9 +89,15 @@ bool Loop::check(const Vec& q, const Vec& v, const Vec& z, const Stage& first) {
 void Loop::trial(double t, double h, const Vec& vel, const Stage& from, const Vec* hold, Vec& qk, Vec& vk,
                  Vec& zk, Stage& out) {
   const bool cont = hold == nullptr;
-  dq_ = h * vel;
-  ps_.data().integrate(q_, dq_, qk);
-  vk = v_ + h * from.a;
+  if (ps_.data().vector_space()) {  // q + (h vel), as integrate computes it, in one loop
+    qk.resize(q_.size());
+    for (Eigen::Index i = 0; i < q_.size(); ++i) qk[i] = q_[i] + h * vel[i];
+  } else {
+    dq_ = h * vel;
+    ps_.data().integrate(q_, dq_, qk);
+  }
+  vk.resize(v_.size());
+  for (Eigen::Index i = 0; i < v_.size(); ++i) vk[i] = v_[i] + h * from.a[i];
   if (cont) zk = z_ + h * from.zdot;
   eval(t, qk, vk, cont ? zk : z_, hold, from.lam, out);
 }

@@ -17,7 +17,9 @@
 #include <pinocchio/algorithm/regressor.hpp>
 #include <pinocchio/spatial/explog.hpp>
 
+#include <array>
 #include <chrono>
+#include <utility>
 
 namespace sf {
 
@@ -120,6 +122,7 @@ std::shared_ptr<const Arm> make_arm(const std::string& serialized_model, int fra
       J.com = inertia.lever();
       J.Ic = inertia.inertia().matrix();
     }
+    plan_planar(c);
   }
   return arm;
 }
@@ -204,24 +207,39 @@ ArmData::ArmData(std::shared_ptr<const Arm> arm)
 ArmData::~ArmData() = default;
 
 void ArmData::dynamics_terms(const CRef& q, const CRef& v, Vec& X, Mat& J, Vec& Jdq) {
-  const auto& rows = impl_->arm->rows;
-  pinocchio::SE3 oMf;
-  pinocchio::Motion acc;
-  if (impl_->arm->one_dof_joints)
-    impl_->world_terms(q, v, oMf, acc);
-  else
-    impl_->pinocchio_terms(q, v, oMf, acc);
-  for (int i = 0; i < m_; ++i) {
-    X[i] = oMf.translation()[rows[i]];
-    J.row(i) = impl_->J6.row(rows[i]);
-    Jdq[i] = acc.linear()[rows[i]];
+  auto& I = *impl_;
+  const auto& rows = I.arm->rows;
+  if (I.arm->one_dof_joints) {  // world_terms, written straight into the outputs
+    Eigen::Vector3d o, linear, angular;
+    I.pass.kinematics(q);
+    I.pass.dynamics(v, I.data.M, I.data.nle);
+    I.pass.frame(I.oRf, o, I.J6);
+    I.pass.frame_acceleration(o, linear, angular);
+    for (int i = 0; i < m_; ++i) {
+      X[i] = o[rows[i]];
+      Jdq[i] = linear[rows[i]];
+    }
+  } else {
+    pinocchio::SE3 oMf;
+    pinocchio::Motion acc;
+    I.pinocchio_terms(q, v, oMf, acc);
+    for (int i = 0; i < m_; ++i) {
+      X[i] = oMf.translation()[rows[i]];
+      Jdq[i] = acc.linear()[rows[i]];
+    }
+    I.oRf = oMf.rotation();
   }
-  impl_->oRf = oMf.rotation();
+  J.resize(m_, nv_);
+  const double* j6 = I.J6.data();  // the task rows of J6 (both column-major)
+  double* Jd = J.data();
+  for (int k = 0; k < nv_; ++k)
+    for (int i = 0; i < m_; ++i) Jd[k * m_ + i] = j6[6 * k + rows[i]];
 }
 
 DynamicsCheck ArmData::check_dynamics(const CRef& q, const CRef& v) {
   DynamicsCheck out;
   out.one_dof_joints = impl_->arm->one_dof_joints;
+  out.planar = impl_->arm->one_dof_joints && impl_->arm->chain_model.planar.on;
   pinocchio::SE3 oMf;
   pinocchio::Motion acc;
   auto& data = impl_->data;
@@ -231,6 +249,7 @@ DynamicsCheck ArmData::check_dynamics(const CRef& q, const CRef& v) {
   out.J6_pinocchio = impl_->J6;
   out.acc_pinocchio = acc.toVector();
   out.pos_pinocchio = oMf.translation();
+  out.R_pinocchio = oMf.rotation();
   impl_->J6.setZero();
   data.M.setZero();
   if (impl_->arm->one_dof_joints)  // what dynamics_terms uses
@@ -242,33 +261,61 @@ DynamicsCheck ArmData::check_dynamics(const CRef& q, const CRef& v) {
   out.J6 = impl_->J6;
   out.acc = acc.toVector();
   out.pos = oMf.translation();
+  out.R = oMf.rotation();
   return out;
 }
 
-// H = L D L^T from H's upper triangle (data.M) for an arm of at most kSmall joints: the dense
-// factorisation of a small matrix in plain loops (Pinocchio's sparse U D U^T walks the model's
-// tree, which costs more than the arithmetic at these sizes); Pinocchio's above that.
-void ArmData::Impl::decompose() {
-  if (!small) {
-    pinocchio::cholesky::decompose(arm->model, data);  // H = U D U^T
-    return;
-  }
-  const int n = arm->model.nv;
-  const auto& M = data.M;
-  double D[kSmall];
-  for (int j = 0; j < n; ++j) {
-    double* Lj = L + j * kSmall;
+namespace {
+// H = L D L^T from H's upper triangle for N <= kSmall joints (L row-major with row stride
+// kSmall, unit lower; dinv = 1 / D): the dense factorisation of a small matrix in plain loops,
+// instantiated for each N so that the compiler unrolls them (Pinocchio's sparse U D U^T walks the
+// model's tree, which costs more than the arithmetic at these sizes).
+template <int N, int S>
+void ldlt_small(const Mat& M, double* L, double* dinv) {
+  double D[N];
+  for (int j = 0; j < N; ++j) {
+    double* Lj = L + j * S;
     double dj = M(j, j);
     for (int k = 0; k < j; ++k) dj -= Lj[k] * Lj[k] * D[k];
     D[j] = dj;
     dinv[j] = 1.0 / dj;
-    for (int i = j + 1; i < n; ++i) {
-      double* Li = L + i * kSmall;
+    for (int i = j + 1; i < N; ++i) {
+      double* Li = L + i * S;
       double x = M(j, i);
       for (int k = 0; k < j; ++k) x -= Li[k] * Lj[k] * D[k];
       Li[j] = x * dinv[j];
     }
   }
+}
+
+// y <- H^-1 y after ldlt_small<N>.
+template <int N, int S>
+void ldlt_solve_small(const double* L, const double* dinv, double* y) {
+  for (int i = 1; i < N; ++i)
+    for (int k = 0; k < i; ++k) y[i] -= L[i * S + k] * y[k];
+  for (int i = 0; i < N; ++i) y[i] *= dinv[i];
+  for (int i = N - 2; i >= 0; --i)
+    for (int k = i + 1; k < N; ++k) y[i] -= L[k * S + i] * y[k];
+}
+
+template <int S, int... N>
+constexpr std::array<void (*)(const Mat&, double*, double*), sizeof...(N)> ldlt_table(std::integer_sequence<int, N...>) {
+  return {&ldlt_small<N + 1, S>...};
+}
+template <int S, int... N>
+constexpr std::array<void (*)(const double*, const double*, double*), sizeof...(N)> solve_table(
+    std::integer_sequence<int, N...>) {
+  return {&ldlt_solve_small<N + 1, S>...};
+}
+}  // namespace
+
+void ArmData::Impl::decompose() {
+  if (!small) {
+    pinocchio::cholesky::decompose(arm->model, data);  // H = U D U^T
+    return;
+  }
+  static constexpr auto table = ldlt_table<kSmall>(std::make_integer_sequence<int, kSmall>{});
+  table[arm->model.nv - 1](data.M, L, dinv);
 }
 
 // x <- H^-1 x after decompose() (x: a vector, or each column of a matrix).
@@ -278,15 +325,9 @@ void ArmData::Impl::mass_solve_in_place(V&& x) const {
     pinocchio::cholesky::solve(arm->model, data, x);
     return;
   }
-  const int n = arm->model.nv;
-  for (Eigen::Index c = 0; c < x.cols(); ++c) {
-    auto y = x.col(c);
-    for (int i = 1; i < n; ++i)
-      for (int k = 0; k < i; ++k) y[i] -= L[i * kSmall + k] * y[k];
-    for (int i = 0; i < n; ++i) y[i] *= dinv[i];
-    for (int i = n - 2; i >= 0; --i)
-      for (int k = i + 1; k < n; ++k) y[i] -= L[k * kSmall + i] * y[k];
-  }
+  static constexpr auto table = solve_table<kSmall>(std::make_integer_sequence<int, kSmall>{});
+  const auto solve = table[arm->model.nv - 1];
+  for (Eigen::Index c = 0; c < x.cols(); ++c) solve(L, dinv, x.col(c).data());
 }
 
 // KKT solve as in Pinocchio's constrained forwardDynamics, arranged for several torques at one
@@ -399,6 +440,8 @@ Vec ArmData::dynamic_parameters() const {
   for (int i = 1; i < model.njoints; ++i) theta.segment<10>(10 * (i - 1)) = model.inertias[i].toDynamicParameters();
   return theta;
 }
+
+bool ArmData::vector_space() const { return impl_->arm->vector_space; }
 
 void ArmData::integrate(const CRef& q, const CRef& dq, Vec& out) const {
   out.resize(nq_);

@@ -44,15 +44,24 @@ void Plant::friction(const CRef& v, Vec& out) const {
 // lambda = max(0, k(-d) - c J_phi qd) at this state (d = phi/|grad phi|, so J_phi qd = d-dot).
 void PlantState::terms(const CRef& q, const CRef& v) {
   data_.dynamics_terms(q, v, X, J, Jdq);
-  Xdot.noalias() = J.lazyProduct(v);  // small sizes: a coefficient loop, not a GEMV call
+  // Small sizes: coefficient loops (Eigen's dynamic-size products cost more than the arithmetic here).
+  const Eigen::Index m = J.rows(), n = J.cols();
+  for (Eigen::Index i = 0; i < m; ++i) {
+    double s = 0.0;
+    for (Eigen::Index k = 0; k < n; ++k) s += J(i, k) * v[k];
+    Xdot[i] = s;
+  }
   if (orientation) data_.frame_orientation(v, R, omega);
   surface_->constraint_terms(X, Xdot, J, Jdq, dist, Jphi, gamma);
   if (open_) {
     data_.factorise_mass();
     lam_c_ = Vec::Zero(dist.size());
   } else if (!plant_.compliant) {
-    gamma.noalias() += (2.0 * w_) * Jphi.lazyProduct(v);
-    gamma += (w_ * w_) * dist;
+    for (Eigen::Index i = 0; i < Jphi.rows(); ++i) {  // gamma += 2 w J_phi qd + w^2 d
+      double s = 0.0;
+      for (Eigen::Index k = 0; k < n; ++k) s += Jphi(i, k) * v[k];
+      gamma[i] += (2.0 * w_) * s + (w_ * w_) * dist[i];
+    }
     data_.factorise_constraint(Jphi);
   } else {
     data_.factorise_mass();

@@ -39,10 +39,16 @@ void Plane::distance(const Vec& X, Vec& d) const {
 
 void Plane::constraint_terms(const Vec& X, const Vec&, const Mat& J, const Vec& Jdq, Vec& d, Mat& Jphi,
                              Vec& drift) const {
-  d.resize(1);
-  d[0] = N_.row(0).dot(X) - offset_;
-  // J_phi = n^T J in a plain loop (a GEMV call costs more than the arithmetic at these sizes)
+  // n . X - offset, J_phi = n^T J and n . Jdq in plain loops (Eigen's dynamic-size dot and GEMV
+  // calls cost more than the arithmetic at these sizes)
   const Eigen::Index m = J.rows(), n = J.cols();
+  double dx = 0.0, dj = 0.0;
+  for (Eigen::Index k = 0; k < m; ++k) {
+    dx += n_[k] * X[k];
+    dj += n_[k] * Jdq[k];
+  }
+  d.resize(1);
+  d[0] = dx - offset_;
   Jphi.resize(1, n);
   for (Eigen::Index j = 0; j < n; ++j) {
     double s = 0.0;
@@ -50,7 +56,7 @@ void Plane::constraint_terms(const Vec& X, const Vec&, const Mat& J, const Vec& 
     Jphi(0, j) = s;
   }
   drift.resize(1);
-  drift[0] = N_.row(0).dot(Jdq);
+  drift[0] = dj;
 }
 
 void Plane::tangent_projector(const Vec&, Mat& Q) const { Q = Q_; }
