@@ -12,20 +12,10 @@ namespace sf {
 
 AdaptiveForce::AdaptiveForce(std::shared_ptr<const Arm> estimate, Mat premultiply, std::shared_ptr<const Surface> surface,
                              std::shared_ptr<const Reference> reference, AdaptiveGains gains, JacobianFn jacobian)
-    : arm_(std::move(estimate)),
-      premultiply_(std::move(premultiply)),
-      jacobian_fn_(std::move(jacobian)),
-      surface_(std::move(surface)),
-      reference_(std::move(reference)),
+    : TaskLaw(std::move(estimate), JacobianSource{std::move(premultiply), std::move(jacobian)}, std::move(surface),
+              std::move(reference)),
       g_(std::move(gains)) {
-  const ArmInfo info = arm_info(*arm_);
-  n_ = info.nv;
-  m_ = info.m;
-  r_ = surface_->r;
-  if (surface_->dim != m_) throw std::invalid_argument("the surface's dimension differs from the task's");
-  if (g_.Kd.rows() != n_ || g_.Kd.cols() != n_) throw std::invalid_argument("Kd must be (n, n)");
-  if (premultiply_.size() != 0 && (premultiply_.rows() != m_ || premultiply_.cols() != m_))
-    throw std::invalid_argument("the Jacobian premultiplier must be (m, m)");
+  check_Kd(g_.Kd);
   if (!(g_.fd_step > 0)) throw std::invalid_argument("fd_step must be positive; got " + std::to_string(g_.fd_step));
   if (!(g_.projection_time > 0))
     throw std::invalid_argument("projection_time must be positive; got " + std::to_string(g_.projection_time));
@@ -34,7 +24,6 @@ AdaptiveForce::AdaptiveForce(std::shared_ptr<const Arm> estimate, Mat premultipl
       {"bound", g_.bound}, {"bound_floor", g_.bound_floor}, {"damping", g_.damping}};
   for (const auto& [name, value] : non_negative)
     if (!(value >= 0)) throw std::invalid_argument(std::string(name) + " must be non-negative; got " + std::to_string(value));
-  data_ = std::make_unique<ArmData>(arm_);
   // theta-hat(t0) = the estimate's inertial parameters; the box theta0 +- bound w, w = |theta0| + floor;
   // Gamma = gamma_theta diag(w^2).
   theta0_ = data_->dynamic_parameters();
@@ -45,23 +34,10 @@ AdaptiveForce::AdaptiveForce(std::shared_ptr<const Arm> estimate, Mat premultipl
   Gamma_ = g_.gamma_theta * w.cwiseProduct(w);
   zero_n_ = Vec::Zero(n_);
   J_.resize(m_, n_);
-  Jraw_.resize(m_, n_);
 }
 
 std::unique_ptr<Controller> AdaptiveForce::clone() const {
-  return std::make_unique<AdaptiveForce>(arm_, premultiply_, surface_, reference_, g_, jacobian_fn_);
-}
-
-void AdaptiveForce::estimate_jacobian(const CRef& q, Mat& J) {
-  if (jacobian_fn_) {
-    jacobian_fn_(q, J);
-    if (J.rows() != m_ || J.cols() != n_) throw std::runtime_error("the Jacobian callback gave a wrong shape");
-  } else if (premultiply_.size() != 0) {
-    data_->jacobian(q, Jraw_);
-    J.noalias() = premultiply_ * Jraw_;
-  } else {
-    data_->jacobian(q, J);
-  }
+  return std::make_unique<AdaptiveForce>(arm_, jacobian_.premultiply, surface_, reference_, g_, jacobian_.callback);
 }
 
 // Xdot_r = Xdot_d - alpha Q_X (X - X_d); qdot = J-hat^-1 Xdot_r (square) or

@@ -5,12 +5,8 @@
 // of every line is the oracle in tests/adaptive_oracle.py.
 #pragma once
 
-#include "arm.hpp"
-#include "controller.hpp"
-#include "reference.hpp"
-#include "surfaces.hpp"
+#include "task_law.hpp"
 
-#include <functional>
 #include <memory>
 
 namespace sf {
@@ -36,9 +32,9 @@ struct AdaptiveGains {
   ReferenceVelocity reference_velocity = ReferenceVelocity::Orthogonal;
 };
 
-class AdaptiveForce final : public Controller {
+class AdaptiveForce final : public TaskLaw {
  public:
-  using JacobianFn = std::function<void(const CRef& q, Mat& J)>;
+  using JacobianFn = JacobianSource::Fn;
   // estimate: the controller's model (J-hat, the regressor and theta-hat(t0) = its inertial
   // parameters); premultiply: (I + Delta) of J-hat = (I + Delta) J, empty for none; jacobian: an
   // optional J-hat(q) from elsewhere (a Python model that overrides jacobian()).
@@ -78,19 +74,11 @@ class AdaptiveForce final : public Controller {
   // After motion_terms: Y_ at the measured force (Y0 + the H part of beta J-hat_phi^T dlambda,
   // Y(q, 0, delta) - Y(q, 0, 0), the second kept by motion_terms).
   void terms(double t, const CRef& z, const Measurement& y);
-  void estimate_jacobian(const CRef& q, Mat& J);
   double beta() const { return g_.reference_velocity == ReferenceVelocity::Orthogonal ? g_.beta : 0.0; }
 
-  std::shared_ptr<const Arm> arm_;
-  Mat premultiply_;
-  JacobianFn jacobian_fn_;
-  std::shared_ptr<const Surface> surface_;
-  std::shared_ptr<const Reference> reference_;
   AdaptiveGains g_;
-  int n_, m_, r_, p_;
+  int p_;
   Vec theta0_, theta_min_, theta_max_, Gamma_;
-  std::unique_ptr<ArmData> data_;
-  Desired desired_, shifted_;
   // Cache key of motion_terms
   bool cached_ = false;
   double cache_t_ = 0.0;
@@ -98,7 +86,7 @@ class AdaptiveForce final : public Controller {
   // Motion terms and workspace
   Vec qdot_r_, qddot_base_, S_, plus_, minus_, qp_, qm_, Xp_, Xm_, Xdp_, Xdm_, dXp_, dXm_, tmp_n_, zero_n_, delta_,
       Xdot_r_, dX_, qdot_u_, theta_, rate_, dlam_, Xv_, tmp_m_, q_, v_;
-  Mat Jphi_, Jphi_tmp_, Y0_, Y_, Yt_, Yg_, J_, Jraw_, N_, QX_, JJt_, G_, Q_;
+  Mat Jphi_, Jphi_tmp_, Y0_, Y_, Yt_, Yg_, J_, N_, QX_, JJt_, G_, Q_;
   Eigen::PartialPivLU<Mat> lu_, lu_r_;
 };
 

@@ -12,9 +12,19 @@ namespace sf::py {
 
 namespace {
 
-// J-hat's source: (I + Delta) (empty: the estimate's own J) or a Python jacobian(q) called back.
-sf::JacobianSource baseline_jacobian_source(const Mat& premultiply, nb::object jacobian) {
-  return sf::JacobianSource{premultiply, python_jacobian(jacobian)};
+// A baseline's factory `name`(estimate, premultiply, surface, reference, gains, jacobian=None): J-hat's
+// source is (I + Delta) (empty: the estimate's own J) or a Python jacobian(q) called back.
+template <class Law, class Gains>
+void def_factory(nb::module_& m, const char* name, const char* estimate, const char* doc) {
+  m.def(
+      name,
+      [](const ArmHandle& est, const Mat& pre, const SurfaceHandle& s, const ReferenceHandle& ref, const Gains& g,
+         nb::object jac) {
+        return ControllerHandle{
+            std::make_shared<Law>(est.arm, sf::JacobianSource{pre, python_jacobian(jac)}, s.ptr, ref.ptr, g),
+            !jac.is_none()};
+      },
+      nb::arg(estimate), "premultiply"_a, "surface"_a, "reference"_a, "gains"_a, "jacobian"_a.none() = nb::none(), doc);
 }
 
 sf::Baseline& baseline_of(const ControllerHandle& c) {
@@ -42,10 +52,13 @@ void bind_baselines(nb::module_& m) {
       .def_rw("damping", &sf::ComputedTorqueGains::damping);
   m.def(
       "computed_torque",
-      [](const ArmHandle& model, const SurfaceHandle& s, const ReferenceHandle& ref, const sf::ComputedTorqueGains& g) {
-        return ControllerHandle{std::make_shared<sf::ComputedTorque>(model.arm, s.ptr, ref.ptr, g)};
+      [](const ArmHandle& model, const SurfaceHandle& s, const ReferenceHandle& ref, const sf::ComputedTorqueGains& g,
+         const Mat& premultiply) {
+        return ControllerHandle{std::make_shared<sf::ComputedTorque>(model.arm, premultiply, s.ptr, ref.ptr, g)};
       },
-      "model"_a, "surface"_a, "reference"_a, "gains"_a, "The compiled constrained computed torque on the model's H, C, g, J.");
+      "model"_a, "surface"_a, "reference"_a, "gains"_a, "premultiply"_a = Mat(),
+      "The compiled constrained computed torque on the model's H, C, g and J-hat ((I + Delta) J and "
+      "(I + Delta) Jdot qdot with a premultiplier).");
 
   nb::class_<sf::HybridGains>(m, "HybridGains", "The hybrid position/force baseline's gains (hybrid.hpp).")
       .def(nb::init<>())
@@ -54,12 +67,7 @@ void bind_baselines(nb::module_& m) {
       .def_rw("Ki", &sf::HybridGains::Ki)
       .def_rw("KF", &sf::HybridGains::KF)
       .def_rw("gravity_compensation", &sf::HybridGains::gravity_compensation);
-  m.def(
-      "hybrid",
-      [](const ArmHandle& est, const Mat& pre, const SurfaceHandle& s, const ReferenceHandle& ref, const sf::HybridGains& g, nb::object jac) {
-        return ControllerHandle{std::make_shared<sf::Hybrid>(est.arm, baseline_jacobian_source(pre, jac), s.ptr, ref.ptr, g), !jac.is_none()};
-      },
-      "estimate"_a, "premultiply"_a, "surface"_a, "reference"_a, "gains"_a, "jacobian"_a.none() = nb::none(),
+  def_factory<sf::Hybrid, sf::HybridGains>(m, "hybrid", "estimate",
       "The compiled Raibert-Craig hybrid control on J-hat ((I + Delta) J with a premultiplier).");
 
   nb::class_<sf::ImpedanceGains>(m, "ImpedanceGains", "The impedance baseline's gains (impedance.hpp).")
@@ -67,12 +75,7 @@ void bind_baselines(nb::module_& m) {
       .def_rw("stiffness", &sf::ImpedanceGains::stiffness)
       .def_rw("damping", &sf::ImpedanceGains::damping)
       .def_rw("gravity_compensation", &sf::ImpedanceGains::gravity_compensation);
-  m.def(
-      "impedance",
-      [](const ArmHandle& est, const Mat& pre, const SurfaceHandle& s, const ReferenceHandle& ref, const sf::ImpedanceGains& g, nb::object jac) {
-        return ControllerHandle{std::make_shared<sf::Impedance>(est.arm, baseline_jacobian_source(pre, jac), s.ptr, ref.ptr, g), !jac.is_none()};
-      },
-      "estimate"_a, "premultiply"_a, "surface"_a, "reference"_a, "gains"_a, "jacobian"_a.none() = nb::none(),
+  def_factory<sf::Impedance, sf::ImpedanceGains>(m, "impedance", "estimate",
       "The compiled Cartesian impedance control on J-hat ((I + Delta) J with a premultiplier).");
 
   nb::enum_<sf::SwitchingSpace>(m, "SwitchingSpace", "Where the first-order sliding mode switches: tangent or joint.")
@@ -88,13 +91,7 @@ void bind_baselines(nb::module_& m) {
       .def_rw("switching_space", &sf::FirstOrderSMCGains::switching_space)
       .def_rw("gravity_compensation", &sf::FirstOrderSMCGains::gravity_compensation)
       .def_rw("damping", &sf::FirstOrderSMCGains::damping);
-  m.def(
-      "first_order_smc",
-      [](const ArmHandle& est, const Mat& pre, const SurfaceHandle& s, const ReferenceHandle& ref,
-         const sf::FirstOrderSMCGains& g, nb::object jac) {
-        return ControllerHandle{std::make_shared<sf::FirstOrderSMC>(est.arm, baseline_jacobian_source(pre, jac), s.ptr, ref.ptr, g), !jac.is_none()};
-      },
-      "estimate"_a, "premultiply"_a, "surface"_a, "reference"_a, "gains"_a, "jacobian"_a.none() = nb::none(),
+  def_factory<sf::FirstOrderSMC, sf::FirstOrderSMCGains>(m, "first_order_smc", "estimate",
       "The compiled first-order sliding mode on J-hat ((I + Delta) J with a premultiplier).");
 
   nb::class_<sf::JointSlidingPIDGains>(m, "JointSlidingPIDGains", "The joint sliding PID's gains (joint_sliding_pid.hpp).")
@@ -115,13 +112,7 @@ void bind_baselines(nb::module_& m) {
       .def_rw("damping", &sf::JointSlidingPIDGains::damping)
       .def_rw("ik_damping", &sf::JointSlidingPIDGains::ik_damping)
       .def_rw("ik_max_iter", &sf::JointSlidingPIDGains::ik_max_iter);
-  m.def(
-      "joint_sliding_pid",
-      [](const ArmHandle& model, const Mat& pre, const SurfaceHandle& s, const ReferenceHandle& ref,
-         const sf::JointSlidingPIDGains& g, nb::object jac) {
-        return ControllerHandle{std::make_shared<sf::JointSlidingPID>(model.arm, baseline_jacobian_source(pre, jac), s.ptr, ref.ptr, g), !jac.is_none()};
-      },
-      "model"_a, "premultiply"_a, "surface"_a, "reference"_a, "gains"_a, "jacobian"_a.none() = nb::none(),
+  def_factory<sf::JointSlidingPID, sf::JointSlidingPIDGains>(m, "joint_sliding_pid", "model",
       "The compiled joint sliding PID, q_d from the IK of the model (J-hat = (I + Delta) J with a premultiplier).");
   m.def(
       "joint_sliding_pid_desired",

@@ -55,12 +55,38 @@ class PyController final : public sf::Controller {
   bool orientation_;
 };
 
-
+// The handle's torque or state_derivative (`law`) at (t, z, y), with and without the tool rotation R
+// and angular velocity omega in y. The position-only overload first: a call without R and omega
+// converts no default arguments (the torque called from Python is timed by the benchmark).
+using Evaluation = void (sf::Controller::*)(double, const sf::CRef&, const sf::Measurement&, Vec&);
+template <Evaluation law>
+void def_evaluation(nb::class_<ControllerHandle>& cls, const char* name) {
+  cls.def(name,
+          [](ControllerHandle& c, double t, sf::CRef z, sf::CRef q, sf::CRef v, sf::CRef X, sf::CRef Xdot, sf::CRef force) {
+            Vec out;
+            const Vec none;
+            const sf::Measurement y{t, q, v, X, Xdot, force, none, none};
+            (c.ptr.get()->*law)(t, z, y, out);
+            return out;
+          },
+          "t"_a, "z"_a, "q"_a, "v"_a, "X"_a, "Xdot"_a, "force"_a);
+  cls.def(name,
+          [](ControllerHandle& c, double t, sf::CRef z, sf::CRef q, sf::CRef v, sf::CRef X, sf::CRef Xdot, sf::CRef force,
+             const Mat& R, const Vec& omega) {
+            Vec out;
+            const Vec R9 = rot9(R);
+            const sf::Measurement y{t, q, v, X, Xdot, force, R9, omega};
+            (c.ptr.get()->*law)(t, z, y, out);
+            return out;
+          },
+          "t"_a, "z"_a, "q"_a, "v"_a, "X"_a, "Xdot"_a, "force"_a, "R"_a, "omega"_a);
+}
 
 }  // namespace
 
 void bind_controller(nb::module_& m) {
-  nb::class_<ControllerHandle>(m, "Controller")
+  nb::class_<ControllerHandle> cls(m, "Controller");
+  cls
       .def_prop_ro("n_states", [](const ControllerHandle& c) { return c.ptr->n_states(); })
       .def_prop_ro("is_python", [](const ControllerHandle& c) { return c.python; })
       .def("reset",
@@ -72,48 +98,10 @@ void bind_controller(nb::module_& m) {
              c.ptr->reset(t0, y, z0);
              return z0;
            },
-           "t0"_a, "q"_a, "v"_a, "X"_a, "Xdot"_a, "force"_a, "R"_a = Mat(), "omega"_a = Vec())
-      // Position-only overloads first: a call without R and omega converts no default arguments
-      // (the torque called from Python is timed by the benchmark).
-      .def("torque",
-           [](ControllerHandle& c, double t, sf::CRef z, sf::CRef q, sf::CRef v, sf::CRef X, sf::CRef Xdot, sf::CRef force) {
-             Vec tau;
-             const Vec none;
-             const sf::Measurement y{t, q, v, X, Xdot, force, none, none};
-             c.ptr->torque(t, z, y, tau);
-             return tau;
-           },
-           "t"_a, "z"_a, "q"_a, "v"_a, "X"_a, "Xdot"_a, "force"_a)
-      .def("state_derivative",
-           [](ControllerHandle& c, double t, sf::CRef z, sf::CRef q, sf::CRef v, sf::CRef X, sf::CRef Xdot, sf::CRef force) {
-             Vec zdot;
-             const Vec none;
-             const sf::Measurement y{t, q, v, X, Xdot, force, none, none};
-             c.ptr->state_derivative(t, z, y, zdot);
-             return zdot;
-           },
-           "t"_a, "z"_a, "q"_a, "v"_a, "X"_a, "Xdot"_a, "force"_a)
-      .def("torque",
-           [](ControllerHandle& c, double t, sf::CRef z, sf::CRef q, sf::CRef v, sf::CRef X, sf::CRef Xdot, sf::CRef force,
-              const Mat& R, const Vec& omega) {
-             Vec tau;
-             const Vec R9 = rot9(R);
-             const sf::Measurement y{t, q, v, X, Xdot, force, R9, omega};
-             c.ptr->torque(t, z, y, tau);
-             return tau;
-           },
-           "t"_a, "z"_a, "q"_a, "v"_a, "X"_a, "Xdot"_a, "force"_a, "R"_a, "omega"_a)
-      .def("state_derivative",
-           [](ControllerHandle& c, double t, sf::CRef z, sf::CRef q, sf::CRef v, sf::CRef X, sf::CRef Xdot, sf::CRef force,
-              const Mat& R, const Vec& omega) {
-             Vec zdot;
-             const Vec R9 = rot9(R);
-             const sf::Measurement y{t, q, v, X, Xdot, force, R9, omega};
-             c.ptr->state_derivative(t, z, y, zdot);
-             return zdot;
-           },
-           "t"_a, "z"_a, "q"_a, "v"_a, "X"_a, "Xdot"_a, "force"_a, "R"_a, "omega"_a)
-      .def("nominal_reference",
+           "t0"_a, "q"_a, "v"_a, "X"_a, "Xdot"_a, "force"_a, "R"_a = Mat(), "omega"_a = Vec());
+  def_evaluation<&sf::Controller::torque>(cls, "torque");
+  def_evaluation<&sf::Controller::state_derivative>(cls, "state_derivative");
+  cls.def("nominal_reference",
            [](ControllerHandle& c, double t, sf::CRef z, sf::CRef q, sf::CRef v, sf::CRef X, sf::CRef Xdot, sf::CRef force,
               const Mat& R, const Vec& omega) {
              auto* pd = &sliding_pd(c, "nominal_reference");

@@ -5,15 +5,11 @@
 
 namespace sf {
 
-ComputedTorque::ComputedTorque(std::shared_ptr<const Arm> model, std::shared_ptr<const Surface> surface,
+ComputedTorque::ComputedTorque(std::shared_ptr<const Arm> model, Mat premultiply, std::shared_ptr<const Surface> surface,
                                std::shared_ptr<const Reference> reference, ComputedTorqueGains gains)
-    : arm_(std::move(model)), surface_(std::move(surface)), reference_(std::move(reference)), g_(gains) {
-  const ArmInfo info = arm_info(*arm_);
-  n_ = info.nv;
-  m_ = info.m;
-  r_ = surface_->r;
-  if (surface_->dim != m_) throw std::invalid_argument("the surface's dimension differs from the task's");
-  data_ = std::make_unique<ArmData>(arm_);
+    : Baseline(std::move(model), JacobianSource{std::move(premultiply), nullptr}, std::move(surface),
+               std::move(reference)),
+      g_(gains) {
   J_.resize(m_, n_);
   Xm_.resize(m_);
   Jdq_.resize(m_);
@@ -21,7 +17,7 @@ ComputedTorque::ComputedTorque(std::shared_ptr<const Arm> model, std::shared_ptr
 }
 
 std::unique_ptr<Controller> ComputedTorque::clone() const {
-  return std::make_unique<ComputedTorque>(arm_, surface_, reference_, g_);
+  return std::make_unique<ComputedTorque>(arm_, jacobian_.premultiply, surface_, reference_, g_);
 }
 
 void ComputedTorque::reset(double, const Measurement&, Vec& z0) {
@@ -45,6 +41,12 @@ void ComputedTorque::task_acceleration(double t, const Measurement& y) {
 void ComputedTorque::torque(double t, const CRef& z, const Measurement& y, Vec& tau) {
   data_->dynamics_terms(y.q, y.v, Xm_, J_, Jdq_);
   data_->mass_and_bias(H_, b_);
+  if (premultiplied()) {  // J-hat = (I + Delta) J, J-hat-dot qdot = (I + Delta) Jdot qdot
+    Jraw_ = J_;
+    J_.noalias() = jacobian_.premultiply * Jraw_;
+    Jdq_raw_ = Jdq_;
+    Jdq_.noalias() = jacobian_.premultiply * Jdq_raw_;
+  }
   task_acceleration(t, y);
   rhs_ = a_X_ - Jdq_;
   solve_or_pinv(J_, rhs_, g_.damping, qdd_);

@@ -17,8 +17,10 @@ struct ComputedTorqueGains {
 
 class ComputedTorque final : public Baseline {
  public:
-  // model: the controller's model (H, C qd + g, J, Jdot qdot: its own, not the plant's).
-  ComputedTorque(std::shared_ptr<const Arm> model, std::shared_ptr<const Surface> surface,
+  // model: the controller's model (H, C qd + g, J, Jdot qdot: its own, not the plant's); premultiply:
+  // (I + Delta) of J-hat = (I + Delta) J (and so J-hat-dot qdot = (I + Delta) Jdot qdot, Delta being
+  // constant), empty for none. No callback: J-hat-dot qdot could not follow it.
+  ComputedTorque(std::shared_ptr<const Arm> model, Mat premultiply, std::shared_ptr<const Surface> surface,
                  std::shared_ptr<const Reference> reference, ComputedTorqueGains gains);
   // z = dF (r).
   int n_states() const override { return r_; }
@@ -33,15 +35,9 @@ class ComputedTorque final : public Baseline {
   // a_X = Q_X (Xdd_d - Kv dXdot - Kp dX) - N^T (N N^T)^-1 Ndot Xdot, after the model's terms at y.
   void task_acceleration(double t, const Measurement& y);
 
-  std::shared_ptr<const Arm> arm_;
-  std::shared_ptr<const Surface> surface_;
-  std::shared_ptr<const Reference> reference_;
   ComputedTorqueGains g_;
-  int n_, m_, r_;
-  std::unique_ptr<ArmData> data_;
-  Desired desired_;
   Mat J_, H_, N_, QX_, Jphi_;
-  Vec Xm_, Jdq_, b_, zero_m_, dist_, drift_, a_X_, rhs_, qdd_, lam_c_;
+  Vec Xm_, Jdq_, Jdq_raw_, b_, zero_m_, dist_, drift_, a_X_, rhs_, qdd_, lam_c_;
 };
 
 }  // namespace sf

@@ -8,27 +8,16 @@ namespace sf {
 FirstOrderSMC::FirstOrderSMC(std::shared_ptr<const Arm> estimate, JacobianSource jacobian,
                              std::shared_ptr<const Surface> surface, std::shared_ptr<const Reference> reference,
                              FirstOrderSMCGains gains)
-    : arm_(std::move(estimate)),
-      jac_(std::move(jacobian)),
-      surface_(std::move(surface)),
-      reference_(std::move(reference)),
+    : Baseline(std::move(estimate), std::move(jacobian), std::move(surface), std::move(reference)),
       g_(std::move(gains)) {
-  const ArmInfo info = arm_info(*arm_);
-  n_ = info.nv;
-  m_ = info.m;
-  r_ = surface_->r;
-  if (surface_->dim != m_) throw std::invalid_argument("the surface's dimension differs from the task's");
-  if (g_.Kd.rows() != n_ || g_.Kd.cols() != n_) throw std::invalid_argument("Kd must be (n, n)");
+  check_Kd(g_.Kd);
   const int size = g_.switching_space == SwitchingSpace::Joint ? n_ : m_;
   if (g_.Ks.size() != size) throw std::invalid_argument("Ks must have n (joint) or m (tangent) entries");
-  jac_.check(m_, n_);
-  data_ = std::make_unique<ArmData>(arm_);
-  Jraw_.resize(m_, n_);
   Jh_.resize(m_, n_);
 }
 
 std::unique_ptr<Controller> FirstOrderSMC::clone() const {
-  return std::make_unique<FirstOrderSMC>(arm_, jac_, surface_, reference_, g_);
+  return std::make_unique<FirstOrderSMC>(arm_, jacobian_, surface_, reference_, g_);
 }
 
 void FirstOrderSMC::reset(double, const Measurement&, Vec& z0) {
@@ -41,7 +30,7 @@ void FirstOrderSMC::sliding_variable(double t, const CRef& z, const Measurement&
   const Desired& d = reference_->sample_cached(t, desired_);
   surface_->tangent_projector(y.X, QX_);
   surface_->normal(y.X, N_);
-  jac_(*data_, y.q, Jraw_, Jh_);
+  estimate_jacobian(y.q, Jh_);
   Jphi_.noalias() = N_ * Jh_;
   tmp_m_ = d.Xd - g_.alpha * (y.X - d.X);
   tmp_m2_.noalias() = QX_ * tmp_m_;

@@ -40,15 +40,8 @@ class FirstOrderSMC final : public Baseline {
  private:
   void sliding_variable(double t, const CRef& z, const Measurement& y);
 
-  std::shared_ptr<const Arm> arm_;
-  JacobianSource jac_;
-  std::shared_ptr<const Surface> surface_;
-  std::shared_ptr<const Reference> reference_;
   FirstOrderSMCGains g_;
-  int n_, m_, r_;
-  std::unique_ptr<ArmData> data_;
-  Desired desired_;
-  Mat QX_, N_, Jraw_, Jh_, Jphi_;
+  Mat QX_, N_, Jh_, Jphi_;
   Vec u_, qdot_r_, S_hat_, tau_sw_, sw_, tmp_m_, tmp_m2_, grav_;
 };
 

@@ -7,26 +7,15 @@ namespace sf {
 
 Hybrid::Hybrid(std::shared_ptr<const Arm> estimate, JacobianSource jacobian, std::shared_ptr<const Surface> surface,
                std::shared_ptr<const Reference> reference, HybridGains gains)
-    : arm_(std::move(estimate)),
-      jac_(std::move(jacobian)),
-      surface_(std::move(surface)),
-      reference_(std::move(reference)),
+    : Baseline(std::move(estimate), std::move(jacobian), std::move(surface), std::move(reference)),
       g_(std::move(gains)) {
-  const ArmInfo info = arm_info(*arm_);
-  n_ = info.nv;
-  m_ = info.m;
-  r_ = surface_->r;
-  if (surface_->dim != m_) throw std::invalid_argument("the surface's dimension differs from the task's");
   for (const Mat* K : {&g_.Kp, &g_.Kv, &g_.Ki})
     if (K->rows() != m_ || K->cols() != m_) throw std::invalid_argument("Kp, Kv and Ki must be (m, m)");
-  jac_.check(m_, n_);
-  data_ = std::make_unique<ArmData>(arm_);
-  Jraw_.resize(m_, n_);
   Jh_.resize(m_, n_);
 }
 
 std::unique_ptr<Controller> Hybrid::clone() const {
-  return std::make_unique<Hybrid>(arm_, jac_, surface_, reference_, g_);
+  return std::make_unique<Hybrid>(arm_, jacobian_, surface_, reference_, g_);
 }
 
 void Hybrid::reset(double, const Measurement&, Vec& z0) {
@@ -57,7 +46,7 @@ void Hybrid::task_force(double t, const CRef& z, const Measurement& y) {
 
 void Hybrid::torque(double t, const CRef& z, const Measurement& y, Vec& tau) {
   task_force(t, z, y);
-  jac_(*data_, y.q, Jraw_, Jh_);
+  estimate_jacobian(y.q, Jh_);
   tau.noalias() = Jh_.transpose() * F_;
   if (g_.gravity_compensation) {
     data_->gravity(y.q, grav_);

@@ -32,15 +32,8 @@ class Hybrid final : public Baseline {
  private:
   void task_force(double t, const CRef& z, const Measurement& y);
 
-  std::shared_ptr<const Arm> arm_;
-  JacobianSource jac_;
-  std::shared_ptr<const Surface> surface_;
-  std::shared_ptr<const Reference> reference_;
   HybridGains g_;
-  int n_, m_, r_;
-  std::unique_ptr<ArmData> data_;
-  Desired desired_;
-  Mat QX_, S_, P_, N_, Jraw_, Jh_;
+  Mat QX_, S_, P_, N_, Jh_;
   Vec e_, tmp_, F_p_, F_f_, F_, grav_;
 };
 

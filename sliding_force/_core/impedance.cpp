@@ -7,26 +7,16 @@ namespace sf {
 
 Impedance::Impedance(std::shared_ptr<const Arm> estimate, JacobianSource jacobian, std::shared_ptr<const Surface> surface,
                      std::shared_ptr<const Reference> reference, ImpedanceGains gains)
-    : arm_(std::move(estimate)),
-      jac_(std::move(jacobian)),
-      surface_(std::move(surface)),
-      reference_(std::move(reference)),
+    : Baseline(std::move(estimate), std::move(jacobian), std::move(surface), std::move(reference)),
       g_(std::move(gains)) {
-  const ArmInfo info = arm_info(*arm_);
-  n_ = info.nv;
-  m_ = info.m;
-  if (surface_->dim != m_) throw std::invalid_argument("the surface's dimension differs from the task's");
   for (const Mat* K : {&g_.stiffness, &g_.damping})
     if (K->rows() != m_ || K->cols() != m_) throw std::invalid_argument("stiffness and damping must be (m, m)");
-  jac_.check(m_, n_);
   K_lu_.compute(g_.stiffness);
-  data_ = std::make_unique<ArmData>(arm_);
-  Jraw_.resize(m_, n_);
   Jh_.resize(m_, n_);
 }
 
 std::unique_ptr<Controller> Impedance::clone() const {
-  return std::make_unique<Impedance>(arm_, jac_, surface_, reference_, g_);
+  return std::make_unique<Impedance>(arm_, jacobian_, surface_, reference_, g_);
 }
 
 void Impedance::reset(double, const Measurement&, Vec& z0) {
@@ -44,7 +34,7 @@ void Impedance::torque(double t, const CRef&, const Measurement& y, Vec& tau) {
   F_.noalias() = g_.stiffness * tmp_;
   tmp_ = d.Xd - y.Xdot;
   F_.noalias() += g_.damping * tmp_;
-  jac_(*data_, y.q, Jraw_, Jh_);
+  estimate_jacobian(y.q, Jh_);
   tau.noalias() = Jh_.transpose() * F_;
   if (g_.gravity_compensation) {
     data_->gravity(y.q, grav_);

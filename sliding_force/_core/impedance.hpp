@@ -29,16 +29,9 @@ class Impedance final : public Baseline {
   void pieces(double t, const CRef& z, const Measurement& y, BaselinePieces& out) override;
 
  private:
-  std::shared_ptr<const Arm> arm_;
-  JacobianSource jac_;
-  std::shared_ptr<const Surface> surface_;
-  std::shared_ptr<const Reference> reference_;
   ImpedanceGains g_;
   Eigen::PartialPivLU<Mat> K_lu_;
-  int n_, m_;
-  std::unique_ptr<ArmData> data_;
-  Desired desired_;
-  Mat N_, Jraw_, Jh_;
+  Mat N_, Jh_;
   Vec X0_, F_, tmp_, grav_;
 };
 

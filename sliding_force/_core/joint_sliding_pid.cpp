@@ -12,31 +12,19 @@ namespace sf {
 JointSlidingPID::JointSlidingPID(std::shared_ptr<const Arm> model, JacobianSource jacobian,
                                  std::shared_ptr<const Surface> surface, std::shared_ptr<const Reference> reference,
                                  JointSlidingPIDGains gains, std::shared_ptr<IKCount> count)
-    : arm_(std::move(model)),
-      jac_(std::move(jacobian)),
-      surface_(std::move(surface)),
-      reference_(std::move(reference)),
+    : Baseline(std::move(model), std::move(jacobian), std::move(surface), std::move(reference)),
       g_(std::move(gains)),
       count_(count ? std::move(count) : std::make_shared<IKCount>()) {
-  const ArmInfo info = arm_info(*arm_);
-  nq_ = info.nq;
-  n_ = info.nv;
-  m_ = info.m;
-  r_ = surface_->r;
-  if (surface_->dim != m_) throw std::invalid_argument("the surface's dimension differs from the task's");
   if (nq_ != n_) throw std::invalid_argument("the joint-space sliding PID needs nq == nv (q - q_d is a plain difference)");
-  if (g_.Kd.rows() != n_ || g_.Kd.cols() != n_) throw std::invalid_argument("Kd must be (n, n)");
-  jac_.check(m_, n_);
-  data_ = std::make_unique<ArmData>(arm_);
+  check_Kd(g_.Kd);
   S_p0_ = Vec::Zero(n_);
   dF0_ = Vec::Zero(r_);
-  Jraw_.resize(m_, n_);
   Jh_.resize(m_, n_);
   Xk_.resize(m_);
 }
 
 std::unique_ptr<Controller> JointSlidingPID::clone() const {
-  return std::make_unique<JointSlidingPID>(arm_, jac_, surface_, reference_, g_, count_);
+  return std::make_unique<JointSlidingPID>(arm_, jacobian_, surface_, reference_, g_, count_);
 }
 
 // Damped Newton from q (the last solution): q <- q (+) J-hat^T (J-hat J-hat^T + d^2 I)^-1 (X - f(q)),
@@ -52,7 +40,7 @@ void JointSlidingPID::inverse_kinematics(const Vec& X_target, Vec& q) {
       residual_ = err;
       return;
     }
-    jac_(*data_, q, Jraw_, Jh_);
+    estimate_jacobian(q, Jh_);
     A_m_.noalias() = Jh_ * Jh_.transpose();
     A_m_.diagonal().array() += g_.ik_damping * g_.ik_damping;
     const Vec w = A_m_.partialPivLu().solve(e_);
@@ -85,7 +73,7 @@ void JointSlidingPID::desired_joint(double t, Vec& q_d, Vec& qdot_d) {
   Vec q = q_guess_;
   inverse_kinematics(d.X, q);
   count_->solves += 1;
-  jac_(*data_, q, Jraw_, Jh_);
+  estimate_jacobian(q, Jh_);
   solve_or_pinv(Jh_, d.Xd, g_.damping, qdot_d_);
   count_->nanoseconds +=
       std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - start).count();
@@ -114,7 +102,7 @@ void JointSlidingPID::errors(double t, const Measurement& y) {
   Vec q_d, qdot_d;
   desired_joint(t, q_d, qdot_d);
   surface_->normal(y.X, N_);
-  jac_(*data_, y.q, Jraw_, Jh_);
+  estimate_jacobian(y.q, Jh_);
   Jphi_.noalias() = N_ * Jh_;
   const Mat JJt = Jphi_ * Jphi_.transpose();
   Q_ = Mat::Identity(n_, n_);

@@ -69,15 +69,8 @@ class JointSlidingPID final : public Baseline {
   void errors(double t, const Measurement& y);
   void inverse_kinematics(const Vec& X_target, Vec& q);
 
-  std::shared_ptr<const Arm> arm_;
-  JacobianSource jac_;
-  std::shared_ptr<const Surface> surface_;
-  std::shared_ptr<const Reference> reference_;
   JointSlidingPIDGains g_;
   std::shared_ptr<IKCount> count_;
-  int nq_, n_, m_, r_;
-  std::unique_ptr<ArmData> data_;
-  Desired desired_;
   double t0_ = 0.0, residual_ = 0.0;
   Vec S_p0_, dF0_;
   // IK cache: the solution at cache_t_ and the next guess
@@ -85,7 +78,7 @@ class JointSlidingPID final : public Baseline {
   double cache_t_ = 0.0;
   Vec q_guess_, q_d_, qdot_d_;
   // Workspace
-  Mat N_, Jraw_, Jh_, Jphi_, Q_, A_m_;
+  Mat N_, Jh_, Jphi_, Q_, A_m_;
   Vec Xk_, e_, dq_step_, q_next_, dq_, S_p_, S_dp_, S_qf_, S_vf_, qdot_r_, tmp_n_, f_, Jdq_;
 };
 

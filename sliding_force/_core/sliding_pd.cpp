@@ -17,21 +17,11 @@ namespace sf {
 
 SlidingPD::SlidingPD(std::shared_ptr<const Arm> estimate, Mat premultiply, std::shared_ptr<const Surface> surface,
                      std::shared_ptr<const Reference> reference, SlidingPDGains gains, JacobianFn jacobian)
-    : arm_(std::move(estimate)),
-      premultiply_(std::move(premultiply)),
-      jacobian_fn_(std::move(jacobian)),
-      surface_(std::move(surface)),
-      reference_(std::move(reference)),
+    : TaskLaw(std::move(estimate), JacobianSource{std::move(premultiply), std::move(jacobian)}, std::move(surface),
+              std::move(reference)),
       g_(std::move(gains)) {
-  const ArmInfo info = arm_info(*arm_);
-  n_ = info.nv;
-  m_ = info.m;
-  r_ = surface_->r;
-  if (surface_->dim != m_) throw std::invalid_argument("the surface's dimension differs from the task's");
-  if (g_.Kd.rows() != n_ || g_.Kd.cols() != n_) throw std::invalid_argument("Kd must be (n, n)");
-  if (premultiply_.size() != 0 && (premultiply_.rows() != m_ || premultiply_.cols() != m_))
-    throw std::invalid_argument("the Jacobian premultiplier must be (m, m)");
-  if (g_.posture.size() != 0 && g_.posture.size() != info.nq) throw std::invalid_argument("posture must have nq entries");
+  check_Kd(g_.Kd);
+  if (g_.posture.size() != 0 && g_.posture.size() != nq_) throw std::invalid_argument("posture must have nq entries");
   const OrientationGains& o = g_.orientation;
   k_ = o.rows();
   M_ = m_ + k_;
@@ -50,12 +40,10 @@ SlidingPD::SlidingPD(std::shared_ptr<const Arm> estimate, Mat premultiply, std::
     if (!(o.fd_step > 0)) throw std::invalid_argument("the orientation target's difference step must be > 0");
   }
   redundant_ = n_ > M_;
-  data_ = std::make_unique<ArmData>(arm_);
   S_p0_ = Vec::Zero(m_);
   S_o0_ = Vec::Zero(k_);
   dF0_ = Vec::Zero(r_);
-  posture_ = g_.posture.size() != 0 ? g_.posture : Vec::Zero(info.nq);
-  Jraw_.resize(m_, n_);
+  posture_ = g_.posture.size() != 0 ? g_.posture : Vec::Zero(nq_);
   Jh_.resize(M_, n_);
   Jw_.resize(3, n_);
   dX_.resize(m_);
@@ -66,7 +54,7 @@ SlidingPD::SlidingPD(std::shared_ptr<const Arm> estimate, Mat premultiply, std::
 }
 
 std::unique_ptr<Controller> SlidingPD::clone() const {
-  return std::make_unique<SlidingPD>(arm_, premultiply_, surface_, reference_, g_, jacobian_fn_);
+  return std::make_unique<SlidingPD>(arm_, jacobian_.premultiply, surface_, reference_, g_, jacobian_.callback);
 }
 
 void SlidingPD::switch_fn(const Vec& x, double eps, Eigen::Ref<Vec> out) const {
@@ -289,29 +277,13 @@ void SlidingPD::nominal_reference(double t, const CRef& z, const Measurement& y,
   S_vf_ = S_qf_ + g_.gamma_F * I_f;
   surface_->normal(X_, N_);
   if (k_ == 0) {
-    if (jacobian_fn_) {
-      jacobian_fn_(y.q, Jh_);
-      if (Jh_.rows() != m_ || Jh_.cols() != n_) throw std::runtime_error("the Jacobian callback gave a wrong shape");
-    } else if (premultiply_.size() != 0) {
-      data_->jacobian(y.q, Jraw_);
-      Jh_.noalias() = premultiply_ * Jraw_;
-    } else {
-      data_->jacobian(y.q, Jh_);
-    }
+    estimate_jacobian(y.q, Jh_);
     Jphi_.noalias() = N_.lazyProduct(Jh_);
   } else {
     // Stacked task: J-hat = [J-hat_p; T J-hat_w]. The position rows as without orientation (the
     // callback or (I + Delta) apply to them); the angular rows are the estimate's.
     data_->jacobian_with_angular(y.q, Jraw_, Jw_);
-    if (jacobian_fn_) {
-      jacobian_fn_(y.q, Jraw_);
-      if (Jraw_.rows() != m_ || Jraw_.cols() != n_) throw std::runtime_error("the Jacobian callback gave a wrong shape");
-      Jh_.topRows(m_) = Jraw_;
-    } else if (premultiply_.size() != 0) {
-      Jh_.topRows(m_).noalias() = premultiply_ * Jraw_;
-    } else {
-      Jh_.topRows(m_) = Jraw_;
-    }
+    position_rows(y.q, Jraw_, Jh_);
     orientation_error(t, y, e_o_, T_, omega_d_);
     Jh_.bottomRows(k_).noalias() = T_ * Jw_;
     // v_o = T omega_d - alpha_o e_o + S_do - gamma_o int sw(S_qo)

@@ -1,10 +1,7 @@
 // The paper's law (eqs. 9-19) with its orientation channel: sliding_force.controllers.CartesianSlidingPD.
 #pragma once
 
-#include "arm.hpp"
-#include "controller.hpp"
-#include "reference.hpp"
-#include "surfaces.hpp"
+#include "task_law.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -87,12 +84,12 @@ struct SlidingPDGains {
   OrientationGains orientation;
 };
 
-class SlidingPD final : public Controller {
+class SlidingPD final : public TaskLaw {
  public:
   // estimate: the controller's model (J-hat); premultiply: (I + Delta) of J-hat = (I + Delta) J,
   // empty for none.
   // jacobian: optional J-hat(q) from elsewhere (a Python model that overrides jacobian()).
-  using JacobianFn = std::function<void(const CRef& q, Mat& J)>;
+  using JacobianFn = JacobianSource::Fn;
   SlidingPD(std::shared_ptr<const Arm> estimate, Mat premultiply, std::shared_ptr<const Surface> surface,
             std::shared_ptr<const Reference> reference, SlidingPDGains gains, JacobianFn jacobian = nullptr);
   // z = (int sw(S_qp) [m], dF [r], int sw(S_qf) [r], int sw(S_qo) [k]).
@@ -146,8 +143,6 @@ class SlidingPD final : public Controller {
   // One scalar gain changed in place, by its SlidingPDGains field name (orientation gains: alpha_o,
   // gamma_o, kappa_o, eps_o); false if there is no such scalar gain. What reset() stored stays.
   bool set_scalar_gain(const std::string& name, double value);
-  int n() const { return n_; }
-  int m() const { return m_; }
   // The law's switching function sw(x) (sign, tanh(x / eps) or sat(x / eps), by gains().switching),
   // entry by entry into out.
   void switch_fn(const Vec& x, double eps, Eigen::Ref<Vec> out) const;
@@ -166,19 +161,12 @@ class SlidingPD final : public Controller {
   // (I - J-hat^+ J-hat) x, the null-space projection (redundant arms).
   void null_space_project(const CRef& x, Vec& out);
 
-  std::shared_ptr<const Arm> arm_;
-  Mat premultiply_;
-  JacobianFn jacobian_fn_;
-  std::shared_ptr<const Surface> surface_;
-  std::shared_ptr<const Reference> reference_;
   SlidingPDGains g_;
-  int n_, m_, r_, k_ = 0, M_;
+  int k_ = 0, M_;
   bool redundant_;
   // Per-run state
-  std::unique_ptr<ArmData> data_;
   double t0_ = 0.0;
   Vec S_p0_, dF0_, posture_, S_o0_;
-  Desired desired_;
   // Orientation target cache (at one t) and workspace
   bool target_t_valid_ = false;
   double target_t_ = 0.0;
@@ -186,7 +174,7 @@ class SlidingPD final : public Controller {
   Vec target_w_, e_o_, omega_d_, v_o_, S_o_, S_qo_;
   Mat Jw_, T_;
   // Workspace
-  Mat Jraw_, Jh_, N_, Jphi_, QX_, JJt_, JJr_;
+  Mat Jh_, N_, Jphi_, QX_, JJt_, JJr_;
   Vec I_p_, dX_, v_p_, S_qf_, S_vf_, u_, rhs_, qdot_r_, tmp_n_, tmp_n2_, tmp_m_, tmp_m2_, tmp_r_, tmp_r2_, dq_, f_, S_p_,
       S_qp_, S_qf2_;
   Eigen::PartialPivLU<Mat> lu_m_, lu_r_;
