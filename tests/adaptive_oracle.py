@@ -41,32 +41,37 @@ def reference_regressor(model: pin.Model, data: pin.Data, q, v, qdot_r, qddot_r)
 
 
 class NumpyAdaptive(Controller):
-    """The regressor baselines in numpy, with the gains of a package controller (:func:`numpy_twin`)."""
+    """The regressor baselines in numpy, on a package controller's model, surface, reference and gains.
+
+    Args:
+        package: An ``AdaptiveForcePosition`` (or its subclass ``ApproximateJacobianAdaptive``): its
+            constructor holds the gains, their defaults and their checks (their one home); the law
+            below is this file's own statement of it.
+    """
 
     name = "numpy_adaptive"
     needs_model = True
 
-    def __init__(self, model, surface, reference, *, alpha, Kd, eta, beta, gamma_theta, bound, bound_floor,
-                 projection_time, fd_step, damping, reference_velocity):
-        self.model = model.copy()
+    def __init__(self, package):
+        self.model = package.model.copy()  # its own pin.Data
         self._pin_data = self.model.model.createData()
-        self.surface, self.reference = surface, reference
-        n, r = model.nv, surface.r
-        self.n, self.m, self.r = n, model.m, r
-        self.alpha, self.eta = float(alpha), float(eta)
-        self.reference_velocity = reference_velocity
+        self.surface, self.reference = package.surface, package.reference
+        n, r = self.model.nv, self.surface.r
+        self.n, self.m, self.r = n, self.model.m, r
+        self.alpha, self.eta = package.alpha, package.eta
+        self.reference_velocity = package.reference_velocity
         # β acts in the orthogonal reference velocity only (q̇_r and q̈_r alike)
-        self.beta = float(beta) if reference_velocity == "orthogonal" else 0.0
-        self.Kd = np.asarray(Kd, dtype=float)
-        self.projection_time, self.fd_step, self.damping = float(projection_time), float(fd_step), float(damping)
+        self.beta = package.beta if self.reference_velocity == "orthogonal" else 0.0
+        self.Kd = np.asarray(package.Kd, dtype=float)
+        self.projection_time, self.fd_step, self.damping = package.projection_time, package.fd_step, package.damping
         self.theta0 = dynamic_parameters(self.model.model)
-        w = np.abs(self.theta0) + float(bound_floor)
-        self.theta_min = self.theta0 - float(bound) * w
-        self.theta_max = self.theta0 + float(bound) * w
-        self.Gamma_diag = float(gamma_theta) * w**2
+        w = np.abs(self.theta0) + package.bound_floor
+        self.theta_min = self.theta0 - package.bound * w
+        self.theta_max = self.theta0 + package.bound * w
+        self.Gamma_diag = package.gamma_theta * w**2
         self.n_states = r + self.theta0.size
         self._eye = np.eye(n)
-        self._damp_I = self.damping**2 * np.eye(model.m)
+        self._damp_I = self.damping**2 * np.eye(self.m)
 
     def split(self, z):
         r = self.r
@@ -147,7 +152,5 @@ class NumpyAdaptive(Controller):
 
 
 def numpy_twin(ctrl) -> NumpyAdaptive:
-    """The numpy oracle with the gains and options of an ``AdaptiveForcePosition`` (or its subclass)."""
-    kw = {k: getattr(ctrl, k) for k in ("alpha", "Kd", "eta", "beta", "gamma_theta", "bound", "bound_floor",
-                                        "projection_time", "fd_step", "damping", "reference_velocity")}
-    return NumpyAdaptive(ctrl.model, ctrl.surface, ctrl.reference, **kw)
+    """The numpy oracle of an ``AdaptiveForcePosition`` (or its subclass), with its model, surface, reference and gains."""
+    return NumpyAdaptive(ctrl)

@@ -5,25 +5,62 @@ compiled engine (``sliding_force/_core/<law>.cpp``); these plain numpy re-implem
 here from ``sliding_force/controllers/<law>.py`` when the engine took over (their docstrings, with
 the equations and the sources, stay there), are what the compiled laws are checked against, and,
 being Python controllers, they run through the engine's callbacks (the path a user's controller
-takes).  Each class takes the package class's constructor arguments and keeps its public pieces.
+takes).  Each class takes the package class's constructor arguments and keeps its public pieces;
+the gains, their defaults and their checks are the package class's (its constructor, their one
+home: :class:`_PackageGains`), the law is this file's own statement of it.
 """
 
 from __future__ import annotations
 
+import inspect
 import time
 
 import numpy as np
 
-from sliding_force.controllers._common import check_non_negative, check_surface, gain_matrix
-from sliding_force.controllers.base import SWITCHING, Controller, Measurement, switching_function
+from sliding_force.controllers import (
+    ConstrainedComputedTorque,
+    FirstOrderSlidingMode,
+    HybridPositionForce,
+    ImpedanceControl,
+    JointSlidingPID,
+)
+from sliding_force.controllers.base import Controller, Measurement, switching_function
 from sliding_force.model.robot import RobotModel
-from sliding_force.task.reference import Reference
-from sliding_force.task.surfaces import Surface
 
 __all__ = ["NumpyComputedTorque", "NumpyHybrid", "NumpyImpedance", "NumpyFirstOrderSMC", "NumpyJointSlidingPID",
            "solve_or_pinv"]
 
-SWITCHING_SPACES = ("tangent", "joint")
+
+
+class _PackageGains(Controller):
+    """An oracle built as its package class (``package``): ``cls(model, surface, reference, **gains)``.
+
+    The package controller is constructed with the same arguments (so that its defaults and
+    checks apply, and a bad gain raises its error) and its public attributes (the controller's
+    own model copy, the surface, the reference, every gain in the package's encoding, sizes) are
+    the oracle's.  The constructor's signature is the package's, so that the registry reads the
+    same gains and defaults from an oracle class.  :meth:`setup` adds the oracle's own state.
+    """
+
+    package: type
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+
+        def __init__(self, model, surface, reference, **gains):
+            package = cls.package(model, surface, reference, **gains)
+            self.__dict__.update({k: v for k, v in vars(package).items() if not k.startswith("_")})
+            self.setup()
+
+        __init__.__signature__ = inspect.signature(cls.package.__init__)
+        cls.__init__ = __init__
+        cls.gain_choices = getattr(cls.package, "gain_choices", {})
+
+    def setup(self) -> None:
+        """The oracle's own state after the package's gains (none by default)."""
+
+    def parameters(self) -> dict:
+        return self.package.parameters(self)
 
 
 def solve_or_pinv(J: np.ndarray, x: np.ndarray, damping: float) -> np.ndarray:
@@ -33,24 +70,14 @@ def solve_or_pinv(J: np.ndarray, x: np.ndarray, damping: float) -> np.ndarray:
     return J.T @ np.linalg.solve(J @ J.T + damping**2 * np.eye(J.shape[0]), x)
 
 
-class NumpyComputedTorque(Controller):
+class NumpyComputedTorque(_PackageGains):
     """The numpy statement of :class:`~sliding_force.controllers.ConstrainedComputedTorque` (its docstring has the law)."""
 
+    package = ConstrainedComputedTorque
     name = "computed_torque"
     needs_model = True
     needs_ik = False
 
-    def __init__(self, model: RobotModel, surface: Surface, reference: Reference, *, Kp: float = 400.0,
-                 Kv: float = 40.0, KI: float = 10.0, damping: float = 1e-6):
-        check_surface(surface, model)
-        check_non_negative(Kp=Kp, Kv=Kv, KI=KI)
-        self.model = model.copy()
-        self.surface = surface
-        self.reference = reference
-        self.Kp, self.Kv, self.KI = float(Kp), float(Kv), float(KI)
-        self.damping = float(damping)
-        self.n, self.m, self.r = model.nv, model.m, surface.r
-        self.n_states = self.r
 
     def task_acceleration(self, t: float, y: Measurement) -> np.ndarray:
         """``a_X = Q_X(Ẍ_d − K_v ΔẊ − K_p ΔX) − Nᵀ(N Nᵀ)⁻¹ J̇_φX Ẋ`` [m/s²]."""
@@ -79,33 +106,14 @@ class NumpyComputedTorque(Controller):
         """``ΔḞ = λ − λ_d``."""
         return y.force - self.reference.sample(t).force
 
-    def parameters(self) -> dict:
-        return {"Kp": self.Kp, "Kv": self.Kv, "KI": self.KI, "model": self.model.name}
 
-
-class NumpyHybrid(Controller):
+class NumpyHybrid(_PackageGains):
     """The numpy statement of :class:`~sliding_force.controllers.HybridPositionForce` (its docstring has the law)."""
 
+    package = HybridPositionForce
     name = "hybrid"
     needs_model = False
     needs_ik = False
-
-    def __init__(self, jacobian_model: RobotModel, surface: Surface, reference: Reference, *, Kp=10000.0,
-                 Kv=400.0, Ki=50000.0, KF: float = 10.0, gravity_compensation: bool = False):
-        check_surface(surface, jacobian_model)
-        check_non_negative(Kp=Kp, Kv=Kv, Ki=Ki, KF=KF)
-        m = jacobian_model.m
-        self.model = jacobian_model.copy()
-        self.surface = surface
-        self.reference = reference
-        self.m, self.r = m, surface.r
-        self.n_states = m + self.r
-        self.Kp = gain_matrix(Kp, m, "Kp")
-        self.Kv = gain_matrix(Kv, m, "Kv")
-        self.Ki = gain_matrix(Ki, m, "Ki")
-        self.KF = float(KF)
-        self.gravity_compensation = bool(gravity_compensation)
-        self.needs_model = self.gravity_compensation
 
     def selection_matrix(self, X: np.ndarray) -> np.ndarray:
         """``S = I − Q_X``: the force-controlled directions at ``X``, shape ``(m, m)``."""
@@ -134,32 +142,14 @@ class NumpyHybrid(Controller):
         e_X = self.surface.tangent_projector(y.X) @ (d.X - y.X)
         return np.concatenate((e_X, y.force - d.force))
 
-    def parameters(self) -> dict:
-        return {"Kp": self.Kp.tolist(), "Kv": self.Kv.tolist(), "Ki": self.Ki.tolist(), "KF": self.KF,
-                "gravity_compensation": self.gravity_compensation}
 
-
-class NumpyImpedance(Controller):
+class NumpyImpedance(_PackageGains):
     """The numpy statement of :class:`~sliding_force.controllers.ImpedanceControl` (its docstring has the law)."""
 
+    package = ImpedanceControl
     name = "impedance"
     needs_model = True
     needs_ik = False
-
-    def __init__(self, model: RobotModel, surface: Surface, reference: Reference, *, stiffness=5000.0,
-                 damping=300.0, gravity_compensation: bool = True):
-        check_surface(surface, model)
-        check_non_negative(damping=damping)
-        m = model.m
-        self.K = gain_matrix(stiffness, m, "stiffness")
-        if not np.all(np.linalg.eigvalsh(0.5 * (self.K + self.K.T)) > 0):
-            raise ValueError(f"stiffness must be positive definite; got {stiffness}")
-        self.D = gain_matrix(damping, m, "damping")
-        self.model = model.copy()
-        self.surface = surface
-        self.reference = reference
-        self.gravity_compensation = bool(gravity_compensation)
-        self.needs_model = self.gravity_compensation
 
     def virtual_target(self, t: float, X: np.ndarray):
         """``(X₀, Ẋ₀)`` at ``t``: ``X₀ = X_d − K⁻¹ Nᵀ λ_d`` [m], ``Ẋ₀ = Ẋ_d`` [m/s]."""
@@ -175,43 +165,14 @@ class NumpyImpedance(Controller):
             tau = tau + self.model.gravity(y.q)
         return tau
 
-    def parameters(self) -> dict:
-        return {"stiffness": self.K.tolist(), "damping": self.D.tolist(),
-                "gravity_compensation": self.gravity_compensation}
 
-
-class NumpyFirstOrderSMC(Controller):
+class NumpyFirstOrderSMC(_PackageGains):
     """The numpy statement of :class:`~sliding_force.controllers.FirstOrderSlidingMode` (its docstring has the law)."""
 
+    package = FirstOrderSlidingMode
     name = "first_order_smc"
-    gain_choices = {"switching_space": SWITCHING_SPACES}
     needs_model = True
     needs_ik = False
-
-    def __init__(self, jacobian_model: RobotModel, surface: Surface, reference: Reference, *, alpha: float = 20.0,
-                 Kd=150.0, Ks=10.0, eta: float = 10.0, beta: float = 2.0, switching_space: str = "tangent",
-                 gravity_compensation: bool = True, damping: float = 1e-6):
-        check_surface(surface, jacobian_model)
-        if switching_space not in SWITCHING_SPACES:
-            raise ValueError(f"unknown switching_space {switching_space!r}; choose 'tangent' or 'joint'")
-        check_non_negative(alpha=alpha, Kd=Kd, Ks=Ks, eta=eta, beta=beta)
-        self.model = jacobian_model.copy()
-        self.surface = surface
-        self.reference = reference
-        n = jacobian_model.nv
-        self.n, self.m, self.r = n, jacobian_model.m, surface.r
-        self.n_states = self.r
-        self.alpha, self.eta, self.beta = float(alpha), float(eta), float(beta)
-        self.Kd = gain_matrix(Kd, n, "Kd")
-        size = n if switching_space == "joint" else self.m
-        self.Ks = np.full(size, float(Ks)) if np.ndim(Ks) == 0 else np.asarray(Ks, dtype=float)
-        if self.Ks.shape != (size,):
-            raise ValueError(f"Ks must be a scalar or have {size} entries for {switching_space!r} switching; "
-                             f"got shape {self.Ks.shape}")
-        self.switching_space = switching_space
-        self.gravity_compensation = bool(gravity_compensation)
-        self.needs_model = self.gravity_compensation
-        self.damping = float(damping)
 
     def sliding_variable(self, t: float, z: np.ndarray, y: Measurement):
         """``(Ŝ, Ĵ, Ĵ_φ, Q_X)``: ``Ŝ = q̇ − q̇_r`` and what the torque needs with it."""
@@ -241,47 +202,22 @@ class NumpyFirstOrderSMC(Controller):
         """``ΔḞ = λ − λ_d``."""
         return y.force - self.reference.sample(t).force
 
-    def parameters(self) -> dict:
-        return {"alpha": self.alpha, "Kd": float(self.Kd[0, 0]), "Ks": self.Ks.tolist(), "eta": self.eta,
-                "beta": self.beta, "switching_space": self.switching_space,
-                "gravity_compensation": self.gravity_compensation}
 
-
-class NumpyJointSlidingPID(Controller):
+class NumpyJointSlidingPID(_PackageGains):
     """The numpy statement of :class:`~sliding_force.controllers.JointSlidingPID` (its docstring has the law)."""
 
+    package = JointSlidingPID
     name = "joint_sliding_pid"
-    gain_choices = {"switching": SWITCHING}
     needs_model = False
     needs_ik = True
 
-    def __init__(self, model: RobotModel, surface: Surface, reference: Reference, *, alpha: float = 20.0,
-                 Kd=150.0, eta: float = 10.0, gamma_p: float = 5.0, gamma_F: float = 4.0, beta: float = 2.0,
-                 kappa_p: float = 10.0, kappa_f: float = 10.0, mu: float = 1.0, switching: str = "sign",
-                 eps_p: float = 1e-3, eps_f: float = 1e-3, ik_tol: float = 1e-12, damping: float = 1e-6):
-        check_surface(surface, model)
-        if switching not in SWITCHING:
-            raise ValueError(f"unknown switching {switching!r}; choose one of {', '.join(SWITCHING)}")
-        check_non_negative(alpha=alpha, Kd=Kd, eta=eta, gamma_p=gamma_p, gamma_F=gamma_F, beta=beta,
-                           kappa_p=kappa_p, kappa_f=kappa_f, mu=mu)
-        self.model = model.copy()
-        self.surface = surface
-        self.reference = reference
-        n, r = model.nv, surface.r
-        self.n, self.m, self.r = n, model.m, r
-        self.n_states = n + 2 * r
-        self.alpha, self.eta, self.gamma_p, self.gamma_F, self.beta = map(float, (alpha, eta, gamma_p, gamma_F, beta))
-        self.kappa_p, self.kappa_f, self.mu = float(kappa_p), float(kappa_f), float(mu)
-        self.Kd = gain_matrix(Kd, n, "Kd")
-        self.switching = switching
-        self._sw_p = switching_function(switching, eps_p)
-        self._sw_f = switching_function(switching, eps_f)
-        self.ik_tol = float(ik_tol)
-        self.damping = float(damping)
+    def setup(self) -> None:
+        self._sw_p = switching_function(self.switching, self.eps_p)
+        self._sw_f = switching_function(self.switching, self.eps_f)
         self._ik = _CountingKinematics(self.model)
         self.t0 = 0.0
-        self.S_p0 = np.zeros(n)
-        self.dF0 = np.zeros(r)
+        self.S_p0 = np.zeros(self.n)
+        self.dF0 = np.zeros(self.r)
         self._q_guess = None
         self._cache_t = None
         self._cache = None
@@ -366,11 +302,6 @@ class NumpyJointSlidingPID(Controller):
         S_qf = dF - self.dF0 * np.exp(-self.kappa_f * (t - self.t0))
         lam_d = self.reference.sample(t).force
         return np.concatenate((self._sw_p(S_p - S_dp), y.force - lam_d, self._sw_f(S_qf)))
-
-    def parameters(self) -> dict:
-        return {"alpha": self.alpha, "Kd": float(self.Kd[0, 0]), "eta": self.eta, "gamma_p": self.gamma_p,
-                "gamma_F": self.gamma_F, "beta": self.beta, "kappa_p": self.kappa_p, "kappa_f": self.kappa_f,
-                "mu": self.mu, "switching": self.switching, "ik_tol": self.ik_tol}
 
 
 class _CountingKinematics:
