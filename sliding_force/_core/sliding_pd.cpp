@@ -57,10 +57,6 @@ std::unique_ptr<Controller> SlidingPD::clone() const {
   return std::make_unique<SlidingPD>(arm_, jacobian_.premultiply, surface_, reference_, g_, jacobian_.callback);
 }
 
-void SlidingPD::switch_fn(const Vec& x, double eps, Eigen::Ref<Vec> out) const {
-  sf::switching(g_.switching, x, eps, out);
-}
-
 // S_p = Q_X (dXdot + alpha dX) (projected if asked), S_qp = S_p - S_dp (eq. 10).
 void SlidingPD::position_surface(double t, const Measurement& y, Vec& S_p, Vec& S_qp) {
   const Desired& d = reference_->sample_cached(t, desired_);

@@ -20,8 +20,9 @@ namespace sf {
 
 enum class Switching { Sign = 0, Tanh = 1, Sat = 2 };
 
-// sw(x) entry by entry: sign (sign(0) = 0), tanh(x / eps) or clip(x / eps, -1, 1).
-inline void switching(Switching kind, const Vec& x, double eps, Eigen::Ref<Vec> out) {
+// sw(x) entry by entry: sign (sign(0) = 0), tanh(x / eps) or clip(x / eps, -1, 1). Always inlined (the
+// laws call it on their hot path; the inliner's budget for the engine's unit is no promise).
+[[gnu::always_inline]] inline void switching(Switching kind, const Vec& x, double eps, Eigen::Ref<Vec> out) {
   const double inv = 1.0 / eps;
   for (Eigen::Index i = 0; i < x.size(); ++i) {
     switch (kind) {
@@ -145,7 +146,9 @@ class SlidingPD final : public TaskLaw {
   bool set_scalar_gain(const std::string& name, double value);
   // The law's switching function sw(x) (sign, tanh(x / eps) or sat(x / eps), by gains().switching),
   // entry by entry into out.
-  void switch_fn(const Vec& x, double eps, Eigen::Ref<Vec> out) const;
+  [[gnu::always_inline]] void switch_fn(const Vec& x, double eps, Eigen::Ref<Vec> out) const {
+    sf::switching(g_.switching, x, eps, out);
+  }
 
  private:
   // S_o = T (omega - omega_d) + alpha_o e_o, S_qo = S_o - S_o(t0) e^{-kappa_o (t - t0)}.

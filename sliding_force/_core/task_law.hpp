@@ -58,17 +58,14 @@ class TaskLaw : public Controller {
 
   bool premultiplied() const { return jacobian_.premultiply.size() != 0; }
 
-  // J-hat at q into Jh (m, n): the callback's, (I + Delta) J or the estimate's J.
-  void estimate_jacobian(const CRef& q, Mat& Jh) {
-    if (jacobian_.callback) {
-      jacobian_.callback(q, Jh);
-      check_callback(Jh);
-    } else if (premultiplied()) {
-      data_->jacobian(q, Jraw_);
-      Jh.noalias() = jacobian_.premultiply * Jraw_;
-    } else {
+  // J-hat at q into Jh (m, n): the callback's, (I + Delta) J or the estimate's J. The estimate's own J
+  // inline (every law's hot path; the inliner's budget for the engine's unit is no promise), the
+  // other two out of line.
+  [[gnu::always_inline]] void estimate_jacobian(const CRef& q, Mat& Jh) {
+    if (jacobian_.callback || premultiplied())
+      other_jacobian(q, Jh);
+    else
       data_->jacobian(q, Jh);
-    }
   }
 
   // J-hat's position rows into Jh.topRows(m) when the estimate's J at q is already in J (m, n) (the
@@ -95,6 +92,16 @@ class TaskLaw : public Controller {
   Mat Jraw_;                       // the estimate's J before (I + Delta)
 
  private:
+  // J-hat from the callback or as (I + Delta) J.
+  [[gnu::noinline]] void other_jacobian(const CRef& q, Mat& Jh) {
+    if (jacobian_.callback) {
+      jacobian_.callback(q, Jh);
+      check_callback(Jh);
+    } else {
+      data_->jacobian(q, Jraw_);
+      Jh.noalias() = jacobian_.premultiply * Jraw_;
+    }
+  }
   void check_callback(const Mat& J) const {
     if (J.rows() != m_ || J.cols() != n_) throw std::runtime_error("the Jacobian callback gave a wrong shape");
   }
