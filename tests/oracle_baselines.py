@@ -26,6 +26,7 @@ from sliding_force.controllers import (
 )
 from sliding_force.controllers.base import Controller, Measurement, switching_function
 from sliding_force.model.robot import RobotModel
+from sliding_force.model.uncertainty import MultiplicativeJacobianError
 
 __all__ = ["NumpyComputedTorque", "NumpyHybrid", "NumpyImpedance", "NumpyFirstOrderSMC", "NumpyJointSlidingPID",
            "solve_or_pinv"]
@@ -71,13 +72,25 @@ def solve_or_pinv(J: np.ndarray, x: np.ndarray, damping: float) -> np.ndarray:
 
 
 class NumpyComputedTorque(_PackageGains):
-    """The numpy statement of :class:`~sliding_force.controllers.ConstrainedComputedTorque` (its docstring has the law)."""
+    """The numpy statement of :class:`~sliding_force.controllers.ConstrainedComputedTorque` (its docstring has the law).
+
+    With a multiplicative estimate ``Ĵ = (I + Δ) J`` (:class:`MultiplicativeJacobianError`) the law
+    runs on ``Ĵ`` and, ``Δ`` being constant, ``Ĵ̇q̇ = (I + Δ) J̇q̇``, as the paper's law runs on that
+    ``Ĵ``; the model's ``H``, ``C q̇ + g`` stay its own.
+    """
 
     package = ConstrainedComputedTorque
     name = "computed_torque"
     needs_model = True
     needs_ik = False
 
+    def estimate_kinematics(self, q: np.ndarray, v: np.ndarray):
+        """``(Ĵ, Ĵ̇q̇)`` of the controller's model at ``(q, q̇)``."""
+        kin = RobotModel.kinematics(self.model, q, v)
+        if isinstance(self.model, MultiplicativeJacobianError):
+            P = np.eye(self.m) + self.model.Delta
+            return P @ kin.J, P @ kin.Jdot_qdot
+        return kin.J, kin.Jdot_qdot
 
     def task_acceleration(self, t: float, y: Measurement) -> np.ndarray:
         """``a_X = Q_X(Ẍ_d − K_v ΔẊ − K_p ΔX) − Nᵀ(N Nᵀ)⁻¹ J̇_φX Ẋ`` [m/s²]."""
@@ -94,9 +107,8 @@ class NumpyComputedTorque(_PackageGains):
 
     def torque(self, t: float, z: np.ndarray, y: Measurement) -> np.ndarray:
         model = self.model
-        kin = model.kinematics(y.q, y.v)
-        J = kin.J
-        rhs = self.task_acceleration(t, y) - kin.Jdot_qdot
+        J, Jdot_qdot = self.estimate_kinematics(y.q, y.v)
+        rhs = self.task_acceleration(t, y) - Jdot_qdot
         qdd = solve_or_pinv(J, rhs, self.damping)
         Jphi = self.surface.normal_jacobian(y.X) @ J
         H = model.mass_matrix(y.q)

@@ -143,6 +143,18 @@ def test_a_model_overriding_the_jacobian_is_called_back(paper, rng):
     assert compare_law("computed_torque", paper, est, rng) <= RTOL  # it reads the model's own J, compiled
 
 
+def test_a_multiplicative_estimate_reaches_computed_torque(paper, rng):
+    """J-hat = (I + Δ) J, and J-hat-dot q-dot = (I + Δ) J-dot q-dot (Δ constant), in computed torque as in the paper's
+    law: the compiled torque equals the oracle's and moves with Δ (it ignored Δ before)."""
+    exact = make_estimate(paper.robot, "exact")
+    mult = make_estimate(paper.robot, "multiplicative", delta=0.2, seed=1)
+    assert compare_law("computed_torque", paper, mult, rng) <= RTOL
+    y = random_measurement(rng, paper, 0.3)
+    z = np.array([0.01])
+    taus = [ConstrainedComputedTorque(e, paper.surface, paper.reference).torque(0.3, z, y) for e in (exact, mult)]
+    assert rel(taus[1], taus[0]) > 1e-2, taus
+
+
 def test_pieces_equal_the_oracle(paper, rng):
     est = make_estimate(paper.robot, "scale", scale=1.25)
     y0 = random_measurement(rng, paper, 0.0)

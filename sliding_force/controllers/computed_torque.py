@@ -81,10 +81,19 @@ class ConstrainedComputedTorque(CompiledBaseline):
         self.n_states = self.r
 
     def compiled_law(self, *, surface_handle=None, reference_handle=None):
-        """The engine's computed torque with this controller's gains, on the model's own ``H``, ``C``, ``g``, ``J``."""
+        """The engine's computed torque with this controller's gains, on the model's ``H``, ``C``, ``g`` and ``Ĵ``.
+
+        A multiplicative estimate's ``Ĵ = (I + Δ) J`` (and ``Ĵ̇q̇ = (I + Δ) J̇q̇``, ``Δ`` constant) is
+        applied as the paper's law applies it; a model that overrides ``jacobian()`` otherwise gives
+        no ``Ĵ̇q̇``, so the law keeps that model's own ``J``.
+        """
+        from .sliding_pd import _premultiplier
+
+        pre = _premultiplier(self.model)
         return _core.engine.computed_torque(
             _core.arm(self.model), surface_handle or _core.surface(self.surface),
-            reference_handle or _core.reference(self.reference), _core.fill(_core.engine.ComputedTorqueGains(), self))
+            reference_handle or _core.reference(self.reference), _core.fill(_core.engine.ComputedTorqueGains(), self),
+            premultiply=np.zeros((0, 0)) if pre is None else pre)
 
     def task_acceleration(self, t: float, y: Measurement) -> np.ndarray:
         """``a_X = Q_X(Ẍ_d − K_v ΔẊ − K_p ΔX) − Nᵀ(N Nᵀ)⁻¹ J̇_φX Ẋ`` [m/s²]."""
