@@ -110,7 +110,7 @@ def contact_metrics(result) -> dict:
         if open_after.any():
             i = int(np.argmax(open_after))
             out["liftoff_time_s"] = float(t[after][i] - retreat)
-            closes = in_contact[after][i:].any()
+            closes = bool(in_contact[after][i:].any())
             if events is not None:
                 t_open = t[after][i]
                 closes = closes or any(e["kind"] != "open" and e["t"] > t_open for e in events)
