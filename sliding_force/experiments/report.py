@@ -172,7 +172,7 @@ def write_report(out_dir, *, x: str | None = None, stability_axes=None, n_worst:
     varied = varied_parameters(rows)
     key = x or _level_key(rows)
     lines = [f"# Sweep report: {out}", "", f"{len(rows)} runs; varied: {', '.join(varied) or 'nothing'}.", ""]
-    counts = defaultdict(int)
+    counts: defaultdict[str, int] = defaultdict(int)
     for r in rows:
         counts[outcome(r)] += 1
     lines.append("Outcomes: " + ", ".join(f"{counts[k]} {k}" for k in _OUTCOME_CODE if counts[k]) +
