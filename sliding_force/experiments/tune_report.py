@@ -99,7 +99,7 @@ def check_boxplots(before: list, after: list, path: Path) -> None:
     plt.close(fig)
 
 
-def _g(x: float, fmt: str = ".3g") -> str:
+def _g(x: float | None, fmt: str = ".3g") -> str:
     return "–" if x is None or not math.isfinite(x) else format(x, fmt)
 
 
@@ -169,7 +169,7 @@ def write_report(spec, study, result, out_dir, *, period_rows: dict | None = Non
     history_plot(study, out / "history.png")
     best = study.best_trial
     s = best.user_attrs.get("score", {})
-    states = defaultdict(int)
+    states: defaultdict[str, int] = defaultdict(int)
     for t in study.get_trials(deepcopy=False):
         states[t.state.name.lower()] += 1
     complete = study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
