@@ -14,6 +14,9 @@ from .viewer import Viewer
 
 __all__ = ["LiveView", "watch", "live_controller"]
 
+#: One frame to draw: ``(q, force or None, X or None, t)``.
+_Frame = tuple[np.ndarray, np.ndarray | None, np.ndarray | None, float]
+
 
 # -- live view during a simulation ----------------------------------------------------------------
 
@@ -55,7 +58,7 @@ class LiveView:
         self.last_q = None
         self.frames_drawn = 0
         self.time_drawing_s = 0.0
-        self._pending = None
+        self._pending: _Frame | None = None  # the newest frame the drawing thread has not drawn yet
         self._closed = False
         self._thread = None
         if background:
