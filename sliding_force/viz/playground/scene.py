@@ -34,7 +34,7 @@ __all__ = ["SceneWindow"]
 class SceneWindow(OfflineWindow):
     """A Meshcat window whose commands go to the playground's page (thread-safe)."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         super().__init__()
         self._lock = threading.Lock()
         self._outbox: list[bytes] = []
