@@ -50,9 +50,11 @@ def test_a_refused_value_is_reported_and_changes_nothing():
     do(r, op="set", key="scenario.force.mean", value="lots")
     do(r, op="set", key="sim.dt", value="0.001")
     do(r, op="rtf", value=50)
+    do(r, op="rtf")
     texts = [m["text"] for m in sent if m["type"] == "error"]
     assert "scenario.force.mean takes a number [N]" in texts[0]
     assert "no control 'sim.dt'" in texts[1] and "0.1 to 10" in texts[2]
+    assert texts[3] == "the rtf command needs a value: the real-time factor, from 0.1 to 10"
     assert r.session.events == [] and r.rtf == 1.0
     with pytest.raises(ValueError, match="one of sign, tanh, sat"):
         parse_value(next(c for c in r.controls.values() if c.key == "controller.switching"), "bang")

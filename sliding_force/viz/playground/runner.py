@@ -132,7 +132,8 @@ class Runner:
         axis_d = None if self._axis_target is None else self._axis_target(st.t)
         self.viewer.show(st.q, lam=st.lam, normal=normal, axes=sim.robot.axes_names, axis_d=axis_d)
 
-    def _sample(self) -> dict:
+    def _sample(self) -> tuple[float, list[float], list[float], float, list[float]]:
+        """One plot sample, kept in :attr:`history`: ``(t, λ, λ_d, ‖tangential error‖, τ)``."""
         st = self.session.state()
         sim = self.session.simulator
         desired = sim.reference.sample(st.t)
@@ -193,7 +194,11 @@ class Runner:
                 self._draw_scene()
                 self.publish({"type": "reset", **self.snapshot()})
             elif op == "rtf":
-                value = float(message.get("value"))
+                raw = message.get("value")
+                if raw is None:
+                    raise ValueError(f"the rtf command needs a value: the real-time factor, from {RTF_RANGE[0]:g} to "
+                                     f"{RTF_RANGE[1]:g}")
+                value = float(raw)
                 if not RTF_RANGE[0] <= value <= RTF_RANGE[1]:
                     raise ValueError(f"the real-time factor goes from {RTF_RANGE[0]:g} to {RTF_RANGE[1]:g}; got "
                                      f"{value:g}")
