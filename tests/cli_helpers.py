@@ -27,8 +27,9 @@ SAMPLED_TOML = ('duration = 1.05\ncontrol = "sampled"\nperiod = 1e-3\ndt = 1e-3\
                 "gain_eps_p = 0.01\ngain_eps_f = 0.01")
 
 def refused(capsys, argv, match):
-    """``main(argv)`` refuses with exit code 2 and exactly one ``error:`` line matching ``match``."""
-    code = main(argv)
+    """``main(argv)`` refuses with exit code 2 and exactly one ``error:`` line containing ``match``, nothing else
+    on stderr (no ``work:`` line either: a refusal comes before the work starts). ``argv`` may hold paths."""
+    code = main([str(a) for a in argv])
     err = capsys.readouterr().err
     lines = [ln for ln in err.splitlines() if ln.strip()]
     assert code == 2, err
@@ -58,8 +59,10 @@ def wait_for_line(stream, text, timeout=60.0):
     raise AssertionError(f"no line with {text!r} within {timeout} s; got {seen}")
 
 def wait_gone(pids, timeout=10.0):
+    """Wait until none of ``pids`` runs (zombies count as gone), else fail after ``timeout`` [s]."""
     psutil = pytest.importorskip("psutil")
     deadline = time.monotonic() + timeout
+    alive = list(pids)
     while time.monotonic() < deadline:
         alive = [p for p in pids if psutil.pid_exists(p) and psutil.Process(p).status() != psutil.STATUS_ZOMBIE]
         if not alive:

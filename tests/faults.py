@@ -1,4 +1,8 @@
-"""What the fault tests (tests/test_faults_*.py) share: the command line as a subprocess, waiting on it, refusals."""
+"""What the fault tests (tests/test_faults_*.py) share: the command line as a subprocess, waiting on it, refusals.
+
+Refusals (``refused``), child processes (``spawn``, ``wait_for_line``, ``wait_gone``) are tests/cli_helpers.py's,
+re-exported; the helpers below are the fault tests' own.
+"""
 
 import os
 import shutil
@@ -7,22 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
-from cli_helpers import CLI, spawn, wait_for_line  # noqa: F401  (the CLI as a child process: shared with the CLI tests)
-
-from sliding_force.cli import main
-
-ROOT = Path(__file__).resolve().parents[1]
-
-
-def refused(capsys, argv, match):
-    """``main(argv)`` refuses with exit code 2 and exactly one ``error:`` line containing ``match``."""
-    code = main([str(a) for a in argv])
-    err = capsys.readouterr().err
-    lines = [ln for ln in err.splitlines() if ln.strip() and not ln.startswith("work:")]
-    assert code == 2, err
-    assert len(lines) == 1 and lines[0].startswith("sliding-force: error: "), err
-    assert match in lines[0], lines[0]
-    return lines[0]
+from cli_helpers import CLI, refused, spawn, wait_for_line, wait_gone  # noqa: F401  (shared with the CLI tests)
 
 
 def cli(args, timeout=120, **kw) -> subprocess.CompletedProcess:
@@ -39,19 +28,6 @@ def children(pid, n, timeout=120.0):
             return [c.pid for c in psutil.Process(pid).children(recursive=True)]
         time.sleep(0.1)
     raise AssertionError(f"process {pid} did not start {n} children within {timeout} s")
-
-
-def wait_gone(pids, timeout=15.0):
-    """Wait until none of ``pids`` runs (zombies count as gone)."""
-    psutil = pytest.importorskip("psutil")
-    deadline = time.monotonic() + timeout
-    alive = list(pids)
-    while time.monotonic() < deadline:
-        alive = [p for p in pids if psutil.pid_exists(p) and psutil.Process(p).status() != psutil.STATUS_ZOMBIE]
-        if not alive:
-            return
-        time.sleep(0.1)
-    raise AssertionError(f"processes {alive} outlived their parent")
 
 
 def small_disk_script(mount: Path, size_kb: int, script: str) -> subprocess.CompletedProcess:

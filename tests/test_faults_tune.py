@@ -31,7 +31,7 @@ def test_a_killed_tune_takes_its_workers_and_resource_tracker_with_it(tmp_path):
         kids = [c.pid for c in psutil.Process(proc.pid).children(recursive=True)]
         proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=10)
-        wait_gone(kids)  # the kernel's parent-death signal ends the workers; the tracker then sees EOF
+        wait_gone(kids, timeout=15.0)  # the kernel's parent-death signal ends the workers; the tracker then sees EOF
     finally:
         if proc.poll() is None:
             proc.kill()
