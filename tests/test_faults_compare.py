@@ -1,10 +1,15 @@
-"""``compare`` stopped midway keeps every run it finished, and the same command resumes it."""
+"""``compare`` stopped midway keeps every run it finished, and the same command resumes it; a killed worker's
+run runs again (the sweep's pool: sliding_force/experiments/_pool.py)."""
 
+import os
 import signal
+import time
 
 import pytest
-from faults import cli, spawn, wait_for_line
+from faults import children, cli, spawn, wait_for_line
 
+from sliding_force.experiments import compare as compare_module
+from sliding_force.experiments._pool import MAX_ATTEMPTS
 from sliding_force.experiments.compare import read_csv
 
 ARGS = ["--duration", "0.3", "--cases", "exact_cont,jhat1.25_1ms", "--controllers", "sliding_pd_task,hybrid,impedance",
@@ -50,3 +55,62 @@ def test_a_folder_with_another_comparison_is_refused(tmp_path, capsys):
     assert main(["compare", "--out", str(out), "--duration", "0.1", *one]) == 0
     refused(capsys, ["compare", "--out", out, "--duration", "0.2", *one],
             "holds a comparison with other settings")
+
+
+@pytest.mark.slow
+def test_a_killed_compare_worker_is_noticed_and_its_run_runs_again(tmp_path):
+    # 12 continuous runs of 5 s (about 0.5 s each) on 2 workers: the workers are busy for a few seconds.
+    cases, controllers = ("exact_cont", "jhat1.25_cont"), ("sliding_pd_task", "sliding_pd_joint", "hybrid",
+                                                           "impedance", "computed_torque", "first_order_smc")
+    out = tmp_path / "c"
+    proc = spawn(["compare", "--out", out, "--duration", "5", "--cases", ",".join(cases), "--controllers",
+                  ",".join(controllers), "--no-figures", "--workers", "2"])
+    try:
+        victim = children(proc.pid, 2)[0]
+        time.sleep(0.3)
+        os.kill(victim, signal.SIGKILL)
+        stdout, err = proc.communicate(timeout=180)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, err
+    assert "Traceback" not in err
+    assert f"a compare worker (pid {victim}) died (killed by SIGKILL)" in err, (stdout, err)  # in a run or between
+    rows = read_csv(out / "comparison.csv")
+    assert [(r.case, r.controller) for r in rows] == [(c, k) for c in cases for k in controllers]  # every run, once
+    assert not any(r.status.startswith("error") for r in rows)
+    assert "(12 runs)" in stdout
+
+
+def _kill_own_worker_for(controller):
+    real = compare_module.run_case
+
+    def run_case(spec, case, **kw):
+        if spec.name == controller:
+            os.kill(os.getpid(), signal.SIGKILL)  # as a segfault or the OOM killer would
+        return real(spec, case, **kw)
+
+    return run_case
+
+
+@pytest.mark.slow
+def test_a_run_that_kills_its_compare_worker_every_time_becomes_an_error_row(tmp_path, monkeypatch):
+    from sliding_force.errors import WorkerLost
+
+    monkeypatch.setattr(compare_module, "run_case", _kill_own_worker_for("hybrid"))  # the pool forks: workers see it
+    controllers = ["sliding_pd_task", "hybrid", "impedance"]
+    with pytest.warns(WorkerLost) as caught:
+        rows = compare_module.run_comparison(tmp_path / "c", duration=0.3, cases=["exact_cont"],
+                                             controllers=controllers, workers=2)
+    assert [r.controller for r in rows] == controllers
+    bad = rows[1]
+    assert bad.status == (f"error: WorkerDied: the worker process running this run died {MAX_ATTEMPTS} times "
+                          "(last: killed by SIGKILL)")
+    assert bad.simulated_s == 0.0 and all(x != x for x in (bad.tangential_rms_m, bad.force_rms_N))  # NaN: no run
+    assert all(r.status == "ok" for r in (rows[0], rows[2]))
+    assert sum("a compare worker" in str(w.message) and "died" in str(w.message) for w in caught) == MAX_ATTEMPTS
+    table = (tmp_path / "c" / "comparison.md").read_text()
+    assert "| exact_cont | hybrid | stopped at 0 s: error: WorkerDied: the worker process running this run died" in table
+    assert (tmp_path / "c" / "overlay_exact_cont.png").is_file()  # drawn from the two runs that have a trace
+    back = read_csv(tmp_path / "c" / "comparison.csv")
+    assert [(r.controller, r.status) for r in back] == [(r.controller, r.status) for r in rows]  # read back as written

@@ -8,6 +8,7 @@ import pytest
 from faults import children, refused, small_disk_script, spawn
 
 from sliding_force.experiments import sweep as sweep_module
+from sliding_force.experiments._pool import MAX_ATTEMPTS
 from sliding_force.experiments.sweep import SweepSpec, read_rows, run_sweep
 
 # 24 runs of 2 s (about 0.1 s each), in tasks of 3 on 2 workers: a sweep that lasts a few seconds.
@@ -69,10 +70,10 @@ def test_a_run_that_kills_its_worker_every_time_becomes_an_error_row(tmp_path, m
     assert [r["index"] for r in rows] == [0, 1, 2, 3, 4]
     bad = rows[3]
     assert bad["status"] == "error" and bad["delta"] == 0.3
-    assert bad["cause"].startswith(f"WorkerDied: the worker process running this run died {sweep_module.MAX_ATTEMPTS} "
+    assert bad["cause"].startswith(f"WorkerDied: the worker process running this run died {MAX_ATTEMPTS} "
                                    "times (last: killed by SIGKILL)")
     assert all(r["status"] == "ok" for i, r in enumerate(rows) if i != 3)  # its task's other runs were rerun alone
-    assert sum("died" in str(w.message) for w in caught) == sweep_module.MAX_ATTEMPTS
+    assert sum("died" in str(w.message) for w in caught) == MAX_ATTEMPTS
 
 
 @pytest.mark.slow

@@ -8,7 +8,7 @@ on the surface but did not settle: sign switching sampled at 1 ms gives
 cause is a negative contact force, else it **diverged** (NaN, blow-up,
 constraint failure, a numerical failure); **interrupted** is a run stopped by
 Ctrl-C or SIGTERM, **error** a sweep row whose run raised before or while
-simulating.
+simulating (a comparison row says it with its status, ``error: <cause>``).
 
 The input is a run's metrics (:func:`sliding_force.analysis.metrics.summary`,
 ``metrics.json``) or a sweep row: the keys ``status``, ``tangential_rms_m``,
@@ -52,7 +52,7 @@ def verdict(summary: Mapping, *, position_bound: float = POSITION_BOUND, force_b
         force_bound: Force error RMS bound [N].
     """
     status = str(summary.get("status", ""))
-    if status == "error":
+    if status == "error" or status.startswith("error: "):
         return "error"
     if status == "interrupted":
         return "interrupted"

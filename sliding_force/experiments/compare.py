@@ -349,44 +349,46 @@ def _run_one(spec: ControllerSpec, case: Case, duration: float, dt: float | None
     return row, _Trace.of(result) if trace else None
 
 
-def _pool_worker(parent: int) -> None:
-    from .._process import worker_initializer
+def _run_tasks(tasks: list) -> list:
+    """Tasks ``(key, spec, case, duration, dt, trace)`` run in a worker: ``[(key, row, trace or None)]``."""
+    return [(key, *_run_one(*args)) for key, *args in tasks]
 
-    worker_initializer(parent)
+
+def _lost_rows(tasks: list, exc: Exception) -> list:
+    """The rows of runs given up (their worker died every time): status ``error: <cause>``, no metrics."""
+    from ..controllers import registry
+
+    rows = []
+    for key, spec, case, duration, _, _ in tasks:
+        info = registry.get(spec.controller)
+        nan = math.nan
+        rows.append((key, ComparisonRow(
+            controller=spec.name, case=case.name, jacobian_scale=case.jacobian_scale, payload_kg=case.payload_kg,
+            control=case.control, period_s=case.period if case.control == "sampled" else nan,
+            duration_s=float(duration), t_from_s=min(1.0, 0.5 * duration), status=f"error: {type(exc).__name__}: {exc}",
+            simulated_s=0.0, tangential_rms_m=nan, tangential_peak_m=nan, force_rms_N=nan, force_peak_N=nan,
+            time_to_1mm_s=nan, torque_tv_per_s=nan, torque_hf_fraction=nan, peak_abs_tau_Nm=nan, min_lambda_N=nan,
+            us_per_call=nan, ik_iterations_per_solve=nan, needs_model=info.needs_model, needs_ik=info.needs_ik,
+            wall_time_s=0.0), None))
+    return rows
 
 
 def _completed(tasks: list, workers: int):
     """Run ``tasks`` (``(key, spec, case, duration, dt, trace)``) and yield ``(key, row, trace)`` as each finishes.
 
-    On a process pool of ``workers`` (its workers die with this process and are ended when the
-    caller stops early: Ctrl-C, SIGTERM, an error); in this process for one worker.
+    On a process pool of ``workers`` (:func:`sliding_force.experiments._pool.run_pool`, the sweep's: its
+    workers die with this process and are ended when the caller stops early (Ctrl-C, SIGTERM, an error);
+    a run whose worker dies runs again, up to three times, then it is an ``error`` row, trace ``None``);
+    in this process for one worker.
     """
     if workers <= 1 or len(tasks) <= 1:
         for key, *args in tasks:
             yield (key, *_run_one(*args))
         return
-    import os
-    import signal
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from ._pool import run_pool
 
-    from .sweep import _ignore_epipe, _terminate
-
-    # Ctrl-C and SIGTERM blocked while the workers are forked (a child must not run this process's handlers).
-    old_mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
-    try:
-        pool = ProcessPoolExecutor(max_workers=min(workers, len(tasks)), initializer=_pool_worker,
-                                   initargs=(os.getpid(),))
-        _ignore_epipe(pool)
-        futures = {pool.submit(_run_one, *args): key for key, *args in tasks}
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old_mask)
-    try:
-        for fut in as_completed(futures):
-            yield (futures[fut], *fut.result())
-    except BaseException:
-        _terminate(pool)
-        raise
-    pool.shutdown(wait=True)
+    for done in run_pool([[task] for task in tasks], workers, _run_tasks, _lost_rows, what="compare"):
+        yield from done
 
 
 def run_comparison(out_dir: str | Path, *, duration: float = 5.0, controllers: Sequence[str] | None = None,
@@ -465,8 +467,8 @@ def run_comparison(out_dir: str | Path, *, duration: float = 5.0, controllers: S
                 traces[case_name][spec_name] = trace
                 if len(traces[case_name]) == len(specs):
                     case = next(c for c in chosen if c.name == case_name)
-                    _overlay([traces[case_name][s.name] for s in specs], [s.name for s in specs], case,
-                             out / f"overlay_{case_name}.png")
+                    drawn = [s.name for s in specs if traces[case_name][s.name] is not None]  # not an error row's
+                    _overlay([traces[case_name][s] for s in drawn], drawn, case, out / f"overlay_{case_name}.png")
                     del traces[case_name]
             if key in kept:
                 continue  # rerun for the figure only: the kept row stays

@@ -54,6 +54,7 @@ from ..analysis import metrics as _metrics
 from ..analysis import verdict as _verdict
 from ..analysis.contact import CONTACT_METRIC_KEYS
 from ..errors import ConnectionTimeout, FolderInUse, SlidingForceError
+from ._pool import run_pool
 from .sweep_params import PARAMETERS, _recipe_key, _resolve, base_recipe, column_of, parse_parameters, recipe_for, warn_old_names
 from .sweep_store import ROWS_FILE, RowWriter, read_rows, rewrite_rows
 
@@ -707,9 +708,7 @@ def _run_locked(spec, out: Path, *, workers, scheduler, progress, max_runs, batc
     return read_rows(out)
 
 
-def _indexed_batch(items, save_dir=None, tag=None):
-    if tag is not None and _STARTED_FD is not None:  # tell the parent which task this worker starts
-        os.write(_STARTED_FD, f"{os.getpid()} {tag}\n".encode())
+def _indexed_batch(items, save_dir=None):
     rows = run_batch([p for _, p, _ in items], save_dir, recipes=[r for _, _, r in items])
     return [(index, row) for (index, _, _), row in zip(items, rows)]
 
@@ -760,159 +759,12 @@ def _execute(pending: list, *, workers: int | None, scheduler: str | None, batch
     yield from _run_pool(chunks, workers, save_dir)
 
 
-#: Times a task may lose its worker (killed, out of memory, a crash) before its runs become ``error`` rows.
-MAX_ATTEMPTS = 3
-_STARTED_FD: int | None = None  # in a pool worker: where it writes "pid tag" when it starts a task
-
-
-class WorkerDied(SlidingForceError):
-    """The worker process running a run died every time it was tried (the row's cause)."""
-
-
-def _pool_worker(parent: int, started_fd: int) -> None:
-    global _STARTED_FD
-    from .._process import worker_initializer
-
-    worker_initializer(parent)
-    _STARTED_FD = started_fd
-
-
-def _how(code) -> str:
-    import signal
-
-    if code is None:
-        return "exit status unknown"
-    if code < 0:
-        try:
-            return f"killed by {signal.Signals(-code).name}"
-        except ValueError:
-            return f"killed by signal {-code}"
-    return f"exit code {code}"
+def _error_rows(items: list, exc: Exception) -> list:
+    """The rows of runs given up (their worker died every time): ``error`` rows naming the cause."""
+    return [(index, _row(dict(params), error=exc)) for index, params, _ in items]
 
 
 def _run_pool(chunks: list, workers: int, save_dir) -> Iterable:
-    """Run ``chunks`` on a local process pool; rerun the tasks of a worker that dies.
-
-    Each worker reports on a pipe the task it starts, so that when one dies
-    (``BrokenProcessPool``) the task it held is known: that task is split into
-    single runs and tried again (at most :data:`MAX_ATTEMPTS` times, then its
-    runs are ``error`` rows naming the cause); the other unfinished tasks run
-    again on a new pool, uncharged.  Every death is reported as a
-    :class:`~sliding_force.errors.WorkerLost` warning.
-    """
-    import signal
-    import warnings
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-    from concurrent.futures.process import BrokenProcessPool
-
-    from ..errors import WorkerLost
-
-    pending = {tag: (items, 0) for tag, items in enumerate(chunks)}  # tag -> (items, times its worker died)
-    next_tag = len(chunks)
-    read_fd, write_fd = os.pipe()
-    os.set_blocking(read_fd, False)
-    started: dict[int, int] = {}
-    buffer = b""
-    restarts = 0
-
-    def read_started():
-        nonlocal buffer
-        while True:
-            try:
-                data = os.read(read_fd, 65536)
-            except BlockingIOError:
-                break
-            if not data:
-                break
-            buffer += data
-        *lines, buffer = buffer.split(b"\n")
-        for line in lines:
-            pid, tag = line.split()
-            started[int(pid)] = int(tag)
-
-    try:
-        while pending:
-            # Block Ctrl-C and SIGTERM while the workers are forked: a child must never run this
-            # process's handlers (it sets its own in _pool_worker, which unblocks them).
-            old_mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
-            try:
-                pool = ProcessPoolExecutor(max_workers=min(workers, len(pending)), initializer=_pool_worker,
-                                           initargs=(os.getpid(), write_fd))
-                _ignore_epipe(pool)
-                futures = {pool.submit(_indexed_batch, items, save_dir, tag): tag for tag, (items, _) in pending.items()}
-                processes = dict(getattr(pool, "_processes", None) or {})
-            finally:
-                signal.pthread_sigmask(signal.SIG_SETMASK, old_mask)
-            broken = False
-            try:
-                for fut in as_completed(futures):
-                    read_started()
-                    try:
-                        result = fut.result()
-                    except BrokenProcessPool:
-                        broken = True
-                        break
-                    del pending[futures[fut]]
-                    yield result
-                if broken:
-                    for fut, tag in futures.items():  # tasks that finished before the pool broke
-                        if tag in pending and fut.done() and not fut.cancelled() and fut.exception() is None:
-                            del pending[tag]
-                            yield fut.result()
-            except BaseException:  # Ctrl-C, SIGTERM, an error, or the caller stopped early: end the workers now
-                _terminate(pool)
-                raise
-            if not broken:
-                pool.shutdown(wait=True)
-                continue
-            early = {pid: proc.exitcode for pid, proc in processes.items()}
-            _terminate(pool)  # the others get SIGTERM (from the pool's manager thread too) and are joined
-            read_started()
-            restarts += 1
-            # The dead: an exit code seen before the pool was ended, else any end but the pool's SIGTERM
-            # (the pool's manager thread may reap a worker first, and then its code only shows after the join).
-            codes = {pid: early[pid] if early[pid] is not None else proc.exitcode for pid, proc in processes.items()}
-            dead = {pid: code for pid, code in codes.items()
-                    if code is not None and (early[pid] is not None or code != -signal.SIGTERM)}
-            if not dead:
-                warnings.warn("a sweep worker died (which one is not known); the pending runs go on on a new pool",
-                              WorkerLost, stacklevel=2)
-            for pid, code in dead.items():
-                tag = started.get(pid)
-                if tag not in pending:
-                    warnings.warn(f"a sweep worker (pid {pid}) died ({_how(code)}) between tasks; the pending runs "
-                                  "go on on a new pool", WorkerLost, stacklevel=2)
-                    continue
-                items, deaths = pending.pop(tag)
-                deaths += 1
-                if deaths >= MAX_ATTEMPTS:
-                    exc = WorkerDied(f"the worker process running this run died {deaths} times (last: {_how(code)})")
-                    warnings.warn(f"a sweep worker (pid {pid}) died ({_how(code)}) running {len(items)} run(s) "
-                                  f"for the {deaths}th time; they are error rows", WorkerLost, stacklevel=2)
-                    yield [(index, _row(dict(params), error=exc)) for index, params, _ in items]
-                    continue
-                warnings.warn(f"a sweep worker (pid {pid}) died ({_how(code)}) running {len(items)} run(s); they run "
-                              f"again (attempt {deaths + 1} of {MAX_ATTEMPTS})", WorkerLost, stacklevel=2)
-                for item in items:  # one by one: a run that kills its worker is then found alone
-                    pending[next_tag] = ([item], deaths)
-                    next_tag += 1
-            if restarts > MAX_ATTEMPTS * (len(chunks) + 1):
-                raise WorkerDied(f"the sweep's worker pool broke {restarts} times; the finished rows are kept")
-    finally:
-        os.close(read_fd)
-        os.close(write_fd)
-
-
-def _ignore_epipe(pool) -> None:
-    """A write to a terminated worker of ``pool`` is not an error (its call queue's flag, private in CPython)."""
-    pool._call_queue._ignore_epipe = True  # type: ignore[attr-defined]
-
-
-def _terminate(pool) -> None:
-    processes = list((getattr(pool, "_processes", None) or {}).values())
-    pool.shutdown(wait=False, cancel_futures=True)
-    for proc in processes:
-        if proc.is_alive():
-            proc.terminate()
-    for proc in processes:
-        proc.join(timeout=5)
+    """Run ``chunks`` on a local process pool that reruns the tasks of a worker that dies
+    (:func:`sliding_force.experiments._pool.run_pool`: at most ``MAX_ATTEMPTS`` times, then ``error`` rows)."""
+    return run_pool(chunks, workers, functools.partial(_indexed_batch, save_dir=save_dir), _error_rows, what="sweep")

@@ -762,7 +762,7 @@ def _run_pool(spec: TuneSpec, storage: str, workers: int, grace, study, bar) -> 
 
     from .._process import worker_initializer
     from ..errors import WorkerLost
-    from .sweep import _terminate
+    from ._pool import terminate
 
     for restart in range(4):
         # Ctrl-C and SIGTERM blocked while the workers start: they must not run this process's handlers (the
@@ -782,7 +782,7 @@ def _run_pool(spec: TuneSpec, storage: str, workers: int, grace, study, bar) -> 
                 for f in done:
                     f.result()  # a worker's error stops the study (the trials so far are kept)
         except BrokenProcessPool:
-            _terminate(pool)
+            terminate(pool)
             if restart == 3:
                 raise SlidingForceError(f"the tune workers died {restart + 1} times; the trials so far are in "
                                         f"{storage}: the same command resumes") from None
@@ -790,7 +790,7 @@ def _run_pool(spec: TuneSpec, storage: str, workers: int, grace, study, bar) -> 
                           "the workers start again", WorkerLost, stacklevel=2)
             continue
         except BaseException:
-            _terminate(pool)
+            terminate(pool)
             raise
         pool.shutdown(wait=True)
         return

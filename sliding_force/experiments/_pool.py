@@ -1,0 +1,201 @@
+"""A local process pool that outlives its workers: the sweep's and the comparison's runs.
+
+:func:`run_pool` runs tasks (each a list of items) on a :class:`~concurrent.futures.ProcessPoolExecutor`
+whose workers die with this process. Each worker reports on a pipe the task it starts, so that when one
+dies (killed, out of memory, a crash: ``BrokenProcessPool``) the task it held is known: that task is
+split into its items and tried again, one by one, at most :data:`MAX_ATTEMPTS` times; then the caller's
+``lost`` gives the results of the items that kept killing their worker (the sweep's ``error`` rows). The
+other unfinished tasks run again on a new pool, uncharged. Every death is a
+:class:`~sliding_force.errors.WorkerLost` warning.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Iterator
+from typing import TYPE_CHECKING, TypeVar
+
+from ..errors import SlidingForceError
+
+if TYPE_CHECKING:
+    from concurrent.futures import ProcessPoolExecutor
+
+__all__ = ["MAX_ATTEMPTS", "WorkerDied", "run_pool", "terminate", "ignore_epipe"]
+
+#: Times a task may lose its worker (killed, out of memory, a crash) before its items are given up.
+MAX_ATTEMPTS = 3
+
+Item = TypeVar("Item")
+Result = TypeVar("Result")
+
+_STARTED_FD: int | None = None  # in a pool worker: where it writes "pid tag" when it starts a task
+
+
+class WorkerDied(SlidingForceError):
+    """The worker process running a run died every time it was tried (the row's cause)."""
+
+
+def _pool_worker(parent: int, started_fd: int) -> None:
+    global _STARTED_FD
+    from .._process import worker_initializer
+
+    worker_initializer(parent)
+    _STARTED_FD = started_fd
+
+
+def _started(run: Callable[[list[Item]], Result], items: list[Item], tag: int) -> Result:
+    """In a worker: tell the parent which task this worker starts, then run it."""
+    if _STARTED_FD is not None:
+        os.write(_STARTED_FD, f"{os.getpid()} {tag}\n".encode())
+    return run(items)
+
+
+def _how(code: int | None) -> str:
+    import signal
+
+    if code is None:
+        return "exit status unknown"
+    if code < 0:
+        try:
+            return f"killed by {signal.Signals(-code).name}"
+        except ValueError:
+            return f"killed by signal {-code}"
+    return f"exit code {code}"
+
+
+def run_pool(chunks: list[list[Item]], workers: int, run: Callable[[list[Item]], Result],
+             lost: Callable[[list[Item], WorkerDied], Result], *, what: str = "sweep") -> Iterator[Result]:
+    """Run ``run(chunk)`` for every chunk on ``workers`` processes; yield each result as it finishes.
+
+    A chunk whose worker dies runs again as single items (each a chunk of one), at most
+    :data:`MAX_ATTEMPTS` times in all; an item whose worker died that often gives
+    ``lost([item...], WorkerDied(...))`` instead.  The results come in the order they finish.
+
+    Args:
+        chunks: The tasks, each a list of items.
+        workers: Processes at the most.
+        run: The task, called in a worker (it must pickle: a module-level function or a
+            :func:`functools.partial` of one); its result goes to the parent.
+        lost: The result of items given up (called in this process).
+        what: What the warnings call a worker's owner (``"a sweep worker (pid 12) died ..."``).
+
+    Raises:
+        WorkerDied: If the pool keeps breaking with no task to charge it to.
+    """
+    import signal
+    import warnings
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from concurrent.futures.process import BrokenProcessPool
+
+    from ..errors import WorkerLost
+
+    pending = {tag: (items, 0) for tag, items in enumerate(chunks)}  # tag -> (items, times its worker died)
+    next_tag = len(chunks)
+    read_fd, write_fd = os.pipe()
+    os.set_blocking(read_fd, False)
+    started: dict[int, int] = {}
+    buffer = b""
+    restarts = 0
+
+    def read_started():
+        nonlocal buffer
+        while True:
+            try:
+                data = os.read(read_fd, 65536)
+            except BlockingIOError:
+                break
+            if not data:
+                break
+            buffer += data
+        *lines, buffer = buffer.split(b"\n")
+        for line in lines:
+            pid, tag = line.split()
+            started[int(pid)] = int(tag)
+
+    try:
+        while pending:
+            # Block Ctrl-C and SIGTERM while the workers are forked: a child must never run this
+            # process's handlers (it sets its own in _pool_worker, which unblocks them).
+            old_mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+            try:
+                pool = ProcessPoolExecutor(max_workers=min(workers, len(pending)), initializer=_pool_worker,
+                                           initargs=(os.getpid(), write_fd))
+                ignore_epipe(pool)
+                futures = {pool.submit(_started, run, items, tag): tag for tag, (items, _) in pending.items()}
+                processes = dict(getattr(pool, "_processes", None) or {})
+            finally:
+                signal.pthread_sigmask(signal.SIG_SETMASK, old_mask)
+            broken = False
+            try:
+                for fut in as_completed(futures):
+                    read_started()
+                    try:
+                        result = fut.result()
+                    except BrokenProcessPool:
+                        broken = True
+                        break
+                    del pending[futures[fut]]
+                    yield result
+                if broken:
+                    for fut, tag in futures.items():  # tasks that finished before the pool broke
+                        if tag in pending and fut.done() and not fut.cancelled() and fut.exception() is None:
+                            del pending[tag]
+                            yield fut.result()
+            except BaseException:  # Ctrl-C, SIGTERM, an error, or the caller stopped early: end the workers now
+                terminate(pool)
+                raise
+            if not broken:
+                pool.shutdown(wait=True)
+                continue
+            early = {pid: proc.exitcode for pid, proc in processes.items()}
+            terminate(pool)  # the others get SIGTERM (from the pool's manager thread too) and are joined
+            read_started()
+            restarts += 1
+            # The dead: an exit code seen before the pool was ended, else any end but the pool's SIGTERM
+            # (the pool's manager thread may reap a worker first, and then its code only shows after the join).
+            codes = {pid: early[pid] if early[pid] is not None else proc.exitcode for pid, proc in processes.items()}
+            dead = {pid: code for pid, code in codes.items()
+                    if code is not None and (early[pid] is not None or code != -signal.SIGTERM)}
+            if not dead:
+                warnings.warn(f"a {what} worker died (which one is not known); the pending runs go on on a new pool",
+                              WorkerLost, stacklevel=2)
+            for pid, code in dead.items():
+                held = started.get(pid)  # the task it started last
+                if held is None or held not in pending:
+                    warnings.warn(f"a {what} worker (pid {pid}) died ({_how(code)}) between tasks; the pending runs "
+                                  "go on on a new pool", WorkerLost, stacklevel=2)
+                    continue
+                items, deaths = pending.pop(held)
+                deaths += 1
+                if deaths >= MAX_ATTEMPTS:
+                    exc = WorkerDied(f"the worker process running this run died {deaths} times (last: {_how(code)})")
+                    warnings.warn(f"a {what} worker (pid {pid}) died ({_how(code)}) running {len(items)} run(s) "
+                                  f"for the {deaths}th time; they are error rows", WorkerLost, stacklevel=2)
+                    yield lost(items, exc)
+                    continue
+                warnings.warn(f"a {what} worker (pid {pid}) died ({_how(code)}) running {len(items)} run(s); they run "
+                              f"again (attempt {deaths + 1} of {MAX_ATTEMPTS})", WorkerLost, stacklevel=2)
+                for item in items:  # one by one: a run that kills its worker is then found alone
+                    pending[next_tag] = ([item], deaths)
+                    next_tag += 1
+            if restarts > MAX_ATTEMPTS * (len(chunks) + 1):
+                raise WorkerDied(f"the {what}'s worker pool broke {restarts} times; the finished rows are kept")
+    finally:
+        os.close(read_fd)
+        os.close(write_fd)
+
+
+def ignore_epipe(pool: ProcessPoolExecutor) -> None:
+    """A write to a terminated worker of ``pool`` is not an error (its call queue's flag, private in CPython)."""
+    pool._call_queue._ignore_epipe = True  # type: ignore[attr-defined]
+
+
+def terminate(pool: ProcessPoolExecutor) -> None:
+    """End ``pool`` now: its queued tasks cancelled, its workers sent SIGTERM and joined."""
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in processes:
+        if proc.is_alive():
+            proc.terminate()
+    for proc in processes:
+        proc.join(timeout=5)
