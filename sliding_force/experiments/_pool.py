@@ -151,11 +151,13 @@ def run_pool(chunks: list[list[Item]], workers: int, run: Callable[[list[Item]],
             terminate(pool)  # the others get SIGTERM (from the pool's manager thread too) and are joined
             read_started()
             restarts += 1
-            # The dead: an exit code seen before the pool was ended, else any end but the pool's SIGTERM
-            # (the pool's manager thread may reap a worker first, and then its code only shows after the join).
+            # The dead: any end but SIGTERM (the pool's manager thread may reap a worker first, and then its code
+            # only shows after the join). SIGTERM is how the pool ends its other workers once one died, before
+            # this thread looks too, so a SIGTERM seen early is the victim's only when there is no other death.
             codes = {pid: early[pid] if early[pid] is not None else proc.exitcode for pid, proc in processes.items()}
-            dead = {pid: code for pid, code in codes.items()
-                    if code is not None and (early[pid] is not None or code != -signal.SIGTERM)}
+            dead = {pid: code for pid, code in codes.items() if code is not None and code != -signal.SIGTERM}
+            if not dead:
+                dead = {pid: code for pid, code in codes.items() if early[pid] is not None}
             if not dead:
                 warnings.warn(f"a {what} worker died (which one is not known); the pending runs go on on a new pool",
                               WorkerLost, stacklevel=2)
