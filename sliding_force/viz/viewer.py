@@ -182,7 +182,7 @@ class Viewer:
         """World placement (4×4) of each drawn arm part at ``q``."""
         q = np.asarray(q, dtype=float)
         pin.forwardKinematics(self.model, self.data, q)
-        if self.geom_model is not None:
+        if self.geom_model is not None and self.geom_data is not None:  # both or neither (__init__)
             pin.updateGeometryPlacements(self.model, self.data, self.geom_model, self.geom_data)
             return {_safe(g.name): self.geom_data.oMg[i].homogeneous
                     for i, g in enumerate(self.geom_model.geometryObjects)}
@@ -449,7 +449,7 @@ class Viewer:
                     f["force/scaled"].set_property("scale", "vector3", [1.0, length, 1.0])
                     f["force/head"].set_transform(_translation([0, length, 0]))
         if fr.phase is not None:  # the phase supervisor's phase as a text label, one shown at a time
-            self._phase_labels(fr, ee, anim, fps, t0)
+            self._phase_labels(fr.phase, fr.t, ee, anim, fps, t0)
         # Reveal of the trace pieces (the first key hides, the second shows).
         last = int(round((fr.t[-1] - t0) * fps))
         for s in range(trace_segments):
@@ -465,7 +465,7 @@ class Viewer:
                 f[f"trace/s{s:03d}"].set_property("visible", "boolean", True)
         return anim
 
-    def _phase_labels(self, fr: Frames, ee: np.ndarray, anim, fps: float, t0: float) -> None:
+    def _phase_labels(self, phase: np.ndarray, t: np.ndarray, ee: np.ndarray, anim, fps: float, t0: float) -> None:
         """One text label per phase above the start of the end effector, visible while that phase runs.
 
         The label is the phase's name drawn into a PNG (Pillow, matplotlib's own dependency) on a thin
@@ -476,7 +476,7 @@ class Viewer:
         from PIL import Image, ImageDraw, ImageFont
 
         g = require_meshcat().geometry
-        names = list(dict.fromkeys(str(p) for p in fr.phase if p))
+        names = list(dict.fromkeys(str(p) for p in phase if p))
         at = _translation(ee[0] + np.array([0.0, 0.0, 0.15]))
         for name in names:
             img = Image.new("RGBA", (256, 64), (255, 255, 255, 0))
@@ -488,10 +488,10 @@ class Viewer:
                             g.MeshLambertMaterial(map=g.ImageTexture(image=g.PngImage(buf.getvalue())),
                                                   transparent=True))
             node.set_transform(at)
-        for i in range(len(fr.t)):
-            with anim.at_frame(self.root, int(round((fr.t[i] - t0) * fps))) as f:
+        for i in range(len(t)):
+            with anim.at_frame(self.root, int(round((t[i] - t0) * fps))) as f:
                 for name in names:
-                    f[f"phase/{name}"].set_property("visible", "boolean", str(fr.phase[i]) == name)
+                    f[f"phase/{name}"].set_property("visible", "boolean", str(phase[i]) == name)
 
     def animation_html(self, frames: Frames, *, fps: float = 30.0, play: bool = True, repetitions: int = 1) -> str:
         """The scene and its animation as one self-contained HTML page."""
