@@ -202,19 +202,19 @@ class CartesianSlidingPD(Controller):
         self.surface = surface
         self.reference = reference
         n, m, r = jacobian_model.nv, jacobian_model.m, surface.r
-        k = 0 if orientation is None else orientation.rows
-        if k and m + k > n:
+        k = 0 if orientation is None else orientation.rows  # > 0 for an enabled channel
+        if orientation is not None and m + k > n:
             raise ValueError(
                 f"orientation task {orientation.task!r} adds {k} rows to the {m} position rows "
                 f"({jacobian_model.axes_names}), but the arm has {n} joints: a task may have at most as many rows "
                 f"as joints. Use task = 'axis' (2 rows) on a 5-joint arm, 'full' (3 rows) on 6 or more, "
                 "or no [orientation] on a planar arm")
-        if k and orientation.target == "path" and orientation.task == "full" and _path_reverses(reference):
+        if orientation is not None and orientation.target == "path" and orientation.task == "full" and _path_reverses(reference):
             raise ValueError("orientation target 'path' takes the tool's spin from the path's velocity, but this "
                              "path stops and turns back (a line, or a circle with a sweep): the frame would flip "
                              "by 180 degrees there. Use a path that keeps moving (a full circle), or task = 'axis' "
                              "with target = 'surface', or a fixed target")
-        if k and orientation.target != "fixed" and (jacobian_model.axes_names != "xyz" or r != 1):
+        if orientation is not None and orientation.target != "fixed" and (jacobian_model.axes_names != "xyz" or r != 1):
             raise ValueError(f"orientation target {orientation.target!r} reads the surface normal in the world: "
                              f"it needs the task axes 'xyz' and one constraint (got {jacobian_model.axes_names!r}, "
                              f"r = {r})")
@@ -260,7 +260,7 @@ class CartesianSlidingPD(Controller):
         self.S_o0 = np.zeros(k)
         self.dF0 = np.zeros(r)
         self._start = False  # reset() has run
-        if k:
+        if orientation is not None:
             try:  # the target must be formable (a tilt axis normal to the surface is not)
                 self.law.orientation_target(0.0)
             except RuntimeError as exc:
