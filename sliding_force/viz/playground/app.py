@@ -53,8 +53,8 @@ class Playground:
         self.runner = Runner(recipe, duration=duration, out=out, fps=fps, rtf=rtf, publish=self._publish)
         self.runner.on_frame = self._on_frame
         self._clients: set = set()
-        self._loop = None
-        self._thread = None
+        self._loop: asyncio.AbstractEventLoop | None = None  # the server's, set by its thread
+        self._thread: threading.Thread | None = None
         self._ready = threading.Event()
         self._error: BaseException | None = None
         self.url: str | None = None
@@ -67,14 +67,18 @@ class Playground:
         Raises:
             OSError: If the address cannot be listened on.
         """
-        self._thread = threading.Thread(target=self._serve, name="sliding-force-play-server", daemon=True)
-        self._thread.start()
+        thread = threading.Thread(target=self._serve, name="sliding-force-play-server", daemon=True)
+        self._thread = thread
+        thread.start()
         if not self._ready.wait(timeout):
             raise OSError(f"the playground's server did not start within {timeout:g} s")
         if self._error is not None:
             raise self._error
+        url = self.url
+        if url is None:  # _serve sets it before it says it is ready, unless it failed (raised just above)
+            raise OSError("the playground's server started without an address")
         self.runner.start()
-        return self.url
+        return url
 
     def stop(self) -> None:
         """Stop the run and the server (its socket closed)."""
@@ -113,8 +117,9 @@ class Playground:
             import tornado.netutil
             import tornado.web
 
-            asyncio.set_event_loop(asyncio.new_event_loop())
-            self._loop = asyncio.get_event_loop()
+            loop = asyncio.new_event_loop()
+            asyncio.set_event_loop(loop)
+            self._loop = loop
             app = tornado.web.Application(self._routes(), websocket_ping_interval=10,
                                           log_function=lambda handler: None)  # no access log on the terminal
             sockets = tornado.netutil.bind_sockets(self.port, address=self.host)
@@ -129,15 +134,16 @@ class Playground:
             return
         self._ready.set()
         try:
-            self._loop.run_forever()
+            loop.run_forever()
         finally:
-            self._loop.close()
+            loop.close()
 
     def _shutdown(self) -> None:
         self._server.stop()
         for ws in list(self._clients):
             ws.close()
-        self._loop.call_later(0.05, self._loop.stop)
+        loop = asyncio.get_running_loop()  # the server's: this runs on it (call_soon_threadsafe from stop)
+        loop.call_later(0.05, loop.stop)
 
     def _routes(self):
         import meshcat
