@@ -162,12 +162,9 @@ class Session:
         Returns:
             The run's metrics.
         """
-        import inspect
-
         from .io import save_run
 
-        data_only = {"figures": False} if "figures" in inspect.signature(save_run).parameters else {}
-        return save_run(self.result(), directory, **data_only)
+        return save_run(self.result(), directory)  # data only: save_run draws no figures
 
     # -- changing -------------------------------------------------------------------------------
 
@@ -214,5 +211,5 @@ class Session:
         if not self._engine.running:
             raise ValueError(f"the session has stopped at t = {self.t:g} s ({self.status}): nothing more changes")
         event = Event(self.t, WRENCH, wrench, duration)
-        self._engine.apply_wrench(event.value, event.duration)
+        self._engine.apply(event)
         self.events.append(event)
