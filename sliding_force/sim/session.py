@@ -24,7 +24,7 @@ from __future__ import annotations
 import copy
 import math
 import time as _time
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -37,7 +37,17 @@ from .realism import PlantOptions, SensorOptions
 from .result import SimulationResult
 from .simulator import Simulator
 
+if TYPE_CHECKING:
+    from ..task.reference import Reference
+
 __all__ = ["Session", "SessionState", "Event"]
+
+
+@runtime_checkable
+class _HasReference(Protocol):
+    """A controller that keeps the reference it follows (the paper's law, its phase supervisor)."""
+
+    reference: Reference
 
 
 def _follows_reference(handle, controller) -> bool:
@@ -301,7 +311,8 @@ class Session:
         sim.reference = reference
         if law:  # the Python face of the running law follows too (a copy: the caller's controller stays)
             follows = copy.copy(sim.controller)
-            follows.reference = reference
+            if isinstance(follows, _HasReference):  # it does: it shared the simulator's (takes_reference_in_place)
+                follows.reference = reference
             sim.controller = follows
         if controller is not None:
             self.replace_controller(controller)
@@ -394,7 +405,7 @@ class Session:
 
     def apply(self, event: Event, controller=None) -> None:
         """A wrench event (other events are recipe keys: :meth:`sliding_force.recipe.Recipe.steer`)."""
-        if event.key != WRENCH:
+        if event.key != WRENCH or event.duration is None:  # (a wrench event always has its duration)
             raise ValueError(f"the engine's session applies wrench events; {event.key!r} is a recipe key "
                              "(sliding_force.Session.set)")
         self.apply_wrench(event.value, event.duration)
