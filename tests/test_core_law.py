@@ -7,44 +7,20 @@ import zlib
 
 import numpy as np
 import pytest
+from law_inputs import arm_scenarios, estimates, random_measurement
 from oracle import NumpySlidingPD, close
 
 from sliding_force import _core
 from sliding_force.controllers import CartesianSlidingPD
 from sliding_force.controllers.base import Measurement
 from sliding_force.model.uncertainty import make_estimate
-from sliding_force.recipe import load_scenario_file
-from sliding_force.task.scenario_file import shipped_scenario
 
 RTOL = 1e-12
 
 
 @pytest.fixture(scope="module")
 def arms(paper):
-    """Scenario per arm: the paper arm (square), the 3-DOF planar arm and the UR5 (redundant)."""
-    out = {"paper": paper}
-    for name in ("planar_incline", "ur5_table", "ur5_sphere"):
-        out[name] = load_scenario_file(shipped_scenario(name)).scenario
-    return out
-
-
-
-def random_measurement(rng, sc, t):
-    robot = sc.robot
-    q = sc.q0 + 0.05 * rng.standard_normal(robot.nq)
-    v = 0.5 * rng.standard_normal(robot.nv)
-    kin = robot.kinematics(q, v)
-    force = np.array([20.0 + rng.standard_normal()])
-    return Measurement(t, q, v, kin.X, kin.Xdot, force)
-
-
-def estimates(robot):
-    return {
-        "exact": make_estimate(robot, "exact"),
-        "scale": make_estimate(robot, "scale", scale=1.25),
-        "per_link": make_estimate(robot, "per_link", delta=0.2, seed=3),
-        "multiplicative": make_estimate(robot, "multiplicative", delta=0.2, seed=1),
-    }
+    return arm_scenarios(paper)
 
 
 OPTIONS = list(itertools.product(("sign", "tanh", "sat"), ("joint", "task"), (True, False)))
