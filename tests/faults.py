@@ -6,6 +6,7 @@ re-exported; the helpers below are the fault tests' own.
 
 import os
 import shutil
+import signal
 import subprocess
 import time
 from pathlib import Path
@@ -28,6 +29,27 @@ def children(pid, n, timeout=120.0):
             return [c.pid for c in psutil.Process(pid).children(recursive=True)]
         time.sleep(0.1)
     raise AssertionError(f"process {pid} did not start {n} children within {timeout} s")
+
+
+def kill_a_worker(args, *, workers=2, after=0.3, timeout=180):
+    """Run ``sliding-force ARGS`` (a command with a pool of ``workers``), SIGKILL one of its workers ``after``
+    seconds after they start, and wait for the command's end.
+
+    Returns:
+        ``(returncode, victim pid, stdout, stderr, what the victim was)``.
+    """
+    psutil = pytest.importorskip("psutil")
+    proc = spawn(args)
+    try:
+        victim = children(proc.pid, workers)[0]
+        time.sleep(after)
+        seen = f"victim {psutil.Process(victim).cmdline()} of {psutil.Process(victim).ppid()} (command {proc.pid})"
+        os.kill(victim, signal.SIGKILL)
+        stdout, err = proc.communicate(timeout=timeout)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    return proc.returncode, victim, stdout, err, seen
 
 
 def small_disk_script(mount: Path, size_kb: int, script: str) -> subprocess.CompletedProcess:

@@ -3,10 +3,9 @@ run runs again (the sweep's pool: sliding_force/experiments/_pool.py)."""
 
 import os
 import signal
-import time
 
 import pytest
-from faults import children, cli, spawn, wait_for_line
+from faults import cli, kill_a_worker, spawn, wait_for_line
 
 from sliding_force.experiments import compare as compare_module
 from sliding_force.experiments._pool import MAX_ATTEMPTS
@@ -63,19 +62,12 @@ def test_a_killed_compare_worker_is_noticed_and_its_run_runs_again(tmp_path):
     cases, controllers = ("exact_cont", "jhat1.25_cont"), ("sliding_pd_task", "sliding_pd_joint", "hybrid",
                                                            "impedance", "computed_torque", "first_order_smc")
     out = tmp_path / "c"
-    proc = spawn(["compare", "--out", out, "--duration", "5", "--cases", ",".join(cases), "--controllers",
-                  ",".join(controllers), "--no-figures", "--workers", "2"])
-    try:
-        victim = children(proc.pid, 2)[0]
-        time.sleep(0.3)
-        os.kill(victim, signal.SIGKILL)
-        stdout, err = proc.communicate(timeout=180)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    assert proc.returncode == 0, err
+    code, victim, stdout, err, seen = kill_a_worker(["compare", "--out", out, "--duration", "5", "--cases",
+                                                     ",".join(cases), "--controllers", ",".join(controllers),
+                                                     "--no-figures", "--workers", "2"])
+    assert code == 0, err
     assert "Traceback" not in err
-    assert f"a compare worker (pid {victim}) died (killed by SIGKILL)" in err, (stdout, err)  # in a run or between
+    assert f"a compare worker (pid {victim}) died (killed by SIGKILL)" in err, (seen, stdout, err)  # in a run or between
     rows = read_csv(out / "comparison.csv")
     assert [(r.case, r.controller) for r in rows] == [(c, k) for c in cases for k in controllers]  # every run, once
     assert not any(r.status.startswith("error") for r in rows)

@@ -5,7 +5,7 @@ import signal
 import time
 
 import pytest
-from faults import children, refused, small_disk_script, spawn
+from faults import children, kill_a_worker, refused, small_disk_script, spawn
 
 from sliding_force.experiments import sweep as sweep_module
 from sliding_force.experiments._pool import MAX_ATTEMPTS
@@ -27,19 +27,9 @@ def test_a_killed_worker_is_noticed_and_its_runs_run_again(tmp_path):
     # 16 runs of 6 s (about 0.3 s each), in tasks of 2: the workers are busy for several seconds.
     spec = spec_file(tmp_path, SPEC.replace('"sim.duration" = 2.0', '"sim.duration" = 6.0').replace("range = 12", "range = 8"))
     out = tmp_path / "s"
-    proc = spawn(["sweep", spec, "--out", out, "--workers", "2", "--quiet"])
-    try:
-        import psutil
-
-        victim = children(proc.pid, 2)[0]
-        time.sleep(0.3)
-        seen = f"victim {psutil.Process(victim).cmdline()} of {psutil.Process(victim).ppid()} (sweep {proc.pid})"
-        os.kill(victim, signal.SIGKILL)
-        stdout, err = proc.communicate(timeout=120)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    assert proc.returncode == 0, err
+    code, victim, stdout, err, seen = kill_a_worker(["sweep", spec, "--out", out, "--workers", "2", "--quiet"],
+                                                    timeout=120)
+    assert code == 0, err
     assert "Traceback" not in err
     assert f"a sweep worker (pid {victim}) died (killed by SIGKILL)" in err, (seen, stdout, err)  # in a task or between
     rows = read_rows(out)
