@@ -146,6 +146,8 @@ def test_bad_input_is_refused():
         run_sampled(EnginePlant.from_recipe(recipe, built=bb), SampledController(bb.controller, 1e-3), 0.0105)
     with pytest.raises(ValueError, match="control='sampled'"):
         EnginePlant.from_recipe(Recipe.from_file("paper"))
+    with pytest.raises(ValueError, match=r"call hold\(tau, z\) .* before advance\(\)"):
+        EnginePlant.from_recipe(recipe, built=bb).advance()  # nothing held yet
 
 
 def test_encoders_source_in_the_engine_converges_to_x_hat_not_x():

@@ -89,8 +89,8 @@ class EnginePlant(Plant):
         self.q = self._q0.copy()
         self.v = self._v0.copy()
         self.status = "ok"
-        self._hold = None
-        self._z = None
+        self._hold: np.ndarray | None = None  # the torque held and the law's state, from hold()
+        self._z: np.ndarray | None = None
         self._first = None
         self.log = Recorder()
 
@@ -118,21 +118,29 @@ class EnginePlant(Plant):
         self._z = z
         return self._stage()
 
+    def _held(self) -> tuple[np.ndarray, np.ndarray]:
+        """The torque and the law's state held (``ValueError`` before the first :meth:`hold`)."""
+        if self._hold is None or self._z is None:
+            raise ValueError("EnginePlant steps under a held torque: call hold(tau, z) (z: the controller's state) "
+                             "before advance()")
+        return self._hold, self._z
+
     def _stage(self) -> bool:
         """The evaluation at the current step, its record and the divergence check."""
-        self._first = e = self._eval(self.q, self.v, self._hold)
+        tau, z = self._held()
+        self._first = e = self._eval(self.q, self.v, tau)
         if self.k % self.steps_per_output == 0:
             t = self.t
             X_d, Xdot_d, _, lam_d = self._reference.sample(t)
             self.log.add(t=t, q=self.q, v=self.v, X=e["X"], Xdot=e["Xdot"], X_d=X_d, Xdot_d=Xdot_d, lam=e["lam"],
-                         lam_d=lam_d, tau=self._hold, phi=e["dist"], z=self._z, normal=self._normal(e["X"]))
-        return self._check(e)
+                         lam_d=lam_d, tau=tau, phi=e["dist"], z=z, normal=self._normal(e["X"]))
+        return self._check(e, tau, z)
 
-    def _check(self, e) -> bool:
+    def _check(self, e, tau: np.ndarray, z: np.ndarray) -> bool:
         from ..sim.simulator import divergence_cause
 
         sim, v = self.sim, self.v
-        finite = bool(np.isfinite(self.q.sum() + v.sum() + np.sum(self._z) + self._hold.sum() + e["a"].sum()))
+        finite = bool(np.isfinite(self.q.sum() + v.sum() + np.sum(z) + tau.sum() + e["a"].sum()))
         vmax = float(np.max(np.abs(v))) if v.size else 0.0
         dmax = float(np.max(np.abs(e["dist"]))) if self._rigid else 0.0
         lmin = float(np.min(e["lam"])) if self._rigid else 0.0
@@ -144,6 +152,7 @@ class EnginePlant(Plant):
         return cause is None
 
     def advance(self) -> bool:
+        self._held()
         for i in range(self.steps_per_sample):
             self._rk4(self._first)
             self.k += 1
