@@ -5,9 +5,10 @@ import signal
 import time
 
 import pytest
-from faults import children, refused, small_disk_script, spawn
+from faults import children, kill_a_worker, refused, small_disk_script, spawn
 
 from sliding_force.experiments import sweep as sweep_module
+from sliding_force.experiments._pool import MAX_ATTEMPTS
 from sliding_force.experiments.sweep import SweepSpec, read_rows, run_sweep
 
 # 24 runs of 2 s (about 0.1 s each), in tasks of 3 on 2 workers: a sweep that lasts a few seconds.
@@ -26,19 +27,9 @@ def test_a_killed_worker_is_noticed_and_its_runs_run_again(tmp_path):
     # 16 runs of 6 s (about 0.3 s each), in tasks of 2: the workers are busy for several seconds.
     spec = spec_file(tmp_path, SPEC.replace('"sim.duration" = 2.0', '"sim.duration" = 6.0').replace("range = 12", "range = 8"))
     out = tmp_path / "s"
-    proc = spawn(["sweep", spec, "--out", out, "--workers", "2", "--quiet"])
-    try:
-        import psutil
-
-        victim = children(proc.pid, 2)[0]
-        time.sleep(0.3)
-        seen = f"victim {psutil.Process(victim).cmdline()} of {psutil.Process(victim).ppid()} (sweep {proc.pid})"
-        os.kill(victim, signal.SIGKILL)
-        stdout, err = proc.communicate(timeout=120)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    assert proc.returncode == 0, err
+    code, victim, stdout, err, seen = kill_a_worker(["sweep", spec, "--out", out, "--workers", "2", "--quiet"],
+                                                    timeout=120)
+    assert code == 0, err
     assert "Traceback" not in err
     assert f"a sweep worker (pid {victim}) died (killed by SIGKILL)" in err, (seen, stdout, err)  # in a task or between
     rows = read_rows(out)
@@ -69,10 +60,10 @@ def test_a_run_that_kills_its_worker_every_time_becomes_an_error_row(tmp_path, m
     assert [r["index"] for r in rows] == [0, 1, 2, 3, 4]
     bad = rows[3]
     assert bad["status"] == "error" and bad["delta"] == 0.3
-    assert bad["cause"].startswith(f"WorkerDied: the worker process running this run died {sweep_module.MAX_ATTEMPTS} "
+    assert bad["cause"].startswith(f"WorkerDied: the worker process running this run died {MAX_ATTEMPTS} "
                                    "times (last: killed by SIGKILL)")
     assert all(r["status"] == "ok" for i, r in enumerate(rows) if i != 3)  # its task's other runs were rerun alone
-    assert sum("died" in str(w.message) for w in caught) == sweep_module.MAX_ATTEMPTS
+    assert sum("died" in str(w.message) for w in caught) == MAX_ATTEMPTS
 
 
 @pytest.mark.slow
