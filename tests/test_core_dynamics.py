@@ -114,15 +114,22 @@ def test_other_joints_go_through_pinocchios_algorithms():
     assert not check(robot, Plane([0.0, 0.0, 0.0], [0.0, 0.0, 1.0]), q, rng.standard_normal(robot.nv))[0]
 
 
+# Exact quarter turns (rpy's cos(pi/2) is 6e-17, not 0): z to -y (about x) and z to -x (about y).
+_X_UP_TO_MINUS_Y = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
+_Z_TO_MINUS_X = np.array([[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]])
+
+
 def _planar(base_rpy, tilt=0.0, tree=False) -> pin.Model:
-    """Revolute joints about parallel axes: the base placement turned by ``base_rpy``, each next placement
+    """Revolute joints about parallel axes: the base placement turned by ``base_rpy`` (or that rotation
+    matrix), each next placement
     turned about the joint's z only (and one by pi about x, which flips its axis), offsets and centres of
     mass out of the plane, full body inertias; ``tilt`` [rad] turns one placement off the plane; ``tree``
     hangs a second branch on the first joint."""
     model = pin.Model()
     joints = [pin.JointModelRZ(), pin.JointModelRevoluteUnaligned(np.array([0.0, 0.0, -1.0])), pin.JointModelRUBZ(),
               pin.JointModelRZ()]
-    turns = [pin.rpy.rpyToMatrix(*base_rpy), pin.rpy.rpyToMatrix(0, 0, 0.4), pin.rpy.rpyToMatrix(np.pi, 0, -0.7),
+    base = np.asarray(base_rpy) if np.ndim(base_rpy) == 2 else pin.rpy.rpyToMatrix(*base_rpy)
+    turns = [base, pin.rpy.rpyToMatrix(0, 0, 0.4), pin.rpy.rpyToMatrix(np.pi, 0, -0.7),
              pin.rpy.rpyToMatrix(tilt, 0, 1.1)]
     inertia = np.array([[0.03, 0.004, -0.002], [0.004, 0.035, 0.001], [-0.002, 0.001, 0.025]])
     parent, ids = 0, []
@@ -140,9 +147,12 @@ def _planar(base_rpy, tilt=0.0, tree=False) -> pin.Model:
     return model
 
 
-@pytest.mark.parametrize("base_rpy, tree", [((0.0, 0.0, 0.3), False), ((0.3, -0.2, 0.5), False), ((0.3, -0.2, 0.5), True)])
+@pytest.mark.parametrize("base_rpy, tree", [((0.0, 0.0, 0.3), False), (_X_UP_TO_MINUS_Y, False),
+                                            (_Z_TO_MINUS_X, False), ((0.3, -0.2, 0.5), False),
+                                            ((0.3, -0.2, 0.5), True)])
 def test_planar_chains_take_the_planar_pass(base_rpy, tree):
-    # Parallel axes in the world's z (the plane's basis is the world's) or turned off every world axis
+    # Parallel axes along the world's z, -y and -x (the plane's coordinates are the world's, permuted) or
+    # turned off every world axis
     # (gravity then has components in the plane and out of it), an axis flipped, an unbounded joint, a
     # branch that carries no task frame.
     robot = RobotModel(_planar(base_rpy, tree=tree), "tool", "xyz")

@@ -282,17 +282,22 @@ void ChainPass::planar_frame(Mat3& R, Vec3& o, Mat6X& J6) const {
     RG(2, j) = G(2, j);
   }
   double* col0 = J6.data();
-  if (pc.world_basis) {
-    o << ox, oy, pc.fz;
-    R = RG;
+  if (pc.axis_k >= 0) {  // B permutes the world's axes
+    const int k = pc.axis_k, b0 = pc.b0, b1 = pc.b1;
+    o[b0] = ox;
+    o[b1] = oy;
+    o[k] = pc.n_sign * pc.fz;
+    R.row(b0) = RG.row(0);
+    R.row(b1) = RG.row(1);
+    R.row(k) = pc.n_sign * RG.row(2);
     for (const int i : c_.path) {
       const auto& J = pc.joints[i];
       const Planar& B = pl_[i];
       double* col = col0 + 6 * J.iv;  // sigma n x (o_f - o_i), sigma n
-      col[0] = -J.sigma * (oy - B.oy);
-      col[1] = J.sigma * (ox - B.ox);
-      col[2] = col[3] = col[4] = 0.0;
-      col[5] = J.sigma;
+      col[b0] = -J.sigma * (oy - B.oy);
+      col[b1] = J.sigma * (ox - B.ox);
+      col[k] = col[3 + b0] = col[3 + b1] = 0.0;
+      col[3 + k] = J.sigma * pc.n_sign;
     }
     return;
   }
@@ -313,13 +318,17 @@ void ChainPass::planar_frame(Mat3& R, Vec3& o, Mat6X& J6) const {
 void ChainPass::planar_frame_acceleration(const Vec3& o, Vec3& linear) const {
   const auto& pc = c_.planar;
   const Planar& F = pl_[c_.frame_joint];
-  const double ox = pc.world_basis ? o.x() : pc.B.col(0).dot(o), oy = pc.world_basis ? o.y() : pc.B.col(1).dot(o);
+  const int k = pc.axis_k, b0 = pc.b0, b1 = pc.b1;
+  const double ox = k >= 0 ? o[b0] : pc.B.col(0).dot(o), oy = k >= 0 ? o[b1] : pc.B.col(1).dot(o);
   const double w2 = F.w * F.w;
   const double ax = F.ax + pc.gx - w2 * (ox - F.ox), ay = F.ay + pc.gy - w2 * (oy - F.oy);
-  if (pc.world_basis)
-    linear << ax, ay, 0.0;
-  else
+  if (k >= 0) {
+    linear[b0] = ax;
+    linear[b1] = ay;
+    linear[k] = 0.0;
+  } else {
     linear = pc.B.col(0) * ax + pc.B.col(1) * ay;
+  }
 }
 
 void plan_planar(Chain& chain) {
@@ -343,13 +352,19 @@ void plan_planar(Chain& chain) {
     if ((w - sigma * n).cwiseAbs().maxCoeff() > 1e-14) return;
     pc.joints[i].sigma = sigma;
   }
-  // The basis: a cyclic permutation of the world's axes when n is one of them, else completed.
+  // The basis: a permutation of the world's axes when n is one of them or its opposite (right-handed:
+  // e_b0 x e_b1 = n), else completed.
   int k = -1;
   for (int a = 0; a < 3; ++a)
-    if (n == Vec3::Unit(a)) k = a;
+    if (n == Vec3::Unit(a) || n == -Vec3::Unit(a)) {
+      k = a;
+      pc.n_sign = n[a];
+      pc.b0 = n[a] > 0 ? (a + 1) % 3 : (a + 2) % 3;
+      pc.b1 = n[a] > 0 ? (a + 2) % 3 : (a + 1) % 3;
+    }
   if (k >= 0) {
-    pc.B.col(0) = Vec3::Unit((k + 1) % 3);
-    pc.B.col(1) = Vec3::Unit((k + 2) % 3);
+    pc.B.col(0) = Vec3::Unit(pc.b0);
+    pc.B.col(1) = Vec3::Unit(pc.b1);
   } else {
     Vec3 e1 = std::abs(n.x()) < 0.9 ? Vec3::UnitX() : Vec3::UnitY();
     e1 = (e1 - e1.dot(n) * n).normalized();
@@ -357,7 +372,7 @@ void plan_planar(Chain& chain) {
     pc.B.col(1) = n.cross(e1);
   }
   pc.B.col(2) = n;
-  pc.world_basis = pc.B == Mat3::Identity();
+  pc.axis_k = k;
   const Mat3 Bt = pc.B.transpose();
   const Vec3 g = Bt * chain.gravity_linear;
   pc.gx = g.x();

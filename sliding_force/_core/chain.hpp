@@ -39,7 +39,11 @@ struct ChainJoint {
 struct PlanarChain {
   bool on = false;
   Mat3 B = Mat3::Identity();
-  bool world_basis = false;  // B is the identity (n = e_z): the plane's coordinates are the world's
+  // n = +-e_k (k >= 0): B = [e_b0 e_b1 n] permutes the world's axes (b0, b1 = k + 1, k + 2 mod 3
+  // for n = e_k, swapped for -e_k), the plane's coordinates are world coordinates
+  // (X_b0, X_b1, n_sign X_k); k = -1 otherwise.
+  int axis_k = -1, b0 = 0, b1 = 1;
+  double n_sign = 1.0;
   double gx = 0.0, gy = 0.0;  // gravity's in-plane components
   struct Joint {
     int parent = 0, iq = 0, iv = 0;

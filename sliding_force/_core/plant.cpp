@@ -336,12 +336,19 @@ void ArmData::Impl::mass_solve_in_place(V&& x) const {
 void ArmData::factorise_constraint(const Mat& Jphi) {
   impl_->decompose();
   auto& K = impl_->MinvJt;
-  K = Jphi.transpose();
-  impl_->mass_solve_in_place(K);       // H^-1 J^T
-  if (Jphi.rows() == 1) {
-    impl_->inv_schur = 1.0 / Jphi.row(0).dot(K.col(0));
+  if (Jphi.rows() == 1) {  // one constraint: K = H^-1 J_phi^T and 1 / (J_phi K) in coefficient loops
+    const int n = nv_;
+    K.resize(n, 1);
+    double* k = K.data();
+    for (int i = 0; i < n; ++i) k[i] = Jphi(0, i);
+    impl_->mass_solve_in_place(K);
+    double s = 0.0;
+    for (int i = 0; i < n; ++i) s += Jphi(0, i) * k[i];
+    impl_->inv_schur = 1.0 / s;
     return;
   }
+  K = Jphi.transpose();
+  impl_->mass_solve_in_place(K);       // H^-1 J^T
   impl_->JMinvJt.noalias() = Jphi * K;  // J H^-1 J^T
   impl_->llt.compute(impl_->JMinvJt);
 }
@@ -350,12 +357,19 @@ void ArmData::solve_constrained(const Vec& tau, const Mat& Jphi, const Vec& gamm
   auto& data = impl_->data;
   auto& res = impl_->residual;
   const auto& K = impl_->MinvJt;
-  res = tau - data.nle;
+  const int n = nv_;
+  res.resize(n);
+  for (int i = 0; i < n; ++i) res[i] = tau[i] - data.nle[i];
   impl_->mass_solve_in_place(res);  // H^-1 (tau - b)
-  if (Jphi.rows() == 1) {
+  if (Jphi.rows() == 1) {  // coefficient loops (one constraint)
+    double s = 0.0;
+    for (int i = 0; i < n; ++i) s += Jphi(0, i) * res[i];
     lam.resize(1);
-    lam[0] = -(Jphi.row(0).dot(res) + gamma[0]) * impl_->inv_schur;
-    a = res + K.col(0) * lam[0];
+    const double l = -(s + gamma[0]) * impl_->inv_schur;
+    lam[0] = l;
+    a.resize(n);
+    const double* k = K.data();
+    for (int i = 0; i < n; ++i) a[i] = res[i] + k[i] * l;
     return;
   }
   lam.noalias() = -(Jphi * res);

@@ -195,7 +195,7 @@ void SlidingPD::orientation_error(double t, const Measurement& y, Vec& e_o, Mat&
 void SlidingPD::orientation_surface(double t, const Measurement& y, Vec& S_o, Vec& S_qo) {
   orientation_error(t, y, e_o_, T_, omega_d_);
   tmp_m_ = Eigen::Map<const Eigen::Vector3d>(y.omega.data()) - omega_d_;
-  S_o.noalias() = T_ * tmp_m_;
+  S_o.noalias() = T_.lazyProduct(tmp_m_);
   S_o += g_.orientation.alpha_o * e_o_;
   S_qo = S_o - S_o0_ * std::exp(-g_.orientation.kappa_o * (t - t0_));
 }
@@ -219,7 +219,7 @@ bool small_inverse(const Mat& A, Mat& inv) {
 void SlidingPD::factorise() {
   const Mat* A = &Jh_;
   if (redundant_ || g_.damping != 0.0) {
-    JJt_.noalias() = Jh_ * Jh_.transpose();
+    JJt_.noalias() = Jh_.lazyProduct(Jh_.transpose());  // small sizes: coefficient loops
     JJt_.diagonal().array() += g_.damping * g_.damping;
     A = &JJt_;
   }
@@ -240,14 +240,14 @@ void SlidingPD::inverse_jacobian(const CRef& x, Vec& out) {
     return;
   }
   solve_m(x, tmp_m2_);
-  out.noalias() = Jh_.transpose() * tmp_m2_;
+  out.noalias() = Jh_.transpose().lazyProduct(tmp_m2_);
 }
 
 void SlidingPD::null_space_project(const CRef& x, Vec& out) {
-  tmp_m_.noalias() = Jh_ * x;
+  tmp_m_.noalias() = Jh_.lazyProduct(x);
   solve_m(tmp_m_, tmp_m2_);
   out = x;
-  out.noalias() -= Jh_.transpose() * tmp_m2_;
+  out.noalias() -= Jh_.transpose().lazyProduct(tmp_m2_);
 }
 
 // Eq. 15 in the chosen reading; leaves J-hat in Jh_, J-hat_phi in Jphi_, S_qf in S_qf_.
@@ -281,13 +281,13 @@ void SlidingPD::nominal_reference(double t, const CRef& z, const Measurement& y,
     data_->jacobian_with_angular(y.q, Jraw_, Jw_);
     position_rows(y.q, Jraw_, Jh_);
     orientation_error(t, y, e_o_, T_, omega_d_);
-    Jh_.bottomRows(k_).noalias() = T_ * Jw_;
+    Jh_.bottomRows(k_).noalias() = T_.lazyProduct(Jw_);
     // v_o = T omega_d - alpha_o e_o + S_do - gamma_o int sw(S_qo)
     const OrientationGains& o = g_.orientation;
-    v_o_.noalias() = T_ * omega_d_;
+    v_o_.noalias() = T_.lazyProduct(omega_d_);
     v_o_ += -o.alpha_o * e_o_ + S_o0_ * std::exp(-o.kappa_o * (t - t0_)) - o.gamma_o * z.tail(k_);
     // J-hat_phi = [J_phiX, 0] J-hat: the constraint acts on the position rows only.
-    Jphi_.noalias() = N_ * Jh_.topRows(m_);
+    Jphi_.noalias() = N_.lazyProduct(Jh_.topRows(m_));
     tmp_m_.resize(M_);
     tmp_m_.head(m_) = v_p_;
     tmp_m_.tail(k_) = v_o_;
@@ -296,23 +296,23 @@ void SlidingPD::nominal_reference(double t, const CRef& z, const Measurement& y,
   factorise();
   if (g_.reading == Reading::Task) {
     rhs_ = v_p_;
-    rhs_.head(m_).noalias() += g_.beta * (N_.transpose() * S_vf_);
+    rhs_.head(m_).noalias() += g_.beta * N_.transpose().lazyProduct(S_vf_);
     inverse_jacobian(rhs_, qdot_r);
   } else {
     // Q u = u - J_phi^T (J_phi J_phi^T)^-1 J_phi u with u = J-hat^-1 v_p (eq. 6), + beta J_phi^T S_vf
     inverse_jacobian(v_p_, u_);
-    tmp_r_.noalias() = Jphi_ * u_;
+    tmp_r_.noalias() = Jphi_.lazyProduct(u_);
     if (r_ == 1) {  // one constraint: (J_phi J_phi^T)^-1 is a division
       tmp_r2_.resize(1);
       tmp_r2_[0] = tmp_r_[0] / Jphi_.row(0).squaredNorm();
     } else {
-      JJr_.noalias() = Jphi_ * Jphi_.transpose();
+      JJr_.noalias() = Jphi_.lazyProduct(Jphi_.transpose());
       lu_r_.compute(JJr_);
       tmp_r2_ = lu_r_.solve(tmp_r_);
     }
-    qdot_r = u_;
-    qdot_r.noalias() -= Jphi_.transpose() * tmp_r2_;
-    qdot_r.noalias() += g_.beta * (Jphi_.transpose() * S_vf_);
+    qdot_r = u_;  // small sizes: coefficient loops, not GEMV calls
+    qdot_r.noalias() -= Jphi_.transpose().lazyProduct(tmp_r2_);
+    qdot_r.noalias() += g_.beta * Jphi_.transpose().lazyProduct(S_vf_);
   }
   if (redundant_ && g_.posture_gain > 0) {
     data_->difference(posture_, y.q, dq_);
