@@ -5,7 +5,7 @@
   refused with the same words;
 * a sweep's runs carry the recipe each was resolved from, equal to the one rebuilt from the row;
 * ``metrics.summary`` on windows taken as slices equals the boolean-mask statement kept here as its
-  oracle, bit for bit.
+  oracle, bit for bit (the torque's spectral fraction on a prime-length window: Rader's bins, to 1e-12).
 """
 
 from __future__ import annotations
@@ -165,7 +165,58 @@ def test_windowed_metrics_equal_the_mask_statement_bit_for_bit(results, t_from):
             warnings.simplefilter("ignore", metrics.MetricsWindowWarning)
             got = metrics.summary(result, t_from=t_from)
         for key, want in _oracle(result, t_from).items():
+            if key == "torque_hf_fraction" and _rader_window(result, t_from):  # rounding apart: Rader's bins
+                assert got[key] == pytest.approx(want, rel=1e-12, abs=0.0), (key, t_from)
+                continue
             assert got[key] == want or (math.isnan(got[key]) and math.isnan(want)), (key, t_from)
+
+
+def _rader_window(result, t_from: float) -> bool:
+    """Whether the torque window has a prime length (``high_frequency_energy`` then takes Rader's bins)."""
+    n = int(np.count_nonzero(result.t >= t_from))
+    return n >= metrics._RADER_MIN and metrics._is_prime(n)
+
+
+def test_some_windows_take_the_prime_length_path(results):
+    assert any(_rader_window(r, t) for r in results for t in (0.0, 0.5, 1.0, 1.0005))
+
+
+def _hf_oracle(tau: np.ndarray, dt: float, cutoff: float = 50.0) -> float:
+    """The spectral fraction by numpy's rFFT of the whole window (Bluestein's for a prime length)."""
+    tau = tau - tau.mean(axis=0)
+    spec = np.abs(np.fft.rfft(tau, axis=0)) ** 2
+    total = float(spec.sum())
+    return float(spec[np.fft.rfftfreq(len(tau), dt) > cutoff].sum() / total) if total > 0 else 0.0
+
+
+@pytest.mark.parametrize("N", [67, 101, 1009, 2003, 4001, 5003, 9001])
+def test_the_prime_length_spectral_fraction_is_the_rffts_to_rounding(N):
+    """Rader's bins and Parseval's total against the rFFT statement: ≤ 1e-12 relative on noise, tones below
+    and above the cutoff (one on a bin, one between two), a ramp, and one or several joints."""
+    class Run:  # the fields high_frequency_energy reads
+        def __init__(self, t, tau):
+            self.t, self.tau = t, tau
+
+    rng = np.random.default_rng(N)
+    dt = 1e-3
+    t = np.arange(N) * dt
+    f_bin = (int(N * dt * 120.0) + 0.0) / (N * dt)  # exactly on a bin above 50 Hz
+    signals = [
+        rng.standard_normal((N, 2)),
+        np.stack([np.sin(2 * np.pi * 3 * t) * 5 + 1e-3 * rng.standard_normal(N), np.cos(2 * np.pi * 49.9 * t)], 1),
+        np.stack([np.sin(2 * np.pi * f_bin * t), 0.1 * t + np.sin(2 * np.pi * 50.07 * t)], 1),
+        np.cumsum(rng.standard_normal((N, 6)), axis=0) + 40.0,
+        (np.sin(2 * np.pi * 2 * t) + 1e-4 * np.sin(2 * np.pi * 300 * t))[:, None],
+    ]
+    for tau in signals:
+        run = Run(t, tau)
+        want = _hf_oracle(tau, dt)
+        assert metrics._is_prime(len(tau)) and len(tau) >= metrics._RADER_MIN
+        assert metrics.high_frequency_energy(run, t_from=0.0) == pytest.approx(want, rel=1e-12, abs=0.0)
+        assert metrics.high_frequency_energy(run, cutoff_hz=200.0, t_from=0.0) == pytest.approx(
+            _hf_oracle(tau, dt, 200.0), rel=1e-12, abs=0.0)
+    zero = Run(t, np.zeros((N, 2)))
+    assert metrics.high_frequency_energy(zero, t_from=0.0) == 0.0
 
 
 def test_a_window_of_times_that_do_not_increase_is_a_mask():

@@ -8,6 +8,7 @@ A finished run whose window holds fewer than two output samples (a run not longe
 
 from __future__ import annotations
 
+import functools
 import math
 import warnings
 
@@ -125,17 +126,93 @@ def torque_total_variation_per_s(result: SimulationResult, t_from: float = 0.0) 
 
 
 def high_frequency_energy(result: SimulationResult, cutoff_hz: float = 50.0, t_from: float = 1.0) -> float:
-    """Fraction of the torque's (mean-removed) spectral energy above ``cutoff_hz``."""
+    """Fraction of the torque's (mean-removed) spectral energy above ``cutoff_hz``.
+
+    Over the one-sided spectrum of the window's ``N`` samples (``numpy.fft.rfft`` bins ``k = 0 … ⌊N/2⌋``,
+    ``f_k = k / (N Δt)``): ``Σ_{f_k > cutoff} |T_k|² / Σ_k |T_k|²``, summed over the joints.  For a prime ``N``
+    (a 4 s window at 1 ms holds 4001 samples) the bins come from Rader's algorithm instead of numpy's
+    Bluestein transform, and the denominator from Parseval's theorem: the same quantity, rounding apart
+    (:func:`_prime_length_hf`).
+    """
     tau = result.tau[_window(result.t, t_from)]
     if len(tau) < 8:
         return math.nan
     tau = tau - _column_mean(tau)
     dt = float(np.median(np.diff(result.t)))
-    spec = np.abs(np.fft.rfft(tau, axis=0)) ** 2
     freqs = np.fft.rfftfreq(len(tau), dt)
+    first = int(np.searchsorted(freqs, cutoff_hz, side="right"))  # the bins above the cutoff: spec[first:]
+    if first >= 1 and len(tau) >= _RADER_MIN and _is_prime(len(tau)):
+        return _prime_length_hf(tau, first)
+    spec = np.abs(np.fft.rfft(tau, axis=0)) ** 2
     total = float(spec.sum())
     # the bins above the cutoff are the last ones (freqs increase): a slice, summed as the mask's copy would be
-    return float(spec[int(np.searchsorted(freqs, cutoff_hz, side="right")):].sum() / total) if total > 0 else 0.0
+    return float(spec[first:].sum() / total) if total > 0 else 0.0
+
+
+#: Windows of at least this many samples with a prime length take Rader's path (numpy's FFT of a prime length
+#: is Bluestein's: three transforms of ≥ 2N − 1 points, with their plans made anew at every call).
+_RADER_MIN = 64
+
+
+def _is_prime(n: int) -> bool:
+    if n < 2 or n % 2 == 0:
+        return n == 2
+    f = 3
+    while f * f <= n:
+        if n % f == 0:
+            return False
+        f += 2
+    return True
+
+
+@functools.lru_cache(maxsize=8)
+def _rader_plan(N: int, first: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Rader's re-indexing of a prime length ``N``: with ``g`` a primitive root mod ``N``,
+    ``T_{g^{-m}} = τ_0 + Σ_q τ_{g^q} ω^{g^{q-m}}`` (``ω = e^{-2πi/N}``, ``q, m = 0 … N − 2``), a cyclic
+    convolution of length ``N − 1`` (which numpy's FFT factors) of ``a_q = τ_{g^q}`` with ``b_p = ω^{g^{-p}}``.
+
+    Returns ``perm`` (``g^q mod N``), the real FFTs of ``Re b`` and ``Im b`` stacked ``(2, N/2)``, and the
+    weight of each convolution output ``m`` in the high-frequency sum: 1 where the bin ``k = g^{-m}`` lies
+    in ``[first, N − first]`` (a one-sided bin above the cutoff or its mirror image), else 0.
+    """
+    M = N - 1
+    factors, r, f = [], M, 2
+    while f * f <= r:
+        if r % f == 0:
+            factors.append(f)
+            while r % f == 0:
+                r //= f
+        f += 1
+    if r > 1:
+        factors.append(r)
+    g = next(c for c in range(2, N) if all(pow(c, M // p, N) != 1 for p in factors))
+    perm = np.empty(M, dtype=np.intp)
+    v = 1
+    for q in range(M):
+        perm[q] = v
+        v = v * g % N
+    k = perm[(-np.arange(M)) % M]  # k_m = g^{-m} mod N
+    b = np.exp((-2j * np.pi / N) * k)
+    kernel = np.stack([np.fft.rfft(b.real), np.fft.rfft(b.imag)])
+    weight = ((k >= first) & (k <= N - first)).astype(float)
+    return perm, kernel, weight
+
+
+def _prime_length_hf(tau: np.ndarray, first: int) -> float:
+    """:func:`high_frequency_energy` of the mean-removed window ``tau`` ``(N, n)``, ``N`` prime, bins
+    ``first …`` above the cutoff: the bins by Rader's algorithm (:func:`_rader_plan`; for a real signal the
+    cyclic convolution is two real ones, ``a ⊛ Re b`` and ``a ⊛ Im b``), each one-sided bin ``k ≥ 1`` half of
+    the pair ``k, N − k`` (``|T_{N−k}| = |T_k|``), and the denominator by Parseval's theorem,
+    ``Σ_{k ≤ N/2} |T_k|² = (N Σ_n τ_n² + T_0²) / 2``."""
+    N, n = tau.shape
+    perm, kernel, weight = _rader_plan(N, first)
+    A = np.fft.rfft(np.take(tau, perm, axis=0).T, axis=1)  # (n, (N - 1) / 2 + 1)
+    conv = np.fft.irfft((A[:, None, :] * kernel[None]).reshape(2 * n, -1), n=N - 1, axis=1).reshape(n, 2, N - 1)
+    re = conv[:, 0] + tau[0][:, None]
+    power = re * re + conv[:, 1] * conv[:, 1]  # |T_{k_m}|², (n, N - 1)
+    T0 = tau.sum(axis=0)
+    total = 0.5 * float(N * np.einsum("ij,ij->", tau, tau) + T0 @ T0)
+    return 0.5 * float((power @ weight).sum()) / total if total > 0 else 0.0
 
 
 def saturated_fraction(result: SimulationResult) -> float:
