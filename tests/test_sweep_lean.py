@@ -234,3 +234,23 @@ def test_row_norms_and_column_means_are_numpys_bit_for_bit(n):
         assert np.array_equal(metrics._row_norm(x), np.linalg.norm(x, axis=1))
         for part in (x, x[3:]):
             assert np.array_equal(metrics._column_mean(part), part.mean(axis=0))
+
+
+def test_the_first_bin_above_the_cutoff_is_the_median_steps():
+    """``_first_bin_above`` takes the median step only when the shortest and the longest disagree: the same
+    index as ``searchsorted(rfftfreq(N, median(diff(t))), cutoff)`` on uniform, jittered and uneven times, and
+    with a bin on the cutoff itself."""
+    rng = np.random.default_rng(5)
+    for _ in range(300):
+        N = int(rng.integers(8, 6000))
+        dt = float(rng.choice([1e-3, 1e-4, 2e-3, 0.02])) * (1 + 0.01 * rng.standard_normal())
+        kind = rng.integers(3)
+        if kind == 0:
+            t = np.arange(N) * dt
+        elif kind == 1:
+            t = np.cumsum(np.full(N, dt) * (1 + 1e-12 * rng.standard_normal(N)))
+        else:
+            t = np.cumsum(rng.uniform(0.5, 1.5, N) * dt)
+        cutoff = float(rng.choice([50.0, 10.0, 1.0 / (N * dt) * int(rng.integers(1, N // 2 + 1))]))
+        want = int(np.searchsorted(np.fft.rfftfreq(N, float(np.median(np.diff(t)))), cutoff, side="right"))
+        assert metrics._first_bin_above(t, N, cutoff) == want

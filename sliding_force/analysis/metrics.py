@@ -138,15 +138,27 @@ def high_frequency_energy(result: SimulationResult, cutoff_hz: float = 50.0, t_f
     if len(tau) < 8:
         return math.nan
     tau = tau - _column_mean(tau)
-    dt = float(np.median(np.diff(result.t)))
-    freqs = np.fft.rfftfreq(len(tau), dt)
-    first = int(np.searchsorted(freqs, cutoff_hz, side="right"))  # the bins above the cutoff: spec[first:]
+    first = _first_bin_above(result.t, len(tau), cutoff_hz)  # the bins above the cutoff: spec[first:]
     if first >= 1 and len(tau) >= _RADER_MIN and _is_prime(len(tau)):
         return _prime_length_hf(tau, first)
     spec = np.abs(np.fft.rfft(tau, axis=0)) ** 2
     total = float(spec.sum())
     # the bins above the cutoff are the last ones (freqs increase): a slice, summed as the mask's copy would be
     return float(spec[first:].sum() / total) if total > 0 else 0.0
+
+
+def _first_bin_above(t: np.ndarray, N: int, cutoff_hz: float) -> int:
+    """The first of ``numpy.fft.rfftfreq(N, Δt)`` above ``cutoff_hz``, ``Δt`` the median step of ``t``.
+
+    The index falls as ``Δt`` grows, so when the smallest and the largest step give the same one, so does
+    the median (taken only when they do not: a partition of every step).
+    """
+    def first(dt: float) -> int:
+        return int(np.searchsorted(np.fft.rfftfreq(N, dt), cutoff_hz, side="right"))
+
+    steps = np.diff(t)
+    at_longest, at_shortest = first(float(steps.max())), first(float(steps.min()))
+    return at_longest if at_longest == at_shortest else first(float(np.median(steps)))
 
 
 #: Windows of at least this many samples with a prime length take Rader's path (numpy's FFT of a prime length
@@ -206,12 +218,12 @@ def _prime_length_hf(tau: np.ndarray, first: int) -> float:
     ``Σ_{k ≤ N/2} |T_k|² = (N Σ_n τ_n² + T_0²) / 2``."""
     N, n = tau.shape
     perm, kernel, weight = _rader_plan(N, first)
-    A = np.fft.rfft(np.take(tau, perm, axis=0).T, axis=1)  # (n, (N - 1) / 2 + 1)
+    A = np.fft.rfft(np.take(tau.T, perm, axis=1), axis=1)  # (n, (N - 1) / 2 + 1), C-ordered (a fast product)
     conv = np.fft.irfft((A[:, None, :] * kernel[None]).reshape(2 * n, -1), n=N - 1, axis=1).reshape(n, 2, N - 1)
     re = conv[:, 0] + tau[0][:, None]
     power = re * re + conv[:, 1] * conv[:, 1]  # |T_{k_m}|², (n, N - 1)
-    T0 = tau.sum(axis=0)
-    total = 0.5 * float(N * np.einsum("ij,ij->", tau, tau) + T0 @ T0)
+    T0 = np.einsum("ij->j", tau)  # T_0 per joint (numpy's sum over the rows is slower for two columns)
+    total = 0.5 * float(N * np.vdot(tau, tau) + T0 @ T0)
     return 0.5 * float((power @ weight).sum()) / total if total > 0 else 0.0
 
 
