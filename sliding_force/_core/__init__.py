@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import enum
 import os
+import weakref
 
 import numpy as np
 import pinocchio as _pin  # loads libpinocchio before the extension needs it
@@ -126,9 +127,33 @@ def _own_handle(obj, **kwargs):
     return None if make is None else make(**kwargs)
 
 
+#: The engine's arm of each robot that asked for one: ``robot -> (frame and axes, model, handle)``, the model as
+#: the arm was made from it; while the robot's model equals it (``pin.Model.__eq__``: every field) and its task
+#: frame and axes are the same, the handle is the robot's arm.
+_ARMS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
 def arm(robot) -> engine.Arm:
-    """The engine's copy of a :class:`~sliding_force.model.robot.RobotModel` (its Pinocchio model, task frame, axes)."""
-    return engine.arm(robot.model.saveToString(), int(robot.frame_id), [int(i) for i in robot.axes])
+    """The engine's copy of a :class:`~sliding_force.model.robot.RobotModel` (its Pinocchio model, task frame, axes).
+
+    Made from ``pin.Model.saveToString()`` once per robot and model (:data:`_ARMS`).  An estimate whose model
+    is its base robot's with other joint and frame placements only (``robot.engine_placements``, set by
+    :mod:`sliding_force.model.uncertainty`: the base, both models as they were made, the placements) is the
+    base's arm with those placements (``engine.arm_with_placements``), no model serialised or parsed, while
+    neither model has changed since.
+    """
+    key = (int(robot.frame_id), tuple(int(i) for i in robot.axes))
+    cached = _ARMS.get(robot)
+    if cached is not None and cached[0] == key and cached[1] == robot.model:
+        return cached[2]
+    edit = getattr(robot, "engine_placements", None)
+    if (edit is not None and edit.model == robot.model and edit.base_model == edit.base.model
+            and key == (int(edit.base.frame_id), tuple(int(i) for i in edit.base.axes))):
+        handle, made_from = engine.arm_with_placements(arm(edit.base), edit.joints, edit.frames), edit.model
+    else:
+        handle, made_from = engine.arm(robot.model.saveToString(), key[0], list(key[1])), robot.model.copy()
+    _ARMS[robot] = (key, made_from, handle)
+    return handle
 
 
 def surface(s) -> engine.Surface:

@@ -93,5 +93,11 @@ class ArmData {
 // pinocchio::log3 (the rotation vector of R, |.| <= pi), for the law's orientation error.
 Eigen::Vector3d log3(const Mat3& R);
 
+// The arm of a model that differs from base's only in its joint and frame placements (an estimate with
+// link-length or joint-frame errors, model/uncertainty.py), without serialising and parsing it: stacked 4 x 4
+// homogeneous matrices, (4 njoints, 4) with the universe first and (4 nframes, 4). Raises
+// std::invalid_argument for other shapes.
+std::shared_ptr<const Arm> arm_with_placements(const Arm& base, const Mat& joint_placements,
+                                               const Mat& frame_placements);
 
 }  // namespace sf

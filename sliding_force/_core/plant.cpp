@@ -566,3 +566,35 @@ double time_raw_jacobian(const Arm& arm, const Vec& q, int repeats) {
 }
 
 }  // namespace sf
+
+// -- An estimate's arm from the plant's, without a model's serialisation (arm_with_placements) ----------
+namespace sf {
+
+std::shared_ptr<const Arm> arm_with_placements(const Arm& base, const Mat& joint_placements,
+                                               const Mat& frame_placements) {
+  const auto& model = base.model;
+  const auto njoints = static_cast<Eigen::Index>(model.njoints), nframes = static_cast<Eigen::Index>(model.nframes);
+  if (joint_placements.rows() != 4 * njoints || joint_placements.cols() != 4)
+    throw std::invalid_argument("joint placements must be (" + std::to_string(4 * njoints) + ", 4): one 4 x 4 "
+                                "homogeneous matrix per joint of the model (the universe first); got (" +
+                                std::to_string(joint_placements.rows()) + ", " +
+                                std::to_string(joint_placements.cols()) + ")");
+  if (frame_placements.rows() != 4 * nframes || frame_placements.cols() != 4)
+    throw std::invalid_argument("frame placements must be (" + std::to_string(4 * nframes) + ", 4): one 4 x 4 "
+                                "homogeneous matrix per frame of the model; got (" +
+                                std::to_string(frame_placements.rows()) + ", " +
+                                std::to_string(frame_placements.cols()) + ")");
+  auto arm = std::make_shared<Arm>(base);
+  // Everything make_arm derives from the model besides the placements (joint kinds, axes in the joint
+  // frames, the task frame's chain) is base's; anything it derives from the placements must be derived
+  // again here (tests/test_estimate_arm.py compares this arm's plant with the parsed model's, bit for bit).
+  for (Eigen::Index j = 0; j < njoints; ++j)
+    arm->model.jointPlacements[j] = pinocchio::SE3(joint_placements.block<3, 3>(4 * j, 0),
+                                                   joint_placements.block<3, 1>(4 * j, 3));
+  for (Eigen::Index f = 0; f < nframes; ++f)
+    arm->model.frames[f].placement = pinocchio::SE3(frame_placements.block<3, 3>(4 * f, 0),
+                                                    frame_placements.block<3, 1>(4 * f, 3));
+  return arm;
+}
+
+}  // namespace sf

@@ -78,6 +78,10 @@ class RobotModel:
             inertia, or a task with more axes than the arm has joints.
     """
 
+    #: On an estimate whose model is another robot's with new joint and frame placements only, how it was made
+    #: (:class:`~sliding_force.model.uncertainty.PlacementEdit`): the engine makes its arm from that robot's.
+    engine_placements: object | None = None
+
     def __init__(self, model: pin.Model, frame: str, axes: str | Sequence[str] = "xyz", *, name: str | None = None):
         self.model = model
         self.data = model.createData()

@@ -8,6 +8,7 @@ map between joint and task velocities is uncertain.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import cast
 
 import numpy as np
@@ -17,13 +18,50 @@ from .robot import RobotModel
 
 __all__ = [
     "exact", "scaled_link_lengths", "per_link_scales", "tilted_joint_frames", "multiplicative",
-    "MultiplicativeJacobianError", "second_urdf", "make_estimate", "MODELS",
+    "MultiplicativeJacobianError", "second_urdf", "make_estimate", "MODELS", "PlacementEdit",
 ]
+
+
+@dataclass(frozen=True, eq=False)
+class PlacementEdit:
+    """How an estimate's model was made: ``base``'s model with other joint and frame placements, nothing else.
+
+    Set as the estimate's ``engine_placements``; the engine then makes the estimate's arm from the base's
+    (:func:`sliding_force._core.arm`) while ``model`` and ``base_model`` still equal the two robots' models.
+
+    Attributes:
+        base: The robot whose model was copied.
+        base_model: A copy of ``base.model`` as it was then.
+        model: A copy of the estimate's model as it was made.
+        joints: Its joint placements, ``(4 njoints, 4)``: one homogeneous matrix per joint, the universe first.
+        frames: Its frame placements, ``(4 nframes, 4)``.
+    """
+
+    base: RobotModel
+    base_model: pin.Model
+    model: pin.Model
+    joints: np.ndarray
+    frames: np.ndarray
+
+
+def _placements_edited(robot: RobotModel, est: RobotModel) -> RobotModel:
+    """Mark ``est``, a copy of ``robot`` whose joint and frame placements only may differ, with its
+    :class:`PlacementEdit` (from ``robot``'s own base when ``robot`` is such an estimate, unchanged)."""
+    prior = getattr(robot, "engine_placements", None)
+    if prior is not None and prior.model == robot.model:
+        base, base_model = prior.base, prior.base_model
+    else:
+        base, base_model = robot, robot.model.copy()
+    model = est.model
+    est.engine_placements = PlacementEdit(
+        base, base_model, model.copy(), np.concatenate([p.homogeneous for p in model.jointPlacements]),
+        np.concatenate([f.placement.homogeneous for f in model.frames]))
+    return est
 
 
 def exact(robot: RobotModel) -> RobotModel:
     """The known-Jacobian case: an independent copy of the true model."""
-    return robot.copy()
+    return _placements_edited(robot, robot.copy())
 
 
 def scaled_link_lengths(robot: RobotModel, scale) -> RobotModel:
@@ -62,7 +100,7 @@ def scaled_link_lengths(robot: RobotModel, scale) -> RobotModel:
             frame.placement = placement
     est.data = model.createData()
     est.name = f"{robot.name} (links x {np.round(s, 4).tolist()})"
-    return est
+    return _placements_edited(robot, est)
 
 
 def check_per_link_delta(delta: float, key: str = "per-link uncertainty delta") -> None:
@@ -132,7 +170,7 @@ def tilted_joint_frames(robot: RobotModel, tilt_deg: float, seed: int) -> RobotM
         placement.rotation = placement.rotation @ pin.exp3(theta * u)
         model.jointPlacements[j] = placement
     est.data = model.createData()
-    return est
+    return _placements_edited(robot, est)
 
 
 def multiplicative(robot: RobotModel, delta: float, *, seed: int | None = None, direction=None) -> RobotModel:
@@ -164,7 +202,7 @@ def multiplicative(robot: RobotModel, delta: float, *, seed: int | None = None, 
     est.Delta = delta * D / norm
     est._I_plus_Delta = np.eye(m) + est.Delta
     est.name = f"{robot.name} (J-hat = (I + Delta) J, |Delta| = {delta:g})"
-    return est
+    return cast(MultiplicativeJacobianError, _placements_edited(robot, est))
 
 
 def second_urdf(robot: RobotModel, path) -> RobotModel:
