@@ -4,7 +4,8 @@ The public names are imported on first use (``sliding_force/_lazy.py``): each pa
 ``__init__.py`` has a table of where its names live, and the same imports under ``if TYPE_CHECKING:``
 for type checkers.  Checked here: what a fresh interpreter holds after ``import sliding_force`` and
 after ``sliding-force [COMMAND] --help`` (subprocesses, not timed: the times are printed by
-``sims/bench_import.py``); that every public name resolves to the object its module defines; that
+``sims/bench_import.py``), the command list and the commands whose help names no engine default without
+numpy, Pinocchio or the engine; that every public name resolves to the object its module defines; that
 the table and the type checkers' imports name the same things; that the tables import nothing from
 a layer above their package's (``tests/test_layers.py``'s layers).
 """
@@ -57,6 +58,35 @@ def test_help_loads_none_of_the_heavy_libraries(argv):
                              f"try:\n    main({argv!r})\nexcept SystemExit as exc:\n    assert exc.code == 0\n")
     assert "sliding_force.cli" in modules  # the probe did run the command line
     assert _loaded(modules, HEAVY) == []
+
+
+#: The ``--help`` that loads neither numpy, Pinocchio nor the engine: the command list, and the commands whose
+#: options name no default held by the engine (``paper``, ``run``, ``play``, ``compare`` and ``tune`` name the
+#: gains' defaults, which the compiled structs hold, and the recipe's).
+LEAN_HELP = [["--help"], ["sweep", "--help"], ["sweep-report", "--help"], ["sweep-replay", "--help"],
+             ["view", "--help"]]
+
+
+@pytest.mark.parametrize("argv", LEAN_HELP)
+def test_help_loads_neither_numpy_nor_pinocchio_nor_the_engine(argv):
+    code = ("import sys\nfrom sliding_force.cli import main\n"
+            f"try:\n    main({argv!r})\nexcept SystemExit as exc:\n    assert exc.code == 0\n")
+    modules = _modules_after(code)
+    assert "sliding_force.cli" in modules
+    assert _loaded(modules, HEAVY + ENGINE) == []
+
+
+def test_the_command_lists_summaries_are_the_full_parsers():
+    """The lean ``--help`` lists every sub-command with the line its full parser gives it."""
+    from sliding_force.cli import build_parser
+
+    def listed(parser):
+        sub = parser._subparsers._group_actions[0]
+        return {a.dest: a.help for a in sub._choices_actions}
+
+    full, lean = build_parser(), build_parser(set())
+    assert listed(lean) == listed(full) and len(listed(full)) == 9
+    assert set(lean._subparsers._group_actions[0].choices) == set(full._subparsers._group_actions[0].choices)
 
 
 def test_a_name_used_loads_what_it_needs_and_no_more():

@@ -25,7 +25,14 @@ COMMANDS = [
 ]
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(commands=None) -> argparse.ArgumentParser:
+    """The command line's parser.
+
+    Args:
+        commands: The sub-commands whose options it holds (default: every one).  The others are there by
+            name and summary only (each module's ``SUMMARY``: what ``sliding-force --help`` lists), without
+            importing what their options' help needs (the recipe's defaults, the controllers, the engine).
+    """
     parser = argparse.ArgumentParser(
         prog="sliding-force",
         description="Cartesian sliding PD force-position control of robot arms on rigid surfaces.",
@@ -35,8 +42,19 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"sliding-force {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
     for name in COMMANDS:
-        importlib.import_module(f"{__name__}.{name}").register(sub)
+        module = importlib.import_module(f"{__name__}.{name}")
+        if commands is None or not set(module.SUMMARY).isdisjoint(commands):
+            module.register(sub)
+        else:
+            for command, summary in module.SUMMARY.items():
+                sub.add_parser(command, help=summary)
     return parser
+
+
+def _command_named(argv) -> set[str]:
+    """The sub-command ``argv`` names: its first word that is not an option (the top level takes none with a
+    value), as a set; empty when there is none (``--help``, ``--version``)."""
+    return {next((a for a in argv if not a.startswith("-")), "")} - {""}
 
 
 def error_line(exc: BaseException) -> str:
@@ -75,7 +93,8 @@ def main(argv=None) -> int:
     with warnings.catch_warnings():  # the parser reads older option names too
         warnings.filterwarnings("default", category=DeprecationWarning, module="sliding_force")
         warnings.showwarning = show
-        args = build_parser().parse_args(argv)
+        argv = sys.argv[1:] if argv is None else list(argv)
+        args = build_parser(_command_named(argv)).parse_args(argv)
     handlers = sigterm_as_interrupt()
     shown = warnings.showwarning
     warnings.showwarning = show

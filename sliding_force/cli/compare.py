@@ -15,6 +15,11 @@ from .common import positive
 
 __all__ = ["register", "run"]
 
+#: The sub-command this module adds and the line `sliding-force --help` shows for each.
+SUMMARY = {
+    "compare": "every controller on the paper's task, in every case (table + overlays)",
+}
+
 
 def _names(text: str) -> list[str]:
     return [t for t in (s.strip() for s in text.split(",")) if t]
@@ -25,7 +30,7 @@ def register(sub) -> None:
     from ..experiments.compare import CASES, CONTROLLERS
 
     p = sub.add_parser(
-        "compare", help="every controller on the paper's task, in every case (table + overlays)",
+        "compare", help=SUMMARY["compare"],
         description="Run the paper's law and the baselines on the paper's wall task with J-hat error 0 %, "
                     "+-25 % and a 1 kg payload unknown to the controllers, continuous and sampled at 1 ms. "
                     "Writes comparison.csv, comparison.md and one overlay figure per case.")

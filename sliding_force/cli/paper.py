@@ -10,12 +10,17 @@ from .common import SWITCHING_CHOICES, add_recipe_options, overrides_from_args, 
 
 __all__ = ["register", "run", "positive", "print_summary", "SWITCHING_CHOICES"]
 
+#: The sub-command this module adds and the line `sliding-force --help` shows for each.
+SUMMARY = {
+    "paper": "reproduce the paper's wall task (Figs. 1-3)",
+}
+
 
 def register(sub) -> None:
     """Add ``sliding-force paper`` to the sub-command parsers."""
     from ..recipe import Recipe
 
-    p = sub.add_parser("paper", help="reproduce the paper's wall task (Figs. 1-3)",
+    p = sub.add_parser("paper", help=SUMMARY["paper"],
                        description="Reproduce the paper's wall task (the shipped 'paper' recipe): Figs. 1-3, "
                                    "trajectory.csv, metrics.json, recipe.toml.")
     add_recipe_options(p, Recipe.from_file("paper"), where="the paper's")

@@ -8,6 +8,11 @@ from pathlib import Path
 
 __all__ = ["register", "run"]
 
+#: The sub-command this module adds and the line `sliding-force --help` shows for each.
+SUMMARY = {
+    "play": "the run live in the browser: Meshcat beside controls and live plots, steered while it runs",
+}
+
 #: Simulated time of a playground run when --duration is not given [s].
 PLAY_DURATION = 60.0
 
@@ -30,7 +35,7 @@ def register(sub) -> None:
                            "reset starts it again)")
     p = sub.add_parser(
         "play", parents=[run_parser], conflict_handler="resolve",
-        help="the run live in the browser: Meshcat beside controls and live plots, steered while it runs",
+        help=SUMMARY["play"],
         description="Serve one page on 127.0.0.1 (the URL is printed): Meshcat's viewer of the arm beside a "
                     "control panel (desired force, path speed, Jacobian error, the law's gains, control period, "
                     "sensor, friction, a push, pause, reset, real-time factor, save) and live plots. The run is a "

@@ -20,6 +20,11 @@ from .common import add_recipe_options, overrides_from_args, run_recipe
 
 __all__ = ["register", "run", "recipe_from_args"]
 
+#: The sub-command this module adds and the line `sliding-force --help` shows for each.
+SUMMARY = {
+    "run": "any URDF arm on a plane, sphere or cylinder (CLI specs or a TOML scenario)",
+}
+
 
 def _floats(text: str) -> list[float]:
     try:
@@ -36,7 +41,7 @@ def register(sub) -> None:
     """Add ``sliding-force run`` to the sub-command parsers."""
     p = sub.add_parser(
         "run",
-        help="any URDF arm on a plane, sphere or cylinder (CLI specs or a TOML scenario)",
+        help=SUMMARY["run"],
         description="Simulate a registered controller (default: the sliding PD law) for any fixed-base arm on a surface; "
         "writes figures, trajectory.csv, metrics.json and recipe.toml.",
     )

@@ -9,9 +9,16 @@ from .common import add_yes_option, positive
 
 __all__ = ["register"]
 
+#: The sub-commands this module adds and the line `sliding-force --help` shows for each.
+SUMMARY = {
+    "sweep": "run a batch of runs from a TOML spec (local cores or a Dask cluster)",
+    "sweep-report": "plots and worst cases of a finished sweep",
+    "sweep-replay": "re-run one row of a sweep with figures",
+}
+
 
 def register(sub) -> None:
-    p = sub.add_parser("sweep", help="run a batch of runs from a TOML spec (local cores or a Dask cluster)",
+    p = sub.add_parser("sweep", help=SUMMARY["sweep"],
                        description="Run every pending run of SPEC into DIR/rows.csv; a restart skips finished runs. "
                                    "Every run starts from the recipe of the spec's scenario file ([base] scenario, "
                                    "default paper_wall) and changes only the recipe keys the spec names.")
@@ -27,7 +34,7 @@ def register(sub) -> None:
     add_yes_option(p)
     p.set_defaults(func=_sweep)
 
-    r = sub.add_parser("sweep-report", help="plots and worst cases of a finished sweep",
+    r = sub.add_parser("sweep-report", help=SUMMARY["sweep-report"],
                        description="Box plots of the errors against uncertainty, a stability map, worst cases.")
     r.add_argument("dir", type=Path, help="a folder written by 'sliding-force sweep'")
     r.add_argument("--x", default=None, help="recipe key (or its rows.csv column) on the box plots' x axis, e.g. estimate.delta "
@@ -38,7 +45,7 @@ def register(sub) -> None:
     r.add_argument("--worst", type=int, default=5, help="how many worst cases to list")
     r.set_defaults(func=_report)
 
-    x = sub.add_parser("sweep-replay", help="re-run one row of a sweep with figures",
+    x = sub.add_parser("sweep-replay", help=SUMMARY["sweep-replay"],
                        description="Re-run the run RUN_ID of the sweep in DIR from its recipe and write it as "
                                    "'sliding-force run' does (recipe.toml, trajectory.csv, metrics.json, figures).")
     x.add_argument("dir", type=Path)

@@ -18,6 +18,11 @@ from .common import parse_assignment, positive
 
 __all__ = ["register"]
 
+#: The sub-command this module adds and the line `sliding-force --help` shows for each.
+SUMMARY = {
+    "tune": "search robust gains over Jacobian-error seeds (Optuna study), check them on held-out seeds",
+}
+
 
 def _floats(text: str) -> list[float]:
     try:
@@ -33,7 +38,7 @@ def register(sub) -> None:
 
     d, w = TuneSpec(), ScoreWeights()
     p = sub.add_parser(
-        "tune", help="search robust gains over Jacobian-error seeds (Optuna study), check them on held-out seeds",
+        "tune", help=SUMMARY["tune"],
         description="Search the sliding PD law's gains for the best robust score over training seeds of the "
                     "Jacobian error (every run converged and in contact first, then the worst tangential RMS, force "
                     "RMS and torque TV), then run held-out seeds before/after as sweeps. Writes gains.toml, "

@@ -8,11 +8,16 @@ from .common import add_host_option, positive, warn_if_exposed
 
 __all__ = ["register", "run"]
 
+#: The sub-command this module adds and the line `sliding-force --help` shows for each.
+SUMMARY = {
+    "view": "replay a saved run in Meshcat (or export it as HTML)",
+}
+
 
 def register(sub) -> None:
     """Add ``sliding-force view`` to the sub-command parsers."""
     p = sub.add_parser(
-        "view", help="replay a saved run in Meshcat (or export it as HTML)",
+        "view", help=SUMMARY["view"],
         description="Replay a run folder written by 'sliding-force paper', 'run' or 'sweep-replay' in the Meshcat "
                     "viewer, whose URL is printed, or write a self-contained HTML animation with --html. The arm "
                     "and the surface are rebuilt from the folder's recipe.toml. "
