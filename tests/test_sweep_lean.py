@@ -254,3 +254,29 @@ def test_the_first_bin_above_the_cutoff_is_the_median_steps():
         cutoff = float(rng.choice([50.0, 10.0, 1.0 / (N * dt) * int(rng.integers(1, N // 2 + 1))]))
         want = int(np.searchsorted(np.fft.rfftfreq(N, float(np.median(np.diff(t)))), cutoff, side="right"))
         assert metrics._first_bin_above(t, N, cutoff) == want
+
+
+def test_runs_that_share_a_start_made_consistent_once_equal_each_alone():
+    """``run_simulators`` projects a start shared by the batch's runs onto the surface once: each run as it is
+    alone, from a start off the surface (within the tolerance) and with a velocity that has a normal part."""
+    import sliding_force as sf
+    from sliding_force.model.uncertainty import make_estimate
+    from sliding_force.sim.engine_run import run_simulators
+
+    paper = Recipe.from_file("paper").build_scenario()
+    q0 = paper.q0 + np.array([2e-5, -1e-5])
+    v0 = np.array([1e-4, 2e-4])
+
+    def sims(seeds):
+        return [sf.Simulator(paper.robot, paper.surface,
+                             sf.CartesianSlidingPD(make_estimate(paper.robot, "per_link", delta=0.2, seed=s),
+                                                   paper.surface, paper.reference),
+                             paper.reference, control="sampled", period=1e-3, dt=1e-3) for s in seeds]
+
+    among = run_simulators(sims([1, 2, 3]), [q0] * 3, [v0] * 3, 0.05)
+    for seed, run in zip([1, 2, 3], among):
+        alone = run_simulators(sims([seed]), [q0], [v0], 0.05)[0]
+        assert run.ok and abs(run.phi[0]).max() < 1e-12
+        for key in ("q", "v", "lam", "tau"):
+            assert np.array_equal(getattr(run, key), getattr(alone, key)), key
+    assert not np.array_equal(among[0].q[0], q0)  # the start was projected

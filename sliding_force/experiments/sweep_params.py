@@ -125,16 +125,34 @@ def _resolve(recipe, scenario: str, extra_keys) -> dict:
     gain is written as a float (``2`` and ``2.0`` are one run).
     """
     out: dict[str, Any] = {"scenario": scenario}
+    parts = {section: _section_columns(recipe, section) for section in _SECTIONS}
     for name, key in PARAMETERS.items():
-        if name == "scenario":
-            continue
-        v = _section_value(recipe, key)
-        if key.startswith("controller.") and isinstance(v, int) and not isinstance(v, bool):
-            v = float(v)
-        out[name] = v
+        if name != "scenario":
+            out[name] = parts[key.partition(".")[0]][name]
     for key in extra_keys:
         out[key] = recipe.value(key)
     return out
+
+
+#: The recipe sections :data:`PARAMETERS` reads (each column is a function of its key's section only).
+_SECTIONS = tuple(dict.fromkeys(key.partition(".")[0] for key in PARAMETERS.values() if key))
+
+
+def _section_columns(recipe, section: str) -> dict:
+    """``{column: value}`` of the :data:`PARAMETERS` columns of one recipe section (a whole-number gain as a
+    float: ``2`` and ``2.0`` are one run), read once per section object (:data:`_SECTION_VALUES`)."""
+    entry = _section_entry(getattr(recipe, section))
+    columns = entry[1].get(None)
+    if columns is None:
+        columns = {}
+        for name, key in PARAMETERS.items():
+            if key.partition(".")[0] == section:
+                v = _section_value(recipe, key)
+                if section == "controller" and isinstance(v, int) and not isinstance(v, bool):
+                    v = float(v)
+                columns[name] = v
+        entry[1][None] = columns
+    return columns
 
 
 #: ``{id(section): (section, {key: value})}``: the values :func:`_resolve` read from a recipe's section
@@ -142,15 +160,18 @@ def _resolve(recipe, scenario: str, extra_keys) -> dict:
 _SECTION_VALUES: OrderedDict = OrderedDict()
 
 
-def _section_value(recipe, key: str):
-    """``recipe.value(key)`` for a ``controller.``, ``estimate.`` or ``sim.`` key (a function of that section only)."""
-    section = getattr(recipe, key.partition(".")[0])
+def _section_entry(section) -> tuple:
     entry = _SECTION_VALUES.get(id(section))
     if entry is None or entry[0] is not section:
         entry = _SECTION_VALUES[id(section)] = (section, {})
         if len(_SECTION_VALUES) > 256:
             _SECTION_VALUES.popitem(last=False)
-    values = entry[1]
+    return entry
+
+
+def _section_value(recipe, key: str):
+    """``recipe.value(key)`` for a ``controller.``, ``estimate.`` or ``sim.`` key (a function of that section only)."""
+    values = _section_entry(getattr(recipe, key.partition(".")[0]))[1]
     if key not in values:
         values[key] = recipe.value(key)
     return values[key]

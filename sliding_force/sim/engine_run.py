@@ -215,6 +215,11 @@ def run_simulator(sim, q0, v0=None, duration: float | None = None, *, t0: float 
     return result
 
 
+def _array_key(x) -> tuple:
+    a = np.asarray(x, dtype=float)
+    return a.shape, a.tobytes()
+
+
 def _config_key(cfg) -> tuple:
     return tuple((name, getattr(cfg, name)) for name in _core.fields(cfg) if name != "sensor")
 
@@ -257,15 +262,23 @@ def run_simulators(sims, q0s, v0s, duration: float, *, t0: float = 0.0, threads:
     shared_plant = plant_handle or _core.plant(first.robot, first.surface, first.baumgarte, surface_handle=s_handle,
                                                options=first.plant_options)
     ref_cache = {}
+    states: dict = {}  # the consistent start of the plant's runs, by task frame and (q0, v0): a sweep's runs share it
     runs, labels = [], []
     for s, q0, v0 in zip(sims, q0s, v0s, strict=True):
-        q, v = s.consistent_state(q0, v0, tolerance=consistency_tolerance)
+        same_plant = (s.surface is first.surface and s.baumgarte == first.baumgarte and s.robot.model == first.robot.model
+                      and s.plant_options == first.plant_options)
+        start = (s.robot.frame_id, tuple(s.robot.axes), _array_key(q0), None if v0 is None else _array_key(v0)) \
+            if same_plant else None
+        if start in states:
+            q, v = (x.copy() for x in states[start])
+        else:
+            q, v = s.consistent_state(q0, v0, tolerance=consistency_tolerance)
+            if start is not None:
+                states[start] = (q.copy(), v.copy())
         ref_key = id(s.reference)
         if ref_key not in ref_cache:
             ref_cache[ref_key] = (s.reference, _core.reference(s.reference))
         ref = ref_cache[ref_key][1]
-        same_plant = (s.surface is first.surface and s.baumgarte == first.baumgarte and s.robot.model == first.robot.model
-                      and s.plant_options == first.plant_options)
         c = _core.controller(s.controller,
                              surface_handle=s_handle if _shares(s.controller, "surface", first.surface) else None,
                              reference_handle=ref if _shares(s.controller, "reference", s.reference) else None)
