@@ -11,6 +11,8 @@ import math
 import warnings
 from pathlib import Path
 
+from ..experiments.short_names import SHORT_NAMES
+
 __all__ = ["SWITCHING", "SWITCHING_CHOICES", "OPTION_KEYS", "positive", "finite", "add_recipe_options", "add_yes_option",
            "add_host_option", "warn_if_exposed", "overrides_from_args", "run_recipe", "print_summary", "parse_assignment"]
 
@@ -62,28 +64,12 @@ def parse_assignment(text: str) -> tuple[str, str]:
     return key.strip(), value.strip()
 
 
-#: Each option of :func:`add_recipe_options` that sets one recipe key, and that key (the help names it).
-#: ``--uncertainty U`` sets ``estimate.scale = 1 + U`` (with ``estimate.model = "scale"``),
-#: ``--estimate-urdf`` sets ``estimate.urdf`` (with ``estimate.model = "urdf"``); anything else: ``--set KEY=VALUE``.
-OPTION_KEYS: dict[str, str] = {
-    "uncertainty": "estimate.scale",
-    "estimate_urdf": "estimate.urdf",
-    "controller": "controller.name",
-    "control": "sim.control",
-    "period": "sim.period",
-    "dt": "sim.dt",
-    "duration": "sim.duration",
-    "integrator": "sim.integrator",
-    "switching": "controller.switching",
-    "reading": "controller.reading",
-    "no_tangent_projection": "controller.tangent_projection",
-    "eps_p": "controller.eps_p",
-    "eps_f": "controller.eps_f",
-    "Kd": "controller.Kd",
-    "Kd_inertia_rate": "controller.Kd_inertia_rate",
-    "posture_gain": "controller.posture_gain",
-    "null_damping": "controller.null_damping",
-}
+#: Each option of :func:`add_recipe_options` that sets one recipe key, and that key (the help names it): the
+#: options of :data:`~sliding_force.experiments.short_names.SHORT_NAMES`, the one table of both short names of
+#: a key (this and the sweep's ``rows.csv`` column).  ``--uncertainty U`` sets ``estimate.scale = 1 + U`` (with
+#: ``estimate.model = "scale"``), ``--estimate-urdf`` sets ``estimate.urdf`` (with ``estimate.model = "urdf"``);
+#: anything else: ``--set KEY=VALUE``.
+OPTION_KEYS: dict[str, str] = {dest: key for key, _, dest in SHORT_NAMES if dest}
 
 
 def add_recipe_options(p: argparse.ArgumentParser, base=None, *, where: str = "the scenario's") -> None:

@@ -27,43 +27,15 @@ from collections.abc import Mapping
 from typing import Any
 
 from ..analysis import metrics as _metrics
+from .short_names import SHORT_NAMES
 
 __all__ = ["PARAMETERS", "base_recipe", "recipe_for", "parse_parameters", "column_of", "warn_old_names"]
 
 #: The columns of ``rows.csv`` that hold a run's recipe values, and the recipe key each holds
-#: (``scenario`` picks the base recipe).  In a spec, a column name (or ``gain_<name>`` for
-#: ``controller.<name>``) is an older name of its key (:func:`warn_old_names`).
-PARAMETERS: dict[str, str] = {
-    "scenario": "",
-    "controller": "controller.name",
-    "uncertainty": "estimate.model",
-    "scale": "estimate.scale",
-    "delta": "estimate.delta",
-    "seed": "estimate.seed",
-    "estimate_urdf": "estimate.urdf",
-    "control": "sim.control",
-    "period": "sim.period",
-    "dt": "sim.dt",
-    "duration": "sim.duration",
-    "integrator": "sim.integrator",
-    "switching": "controller.switching",
-    "reading": "controller.reading",
-    "tangent_projection": "controller.tangent_projection",
-    "gain_alpha": "controller.alpha",
-    "gain_Kd": "controller.Kd",
-    "gain_eta": "controller.eta",
-    "gain_gamma_p": "controller.gamma_p",
-    "gain_gamma_F": "controller.gamma_F",
-    "gain_beta": "controller.beta",
-    "gain_kappa_p": "controller.kappa_p",
-    "gain_kappa_f": "controller.kappa_f",
-    "gain_mu": "controller.mu",
-    "gain_eps_p": "controller.eps_p",
-    "gain_eps_f": "controller.eps_f",
-    "Kd_inertia_rate": "controller.Kd_inertia_rate",
-    "posture_gain": "controller.posture_gain",
-    "null_damping": "controller.null_damping",
-}
+#: (``scenario`` picks the base recipe; the others: :data:`~sliding_force.experiments.short_names.SHORT_NAMES`).
+#: In a spec, a column name (or ``gain_<name>`` for ``controller.<name>``) is an older name of its key
+#: (:func:`warn_old_names`).
+PARAMETERS: dict[str, str] = {"scenario": "", **{column: key for key, column, _ in SHORT_NAMES}}
 
 _RESULT = set(_metrics.METRIC_KEYS) | set(_metrics.ORIENTATION_METRIC_KEYS) | set(_metrics.PUSH_METRIC_KEYS) | {
     "cause"}
