@@ -17,8 +17,9 @@ pairs, new seeds each time); prints each wall time, the median ratio and the loa
 
 ``--overhead N`` runs an N-run sweep in this process (``workers=1``) and splits its CPU time: the engine's
 batch calls, and per run what is outside them (recipes, estimates, handles, metrics, rows), with the
-shares of ``metrics.summary`` and of ``_core.arm`` (the engine's arms: a parsed model, or an estimate's made from its base's); it reads nothing that
-``run_sweep`` does not have in every version, so ``PYTHONPATH=OTHER_CHECKOUT`` times another version.
+shares of ``metrics.summary`` and of ``_core.arm`` (the engine's arms: a parsed model, or an estimate's made
+from its base's); it reads nothing that ``run_sweep`` does not have in every version, so
+``PYTHONPATH=OTHER_CHECKOUT`` times another version.
 """
 
 from __future__ import annotations
