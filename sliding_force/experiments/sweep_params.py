@@ -27,43 +27,15 @@ from collections.abc import Mapping
 from typing import Any
 
 from ..analysis import metrics as _metrics
+from .short_names import SHORT_NAMES
 
 __all__ = ["PARAMETERS", "base_recipe", "recipe_for", "parse_parameters", "column_of", "warn_old_names"]
 
 #: The columns of ``rows.csv`` that hold a run's recipe values, and the recipe key each holds
-#: (``scenario`` picks the base recipe).  In a spec, a column name (or ``gain_<name>`` for
-#: ``controller.<name>``) is an older name of its key (:func:`warn_old_names`).
-PARAMETERS: dict[str, str] = {
-    "scenario": "",
-    "controller": "controller.name",
-    "uncertainty": "estimate.model",
-    "scale": "estimate.scale",
-    "delta": "estimate.delta",
-    "seed": "estimate.seed",
-    "estimate_urdf": "estimate.urdf",
-    "control": "sim.control",
-    "period": "sim.period",
-    "dt": "sim.dt",
-    "duration": "sim.duration",
-    "integrator": "sim.integrator",
-    "switching": "controller.switching",
-    "reading": "controller.reading",
-    "tangent_projection": "controller.tangent_projection",
-    "gain_alpha": "controller.alpha",
-    "gain_Kd": "controller.Kd",
-    "gain_eta": "controller.eta",
-    "gain_gamma_p": "controller.gamma_p",
-    "gain_gamma_F": "controller.gamma_F",
-    "gain_beta": "controller.beta",
-    "gain_kappa_p": "controller.kappa_p",
-    "gain_kappa_f": "controller.kappa_f",
-    "gain_mu": "controller.mu",
-    "gain_eps_p": "controller.eps_p",
-    "gain_eps_f": "controller.eps_f",
-    "Kd_inertia_rate": "controller.Kd_inertia_rate",
-    "posture_gain": "controller.posture_gain",
-    "null_damping": "controller.null_damping",
-}
+#: (``scenario`` picks the base recipe; the others: :data:`~sliding_force.experiments.short_names.SHORT_NAMES`).
+#: In a spec, a column name (or ``gain_<name>`` for ``controller.<name>``) is an older name of its key
+#: (:func:`warn_old_names`).
+PARAMETERS: dict[str, str] = {"scenario": "", **{column: key for key, column, _ in SHORT_NAMES}}
 
 _RESULT = set(_metrics.METRIC_KEYS) | set(_metrics.ORIENTATION_METRIC_KEYS) | set(_metrics.PUSH_METRIC_KEYS) | {
     "cause"}
@@ -125,16 +97,34 @@ def _resolve(recipe, scenario: str, extra_keys) -> dict:
     gain is written as a float (``2`` and ``2.0`` are one run).
     """
     out: dict[str, Any] = {"scenario": scenario}
+    parts = {section: _section_columns(recipe, section) for section in _SECTIONS}
     for name, key in PARAMETERS.items():
-        if name == "scenario":
-            continue
-        v = _section_value(recipe, key)
-        if key.startswith("controller.") and isinstance(v, int) and not isinstance(v, bool):
-            v = float(v)
-        out[name] = v
+        if name != "scenario":
+            out[name] = parts[key.partition(".")[0]][name]
     for key in extra_keys:
         out[key] = recipe.value(key)
     return out
+
+
+#: The recipe sections :data:`PARAMETERS` reads (each column is a function of its key's section only).
+_SECTIONS = tuple(dict.fromkeys(key.partition(".")[0] for key in PARAMETERS.values() if key))
+
+
+def _section_columns(recipe, section: str) -> dict:
+    """``{column: value}`` of the :data:`PARAMETERS` columns of one recipe section (a whole-number gain as a
+    float: ``2`` and ``2.0`` are one run), read once per section object (:data:`_SECTION_VALUES`)."""
+    entry = _section_entry(getattr(recipe, section))
+    columns = entry[1].get(None)
+    if columns is None:
+        columns = {}
+        for name, key in PARAMETERS.items():
+            if key.partition(".")[0] == section:
+                v = _section_value(recipe, key)
+                if section == "controller" and isinstance(v, int) and not isinstance(v, bool):
+                    v = float(v)
+                columns[name] = v
+        entry[1][None] = columns
+    return columns
 
 
 #: ``{id(section): (section, {key: value})}``: the values :func:`_resolve` read from a recipe's section
@@ -142,15 +132,18 @@ def _resolve(recipe, scenario: str, extra_keys) -> dict:
 _SECTION_VALUES: OrderedDict = OrderedDict()
 
 
-def _section_value(recipe, key: str):
-    """``recipe.value(key)`` for a ``controller.``, ``estimate.`` or ``sim.`` key (a function of that section only)."""
-    section = getattr(recipe, key.partition(".")[0])
+def _section_entry(section) -> tuple:
     entry = _SECTION_VALUES.get(id(section))
     if entry is None or entry[0] is not section:
         entry = _SECTION_VALUES[id(section)] = (section, {})
         if len(_SECTION_VALUES) > 256:
             _SECTION_VALUES.popitem(last=False)
-    values = entry[1]
+    return entry
+
+
+def _section_value(recipe, key: str):
+    """``recipe.value(key)`` for a ``controller.``, ``estimate.`` or ``sim.`` key (a function of that section only)."""
+    values = _section_entry(getattr(recipe, key.partition(".")[0]))[1]
     if key not in values:
         values[key] = recipe.value(key)
     return values[key]
