@@ -50,7 +50,7 @@ def _same_plant(a, b, scenario, rng, states=8):
             assert np.array_equal(ea[name], eb[name]), name
         da, db = pa.check_dynamics(q, v), pb.check_dynamics(q, v)
         for name in da:
-            if name == "one_dof_joints":
+            if name in ("one_dof_joints", "planar"):
                 assert da[name] == db[name]
                 continue
             for x, y in zip(da[name], db[name]):

@@ -70,6 +70,45 @@ bool one_dof_kind(const std::string& name, Arm::Kind& kind) {
 }
 }  // namespace
 
+// The model as the engine's own pass reads it (Arm::chain_model): each joint's axis from its motion
+// subspace S (6 x 1: linear, angular), constant in its frame, its placement and body as the model
+// states them, and the planar-chain description that follows from them. make_arm and
+// arm_with_placements call it (everything here that depends on a placement is derived again).
+void fill_chain(Arm& arm) {
+  const auto& model = arm.model;
+  auto& joints = arm.chain_model.joints;
+  pinocchio::Data data(model);
+  pinocchio::computeJointJacobians(model, data, pinocchio::neutral(model));
+  Chain& c = arm.chain_model;
+  c.nv = model.nv;
+  c.gravity_linear = model.gravity.linear();
+  c.gravity_angular = model.gravity.angular();
+  const auto& frame = model.frames[arm.frame];
+  c.frame_joint = static_cast<int>(frame.parentJoint);
+  c.frame_R = frame.placement.rotation();
+  c.frame_p = frame.placement.translation();
+  c.path.assign(arm.chain.begin(), arm.chain.end());
+  for (pinocchio::JointIndex i = 1; i < static_cast<pinocchio::JointIndex>(model.njoints); ++i) {
+    ChainJoint& J = joints[i];
+    const Eigen::Matrix<double, 6, 1> S = data.joints[i].S().matrix().col(0);
+    J.axis = J.kind == Arm::Kind::Prismatic ? Eigen::Vector3d(S.head<3>()) : Eigen::Vector3d(S.tail<3>());
+    for (int k = 0; k < 3; ++k)
+      if (J.axis == Eigen::Vector3d::Unit(k)) J.axis_k = k;
+    J.parent = static_cast<int>(model.parents[i]);
+    J.iq = model.idx_qs[i];
+    J.iv = model.idx_vs[i];
+    const auto& placement = model.jointPlacements[i];
+    J.R0 = placement.rotation();
+    J.p0 = placement.translation();
+    J.rotated = !J.R0.isIdentity(0.0);
+    const auto& inertia = model.inertias[i];
+    J.mass = inertia.mass();
+    J.com = inertia.lever();
+    J.Ic = inertia.inertia().matrix();
+  }
+  plan_planar(c);
+}
+
 std::shared_ptr<const Arm> make_arm(const std::string& serialized_model, int frame_id, const std::vector<int>& rows) {
   auto arm = std::make_shared<Arm>();
   arm->model.loadFromString(serialized_model);
@@ -90,40 +129,7 @@ std::shared_ptr<const Arm> make_arm(const std::string& serialized_model, int fra
                           one_dof_kind(model.joints[i].shortname(), joints[i].kind);
   arm->vector_space = arm->one_dof_joints && model.nq == model.nv;
   for (auto j = arm->model.frames[arm->frame].parentJoint; j > 0; j = arm->model.parents[j]) arm->chain.push_back(j);
-  if (arm->one_dof_joints) {
-    // Each joint's axis from its motion subspace S (6 x 1: linear, angular), constant in its frame;
-    // its placement and body as the model states them.
-    pinocchio::Data data(model);
-    pinocchio::computeJointJacobians(model, data, pinocchio::neutral(model));
-    Chain& c = arm->chain_model;
-    c.nv = model.nv;
-    c.gravity_linear = model.gravity.linear();
-    c.gravity_angular = model.gravity.angular();
-    const auto& frame = model.frames[arm->frame];
-    c.frame_joint = static_cast<int>(frame.parentJoint);
-    c.frame_R = frame.placement.rotation();
-    c.frame_p = frame.placement.translation();
-    c.path.assign(arm->chain.begin(), arm->chain.end());
-    for (pinocchio::JointIndex i = 1; i < static_cast<pinocchio::JointIndex>(model.njoints); ++i) {
-      ChainJoint& J = joints[i];
-      const Eigen::Matrix<double, 6, 1> S = data.joints[i].S().matrix().col(0);
-      J.axis = J.kind == Arm::Kind::Prismatic ? Eigen::Vector3d(S.head<3>()) : Eigen::Vector3d(S.tail<3>());
-      for (int k = 0; k < 3; ++k)
-        if (J.axis == Eigen::Vector3d::Unit(k)) J.axis_k = k;
-      J.parent = static_cast<int>(model.parents[i]);
-      J.iq = model.idx_qs[i];
-      J.iv = model.idx_vs[i];
-      const auto& placement = model.jointPlacements[i];
-      J.R0 = placement.rotation();
-      J.p0 = placement.translation();
-      J.rotated = !J.R0.isIdentity(0.0);
-      const auto& inertia = model.inertias[i];
-      J.mass = inertia.mass();
-      J.com = inertia.lever();
-      J.Ic = inertia.inertia().matrix();
-    }
-    plan_planar(c);
-  }
+  if (arm->one_dof_joints) fill_chain(*arm);
   return arm;
 }
 
@@ -561,6 +567,7 @@ std::shared_ptr<const Arm> arm_with_placements(const Arm& base, const Mat& joint
   for (Eigen::Index f = 0; f < nframes; ++f)
     arm->model.frames[f].placement = pinocchio::SE3(frame_placements.block<3, 3>(4 * f, 0),
                                                     frame_placements.block<3, 1>(4 * f, 3));
+  if (arm->one_dof_joints) fill_chain(*arm);  // the engine's own pass reads the placements from its Chain
   return arm;
 }
 
