@@ -148,12 +148,24 @@ void ChainPass::dynamics(const CRef& v, Mat& H, Vec& nle) {
 }
 
 void ChainPass::frame(Mat3& R, Vec3& o, Mat6X& J6) const {
+  frame(o, J6);
+  frame_rotation(R);
+}
+
+void ChainPass::frame_rotation(Mat3& R) const {
   if (c_.planar.on) {
-    planar_frame(R, o, J6);
+    planar_frame_rotation(R);
+    return;
+  }
+  R.noalias() = b_[c_.frame_joint].R * c_.frame_R;
+}
+
+void ChainPass::frame(Vec3& o, Mat6X& J6) const {
+  if (c_.planar.on) {
+    planar_frame(o, J6);
     return;
   }
   const Body& F = b_[c_.frame_joint];
-  R.noalias() = F.R * c_.frame_R;
   o = F.p;
   o.noalias() += F.R * c_.frame_p;
   for (const int i : c_.path) {
@@ -221,6 +233,13 @@ void ChainPass::planar_kinematics(const CRef& q) {
 }
 
 void ChainPass::planar_dynamics(const CRef& v, Mat& H, Vec& nle) {
+  planar_forward<false>(v, v);
+  planar_backward(H, nle);
+}
+
+// The forward recursion of planar_dynamics, with planar_kinematics' in the same loop when Kinematics.
+template <bool Kinematics>
+void ChainPass::planar_forward(const CRef& q, const CRef& v) {
   const auto& pc = c_.planar;
   const auto nj = pc.joints.size();
   pl_[0].w = 0.0;
@@ -230,6 +249,23 @@ void ChainPass::planar_dynamics(const CRef& v, Mat& H, Vec& nle) {
     const auto& J = pc.joints[i];
     const Planar& P = pl_[J.parent];
     Planar& B = pl_[i];
+    if constexpr (Kinematics) {
+      double cq, sq;
+      if (J.unbounded) {
+        cq = q[J.iq];
+        sq = q[J.iq + 1];
+      } else {
+        cq = std::cos(q[J.iq]);
+        sq = std::sin(q[J.iq]);
+      }
+      sq *= J.sigma;
+      B.ox = P.ox + P.c * J.dx - P.s * J.dy;
+      B.oy = P.oy + P.s * J.dx + P.c * J.dy;
+      B.c = P.c * cq - P.s * sq;
+      B.s = P.s * cq + P.c * sq;
+      B.cx = B.ox + B.c * J.rx - B.s * J.ry;
+      B.cy = B.oy + B.s * J.rx + B.c * J.ry;
+    }
     B.w = P.w + J.sigma * v[J.iv];
     const double w2p = P.w * P.w, w2 = B.w * B.w;
     B.ax = P.ax - w2p * (B.ox - P.ox);
@@ -243,6 +279,11 @@ void ChainPass::planar_dynamics(const CRef& v, Mat& H, Vec& nle) {
     B.hy = J.mass * B.cy;
     B.J = J.inertia + J.mass * (B.cx * B.cx + B.cy * B.cy);
   }
+}
+
+void ChainPass::planar_backward(Mat& H, Vec& nle) {
+  const auto& pc = c_.planar;
+  const auto nj = pc.joints.size();
   for (std::size_t i = nj - 1; i > 0; --i) {
     const auto& J = pc.joints[i];
     Planar& B = pl_[i];
@@ -269,11 +310,20 @@ void ChainPass::planar_dynamics(const CRef& v, Mat& H, Vec& nle) {
   }
 }
 
-void ChainPass::planar_frame(Mat3& R, Vec3& o, Mat6X& J6) const {
+void ChainPass::terms(const CRef& q, const CRef& v, Mat& H, Vec& nle) {
+  if (!c_.planar.on) {
+    kinematics(q);
+    dynamics(v, H, nle);
+    return;
+  }
+  planar_forward<true>(q, v);
+  planar_backward(H, nle);
+}
+
+void ChainPass::planar_frame_rotation(Mat3& R) const {
   const auto& pc = c_.planar;
   const Planar& F = pl_[c_.frame_joint];
-  const double ox = F.ox + F.c * pc.fx - F.s * pc.fy, oy = F.oy + F.s * pc.fx + F.c * pc.fy;
-  // Rot_n(phi) G in the basis: its first two rows turned, the third kept.
+  // B Rot_z(phi) G: G's first two rows turned, the third kept, then into the world's axes.
   const Mat3& G = pc.G;
   Mat3 RG;
   for (int j = 0; j < 3; ++j) {
@@ -281,15 +331,25 @@ void ChainPass::planar_frame(Mat3& R, Vec3& o, Mat6X& J6) const {
     RG(1, j) = F.s * G(0, j) + F.c * G(1, j);
     RG(2, j) = G(2, j);
   }
+  if (pc.axis_k >= 0) {  // B permutes the world's axes
+    R.row(pc.b0) = RG.row(0);
+    R.row(pc.b1) = RG.row(1);
+    R.row(pc.axis_k) = pc.n_sign * RG.row(2);
+  } else {
+    R.noalias() = pc.B * RG;
+  }
+}
+
+void ChainPass::planar_frame(Vec3& o, Mat6X& J6) const {
+  const auto& pc = c_.planar;
+  const Planar& F = pl_[c_.frame_joint];
+  const double ox = F.ox + F.c * pc.fx - F.s * pc.fy, oy = F.oy + F.s * pc.fx + F.c * pc.fy;
   double* col0 = J6.data();
   if (pc.axis_k >= 0) {  // B permutes the world's axes
     const int k = pc.axis_k, b0 = pc.b0, b1 = pc.b1;
     o[b0] = ox;
     o[b1] = oy;
     o[k] = pc.n_sign * pc.fz;
-    R.row(b0) = RG.row(0);
-    R.row(b1) = RG.row(1);
-    R.row(k) = pc.n_sign * RG.row(2);
     for (const int i : c_.path) {
       const auto& J = pc.joints[i];
       const Planar& B = pl_[i];
@@ -302,7 +362,6 @@ void ChainPass::planar_frame(Mat3& R, Vec3& o, Mat6X& J6) const {
     return;
   }
   o = pc.B.col(0) * ox + pc.B.col(1) * oy + pc.B.col(2) * pc.fz;
-  R.noalias() = pc.B * RG;
   for (const int i : c_.path) {
     const auto& J = pc.joints[i];
     const Planar& B = pl_[i];

@@ -88,9 +88,15 @@ class ChainPass {
   // Spatial inertias are kept about the world origin as (m, h = m c, I_O = I_c + m [c]x^T [c]x), in
   // which a composite inertia is a plain sum.
   void dynamics(const CRef& v, Mat& H, Vec& nle);
+  // kinematics(q) then dynamics(v, H, nle), the planar chain's in one forward loop.
+  void terms(const CRef& q, const CRef& v, Mat& H, Vec& nle);
   // After kinematics: the task frame's rotation and origin, and its 6-row LOCAL_WORLD_ALIGNED
   // Jacobian (linear rows first) in the columns of the frame's path (the others are left as they are).
   void frame(Mat3& R, Vec3& o, Mat6X& J6) const;
+  // The same without the rotation (the engine asks for it only with an orientation channel), and the
+  // rotation alone after kinematics.
+  void frame(Vec3& o, Mat6X& J6) const;
+  void frame_rotation(Mat3& R) const;
   // After dynamics and frame: the task frame's classical acceleration at qdd = 0 at its origin o.
   void frame_acceleration(const Vec3& o, Vec3& linear, Vec3& angular) const;
   bool planar() const { return c_.planar.on; }
@@ -100,7 +106,11 @@ class ChainPass {
   const Chain& c_;
   void planar_kinematics(const CRef& q);
   void planar_dynamics(const CRef& v, Mat& H, Vec& nle);
-  void planar_frame(Mat3& R, Vec3& o, Mat6X& J6) const;
+  template <bool Kinematics>
+  void planar_forward(const CRef& q, const CRef& v);
+  void planar_backward(Mat& H, Vec& nle);
+  void planar_frame(Vec3& o, Mat6X& J6) const;
+  void planar_frame_rotation(Mat3& R) const;
   void planar_frame_acceleration(const Vec3& o, Vec3& linear) const;
   struct Planar {  // in the plane's coordinates
     double c = 1.0, s = 0.0;  // cos, sin of phi_i

@@ -15,17 +15,21 @@
 namespace sf {
 
 namespace {
-// Where row n of a log array of `width` entries per row goes: the rows are preallocated at the
-// run's start (at most 2^16 of them) and doubled when a longer run needs more; RunLog::n counts them.
-double* row(std::vector<double>& dst, long n, std::size_t width) {
-  const std::size_t at = static_cast<std::size_t>(n) * width;
-  if (dst.size() < at + width) dst.resize(std::max(at + width, 2 * dst.size()));
-  return dst.data() + at;
-}
+// Row n of a log array of x.size() entries per row (the caller has made room for it: Loop::record).
 void put(std::vector<double>& dst, long n, const Vec& x) {
-  std::copy_n(x.data(), x.size(), row(dst, n, static_cast<std::size_t>(x.size())));
+  std::copy_n(x.data(), x.size(), dst.data() + static_cast<std::size_t>(n) * static_cast<std::size_t>(x.size()));
 }
 }  // namespace
+
+void RunLog::reserve_rows(std::size_t rows) {
+  t.resize(rows);
+  q.resize(rows * nq);
+  for (auto* b : {&v, &tau}) b->resize(rows * nv);
+  for (auto* b : {&X, &Xdot, &X_d, &Xdot_d}) b->resize(rows * m);
+  for (auto* b : {&lam, &lam_d, &phi}) b->resize(rows * r);
+  z.resize(rows * nz);
+  normal.resize(rows * r * m);
+}
 
 void RunLog::trim() {
   const auto rows = static_cast<std::size_t>(n);
@@ -41,7 +45,10 @@ void RunLog::trim() {
 void Loop::record(double t, const Vec& q, const Vec& v, const Vec& z, const Stage& first) {
   RunLog& L = log_;
   const long n = L.n;
-  *row(L.t, n, 1) = t;
+  // The rows are preallocated at the run's start (at most 2^16 of them, start()) and doubled when a
+  // longer run needs more; every array has as many rows as t.
+  if (L.t.size() < static_cast<std::size_t>(n) + 1) L.reserve_rows(std::max<std::size_t>(n + 1, 2 * L.t.size()));
+  L.t[n] = t;
   put(L.q, n, q);
   put(L.v, n, v);
   put(L.X, n, ps_.X);
@@ -55,7 +62,7 @@ void Loop::record(double t, const Vec& q, const Vec& v, const Vec& z, const Stag
   put(L.phi, n, ps_.dist);
   put(L.z, n, z);
   ps_.surface().normal(ps_.X, normal_);
-  double* N = row(L.normal, n, static_cast<std::size_t>(normal_.size()));
+  double* N = L.normal.data() + static_cast<std::size_t>(n) * static_cast<std::size_t>(normal_.size());
   for (int i = 0; i < normal_.rows(); ++i)
     for (int j = 0; j < normal_.cols(); ++j) *N++ = normal_(i, j);
   L.n += 1;
@@ -64,10 +71,14 @@ void Loop::record(double t, const Vec& q, const Vec& v, const Vec& z, const Stag
 
 // tests/oracle.py's python_run checks: same order of causes; the message is built in Python (divergence_cause).
 bool Loop::check(const Vec& q, const Vec& v, const Vec& z, const Stage& first) {
-  const bool finite = std::isfinite(q.sum() + v.sum() + z.sum() + first.tau.sum() + first.a.sum());
-  const double vmax = v.size() ? v.cwiseAbs().maxCoeff() : 0.0;
-  const double dmax = ps_.dist.cwiseAbs().maxCoeff();
-  const double lmin = first.lam.minCoeff();
+  // Coefficient loops (Eigen's reductions cost more than the arithmetic at these sizes).
+  double sum = 0.0, vmax = 0.0, dmax = 0.0, lmin = first.lam.size() ? first.lam[0] : 0.0;
+  for (const Vec* x : {&q, &v, &z, &first.tau, &first.a})
+    for (Eigen::Index i = 0; i < x->size(); ++i) sum += (*x)[i];
+  const bool finite = std::isfinite(sum);
+  for (Eigen::Index i = 0; i < v.size(); ++i) vmax = std::max(vmax, std::abs(v[i]));
+  for (Eigen::Index i = 0; i < ps_.dist.size(); ++i) dmax = std::max(dmax, std::abs(ps_.dist[i]));
+  for (Eigen::Index i = 1; i < first.lam.size(); ++i) lmin = std::min(lmin, first.lam[i]);
   // NaN compares false: a NaN speed or distance is caught by `finite` first, as in Python.
   // A compliant contact may open and penetrate: neither is a failure, only blow-ups are.
   // A unilateral contact (contact.hpp) may open: its distance is checked while closed, lambda never.
@@ -188,14 +199,7 @@ void Loop::start(const Vec& q0, const Vec& v0, const Observer* observer) {
     L.nz = static_cast<int>(z_.size());
     // Preallocate at most 2^16 rows: a long run's log grows as it runs (record()), never sized by
     // a duration that may not be reached.
-    const std::size_t rows = static_cast<std::size_t>(std::min<long>(n_out, 1L << 16));
-    L.t.resize(rows);
-    for (auto* b : {&L.q}) b->resize(rows * L.nq);
-    for (auto* b : {&L.v, &L.tau}) b->resize(rows * n);
-    for (auto* b : {&L.X, &L.Xdot, &L.X_d, &L.Xdot_d}) b->resize(rows * L.m);
-    for (auto* b : {&L.lam, &L.lam_d, &L.phi}) b->resize(rows * L.r);
-    L.z.resize(rows * L.nz);
-    L.normal.resize(rows * L.r * L.m);
+    L.reserve_rows(static_cast<std::size_t>(std::min<long>(n_out, 1L << 16)));
     observer_ = observer;
     evaluate_here();
     observer_ = nullptr;

@@ -70,6 +70,8 @@ struct RunLog {
   std::string error;                // numerical failure message
   std::shared_ptr<void> callback_error;  // the Python exception
   std::vector<ContactEvent> contact;     // a unilateral contact's openings and impacts (contact.hpp)
+  // Room for `rows` rows in every array (their widths nq, nv, m, r, nz, r m set).
+  void reserve_rows(std::size_t rows);
   // The arrays cut to the n rows written (the loop preallocates rows ahead).
   void trim();
 };

@@ -139,7 +139,10 @@ struct ArmData::Impl {
   std::shared_ptr<const Arm> arm;
   pinocchio::Data data;
   pinocchio::Data::Matrix6x J6;
-  Mat3 oRf = Mat3::Identity();  // the task frame's rotation at the last dynamics_terms
+  // The task frame's rotation at the last dynamics_terms (the engine's own pass computes it when asked:
+  // rotation_pending).
+  mutable Mat3 oRf = Mat3::Identity();
+  mutable bool rotation_pending = false;
   // The engine's own world-frame pass (Arm::one_dof_joints; chain.hpp).
   ChainPass pass;
   // H = L D L^T of an arm of at most kSmall joints (Pinocchio's sparse U D U^T above that).
@@ -217,9 +220,9 @@ void ArmData::dynamics_terms(const CRef& q, const CRef& v, Vec& X, Mat& J, Vec& 
   const auto& rows = I.arm->rows;
   if (I.arm->one_dof_joints) {  // world_terms, written straight into the outputs
     Eigen::Vector3d o, linear, angular;
-    I.pass.kinematics(q);
-    I.pass.dynamics(v, I.data.M, I.data.nle);
-    I.pass.frame(I.oRf, o, I.J6);
+    I.pass.terms(q, v, I.data.M, I.data.nle);
+    I.pass.frame(o, I.J6);
+    I.rotation_pending = true;
     I.pass.frame_acceleration(o, linear, angular);
     for (int i = 0; i < m_; ++i) {
       X[i] = o[rows[i]];
@@ -234,6 +237,7 @@ void ArmData::dynamics_terms(const CRef& q, const CRef& v, Vec& X, Mat& J, Vec& 
       Jdq[i] = acc.linear()[rows[i]];
     }
     I.oRf = oMf.rotation();
+    I.rotation_pending = false;
   }
   J.resize(m_, nv_);
   const double* j6 = I.J6.data();  // the task rows of J6 (both column-major)
@@ -401,10 +405,13 @@ double ArmData::kinetic_energy(const CRef& v) const {
 // The task frame's 6-row LOCAL_WORLD_ALIGNED Jacobian at q into J6 (the law's J-hat).
 void ArmData::Impl::frame_jacobian(const CRef& q) {
   if (arm->one_dof_joints) {  // J6's columns outside the frame's chain stay 0
-    Mat3 R;
     Eigen::Vector3d o;
+    if (rotation_pending) {  // the last dynamics_terms' rotation, before its kinematics are overwritten
+      pass.frame_rotation(oRf);
+      rotation_pending = false;
+    }
     pass.kinematics(q);
-    pass.frame(R, o, J6);
+    pass.frame(o, J6);
   } else {
     J6.setZero();
     qa = q;
@@ -418,6 +425,10 @@ void ArmData::jacobian(const CRef& q, Mat& J) {
 }
 
 void ArmData::frame_orientation(const CRef& v, Vec& R9, Vec& omega) const {
+  if (impl_->rotation_pending) {
+    impl_->pass.frame_rotation(impl_->oRf);
+    impl_->rotation_pending = false;
+  }
   R9.resize(9);
   Eigen::Map<Mat3>(R9.data()) = impl_->oRf;
   omega.noalias() = impl_->J6.bottomRows<3>() * v;

@@ -29,11 +29,16 @@ void CirclePath::sample(double t, Vec& X, Vec& Xd, Vec& Xdd) const {
     thdd = -sweep_ * w_ * w_ * std::sin(w_ * t);
   }
   const double c = std::cos(th), s = std::sin(th);
-  const Vec radial = c * e1_ + s * e2_;
-  const Vec tangent = -s * e1_ + c * e2_;
-  X = c_ + r_ * radial;
-  Xd = (r_ * thd) * tangent;
-  Xdd = (r_ * thdd) * tangent - (r_ * thd * thd) * radial;
+  const Eigen::Index n = c_.size();  // radial c e1 + s e2 and tangent -s e1 + c e2, entry by entry (no temporaries)
+  X.resize(n);
+  Xd.resize(n);
+  Xdd.resize(n);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const double radial = c * e1_[i] + s * e2_[i], tangent = -s * e1_[i] + c * e2_[i];
+    X[i] = c_[i] + r_ * radial;
+    Xd[i] = (r_ * thd) * tangent;
+    Xdd[i] = (r_ * thdd) * tangent - (r_ * thd * thd) * radial;
+  }
 }
 
 void ProjectedPath::sample(double t, Vec& X, Vec& Xd, Vec& Xdd) const {
