@@ -94,7 +94,11 @@ cp {disk}/s/rows.csv {tmp_path}/rows.csv
 @pytest.mark.slow
 @pytest.mark.parametrize("after", [0.2, 0.8, 1.5])
 def test_ctrl_c_mid_sweep_exits_cleanly(tmp_path, after):
-    spec, out = spec_file(tmp_path), tmp_path / "s"
+    # Runs of 8 s: the 24 runs take the workers several seconds, so that every `after` falls mid-sweep
+    # (with 2 s runs the sweep could end near 0.8 s, and a Ctrl-C in the interpreter's exit, after the
+    # last row, ends the process by the signal itself).
+    spec = spec_file(tmp_path, SPEC.replace('"sim.duration" = 2.0', '"sim.duration" = 8.0'))
+    out = tmp_path / "s"
     proc = spawn(["sweep", spec, "--out", out, "--workers", "2"])  # with its progress bar
     try:
         children(proc.pid, 2)
