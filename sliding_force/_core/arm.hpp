@@ -37,8 +37,6 @@ class ArmData {
   ArmData& operator=(const ArmData&) = delete;
 
   int nq() const { return nq_; }
-  // Configurations form a vector space (nq = nv, no unbounded joints): integrate is q + dq.
-  bool vector_space() const;
   int nv() const { return nv_; }
   int m() const { return m_; }
 
@@ -85,12 +83,24 @@ class ArmData {
   // I about the joint frame's origin), Pinocchio's order.
   Vec dynamic_parameters() const;
   void integrate(const CRef& q, const CRef& dq, Vec& out) const;
+  // out = integrate(q, h v) without the temporary h v where configurations form a vector space
+  // (q + h v in one loop, the same arithmetic; inline: the loop calls it at every RK4 stage).
+  void integrate(const Vec& q, double h, const Vec& v, Vec& out) const {
+    if (!vector_space_) {
+      integrate_scaled(q, h, v, out);
+      return;
+    }
+    out.resize(nq_);
+    for (int i = 0; i < nq_; ++i) out[i] = q[i] + h * v[i];
+  }
   void difference(const CRef& q0, const CRef& q1, Vec& out) const;
 
  private:
   struct Impl;
+  void integrate_scaled(const Vec& q, double h, const Vec& v, Vec& out) const;  // Pinocchio's integrate
   std::unique_ptr<Impl> impl_;
   int nq_, nv_, m_;
+  bool vector_space_;  // Arm::vector_space
 };
 
 // pinocchio::log3 (the rotation vector of R, |.| <= pi), for the law's orientation error.

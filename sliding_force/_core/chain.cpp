@@ -85,11 +85,7 @@ void ChainPass::kinematics(const CRef& q) {
   }
 }
 
-void ChainPass::dynamics(const CRef& v, Mat& H, Vec& nle) {
-  if (c_.planar.on) {
-    planar_dynamics(v, H, nle);
-    return;
-  }
+void ChainPass::dynamics_3d(const CRef& v, Mat& H, Vec& nle) {
   const auto nj = c_.joints.size();
   Body& W = b_[0];
   W.vl.setZero();
@@ -147,11 +143,6 @@ void ChainPass::dynamics(const CRef& v, Mat& H, Vec& nle) {
   }
 }
 
-void ChainPass::frame(Mat3& R, Vec3& o, Mat6X& J6) const {
-  frame(o, J6);
-  frame_rotation(R);
-}
-
 void ChainPass::frame_rotation(Mat3& R) const {
   if (c_.planar.on) {
     planar_frame_rotation(R);
@@ -207,38 +198,34 @@ namespace {
 inline double cross2(double ax, double ay, double bx, double by) { return ax * by - ay * bx; }
 }  // namespace
 
-void ChainPass::planar_kinematics(const CRef& q) {
-  const auto& pc = c_.planar;
-  const auto nj = pc.joints.size();
-  for (std::size_t i = 1; i < nj; ++i) {
-    const auto& J = pc.joints[i];
-    const Planar& P = pl_[J.parent];
-    Planar& B = pl_[i];
-    double cq, sq;
-    if (J.unbounded) {
-      cq = q[J.iq];
-      sq = q[J.iq + 1];
-    } else {
-      cq = std::cos(q[J.iq]);
-      sq = std::sin(q[J.iq]);
-    }
-    sq *= J.sigma;
-    B.ox = P.ox + P.c * J.dx - P.s * J.dy;
-    B.oy = P.oy + P.s * J.dx + P.c * J.dy;
-    B.c = P.c * cq - P.s * sq;
-    B.s = P.s * cq + P.c * sq;
-    B.cx = B.ox + B.c * J.rx - B.s * J.ry;
-    B.cy = B.oy + B.s * J.rx + B.c * J.ry;
+// Joint i's origin, its body's angle (cos, sin) and centre of mass, from its parent's.
+[[gnu::always_inline]] inline void ChainPass::planar_place(std::size_t i, const CRef& q) {
+  const auto& J = c_.planar.joints[i];
+  const Planar& P = pl_[J.parent];
+  Planar& B = pl_[i];
+  double cq, sq;
+  if (J.unbounded) {
+    cq = q[J.iq];
+    sq = q[J.iq + 1];
+  } else {
+    cq = std::cos(q[J.iq]);
+    sq = std::sin(q[J.iq]);
   }
+  sq *= J.sigma;
+  B.ox = P.ox + P.c * J.dx - P.s * J.dy;
+  B.oy = P.oy + P.s * J.dx + P.c * J.dy;
+  B.c = P.c * cq - P.s * sq;
+  B.s = P.s * cq + P.c * sq;
+  B.cx = B.ox + B.c * J.rx - B.s * J.ry;
+  B.cy = B.oy + B.s * J.rx + B.c * J.ry;
 }
 
-void ChainPass::planar_dynamics(const CRef& v, Mat& H, Vec& nle) {
-  planar_forward<false>(v, v);
-  planar_backward(H, nle);
+void ChainPass::planar_kinematics(const CRef& q) {
+  const auto nj = c_.planar.joints.size();
+  for (std::size_t i = 1; i < nj; ++i) planar_place(i, q);
 }
 
-// The forward recursion of planar_dynamics, with planar_kinematics' in the same loop when Kinematics.
-template <bool Kinematics>
+// The placements and the forward recursion of the planar pass in one loop.
 void ChainPass::planar_forward(const CRef& q, const CRef& v) {
   const auto& pc = c_.planar;
   const auto nj = pc.joints.size();
@@ -246,26 +233,10 @@ void ChainPass::planar_forward(const CRef& q, const CRef& v) {
   pl_[0].ax = -pc.gx;
   pl_[0].ay = -pc.gy;
   for (std::size_t i = 1; i < nj; ++i) {
+    planar_place(i, q);
     const auto& J = pc.joints[i];
     const Planar& P = pl_[J.parent];
     Planar& B = pl_[i];
-    if constexpr (Kinematics) {
-      double cq, sq;
-      if (J.unbounded) {
-        cq = q[J.iq];
-        sq = q[J.iq + 1];
-      } else {
-        cq = std::cos(q[J.iq]);
-        sq = std::sin(q[J.iq]);
-      }
-      sq *= J.sigma;
-      B.ox = P.ox + P.c * J.dx - P.s * J.dy;
-      B.oy = P.oy + P.s * J.dx + P.c * J.dy;
-      B.c = P.c * cq - P.s * sq;
-      B.s = P.s * cq + P.c * sq;
-      B.cx = B.ox + B.c * J.rx - B.s * J.ry;
-      B.cy = B.oy + B.s * J.rx + B.c * J.ry;
-    }
     B.w = P.w + J.sigma * v[J.iv];
     const double w2p = P.w * P.w, w2 = B.w * B.w;
     B.ax = P.ax - w2p * (B.ox - P.ox);
@@ -313,10 +284,10 @@ void ChainPass::planar_backward(Mat& H, Vec& nle) {
 void ChainPass::terms(const CRef& q, const CRef& v, Mat& H, Vec& nle) {
   if (!c_.planar.on) {
     kinematics(q);
-    dynamics(v, H, nle);
+    dynamics_3d(v, H, nle);
     return;
   }
-  planar_forward<true>(q, v);
+  planar_forward(q, v);
   planar_backward(H, nle);
 }
 

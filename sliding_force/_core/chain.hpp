@@ -35,7 +35,7 @@ struct ChainJoint {
 // world at every q). Each body then moves in planes normal to n, its rotation R_i(q) = Rot_n(phi_i) R_i(0)
 // with phi_i = phi_parent + sigma_i q_i, and the joint torques (along n) see of each body only its mass,
 // its centre of mass in the plane and its inertia about n through it: H and C qd + g follow from 2-D
-// recursions (see ChainPass::planar_dynamics). Coordinates in the basis B = [e1 e2 n].
+// recursions (chain.cpp, "Planar chains"). Coordinates in the basis B = [e1 e2 n].
 struct PlanarChain {
   bool on = false;
   Mat3 B = Mat3::Identity();
@@ -79,35 +79,31 @@ class ChainPass {
   explicit ChainPass(const Chain& chain);
   // Placements and world-frame motion subspaces s_i at q (all joints).
   void kinematics(const CRef& q);
-  // After kinematics: H (n x n, both triangles) and C qd + g at (q, v). The recursive Newton-Euler
-  // and composite-rigid-body algorithms with world-frame quantities at the world origin (Featherstone,
-  // Rigid Body Dynamics Algorithms, 2008, secs. 5.3 and 6.2; ds_i/dt = v_i x s_i since s_i is
-  // constant in its joint's frame):
+  // H (n x n, both triangles) and C qd + g at (q, v), after the placements (kinematics). The recursive
+  // Newton-Euler and composite-rigid-body algorithms with world-frame quantities at the world origin
+  // (Featherstone, Rigid Body Dynamics Algorithms, 2008, secs. 5.3 and 6.2; ds_i/dt = v_i x s_i since
+  // s_i is constant in its joint's frame):
   //   v_i = v_p + s_i qd_i,  a_i = a_p + v_i x s_i qd_i (a_0 = -g),  f_i = I_i a_i + v_i x* I_i v_i,
   //   nle_i = s_i . (sum of f over the subtree of i),  H_ji = s_j . (composite I_i) s_i (j ancestor of i).
   // Spatial inertias are kept about the world origin as (m, h = m c, I_O = I_c + m [c]x^T [c]x), in
-  // which a composite inertia is a plain sum.
-  void dynamics(const CRef& v, Mat& H, Vec& nle);
-  // kinematics(q) then dynamics(v, H, nle), the planar chain's in one forward loop.
+  // which a composite inertia is a plain sum. A planar chain's placements and forward recursion run in
+  // one loop.
   void terms(const CRef& q, const CRef& v, Mat& H, Vec& nle);
-  // After kinematics: the task frame's rotation and origin, and its 6-row LOCAL_WORLD_ALIGNED
-  // Jacobian (linear rows first) in the columns of the frame's path (the others are left as they are).
-  void frame(Mat3& R, Vec3& o, Mat6X& J6) const;
-  // The same without the rotation (the engine asks for it only with an orientation channel), and the
-  // rotation alone after kinematics.
+  // After kinematics (or terms): the task frame's origin and its 6-row LOCAL_WORLD_ALIGNED Jacobian
+  // (linear rows first) in the columns of the frame's path (the others are left as they are); its
+  // rotation apart (the engine asks for it only with an orientation channel).
   void frame(Vec3& o, Mat6X& J6) const;
   void frame_rotation(Mat3& R) const;
-  // After dynamics and frame: the task frame's classical acceleration at qdd = 0 at its origin o.
+  // After terms and frame: the task frame's classical acceleration at qdd = 0 at its origin o.
   void frame_acceleration(const Vec3& o, Vec3& linear, Vec3& angular) const;
-  bool planar() const { return c_.planar.on; }
 
  private:
   friend void plan_planar(Chain& chain);  // reads the 3-D pass's placements at q = 0
   const Chain& c_;
+  void dynamics_3d(const CRef& v, Mat& H, Vec& nle);  // terms' recursions after kinematics, 3-D pass
+  void planar_place(std::size_t i, const CRef& q);    // joint i's placement and its body's centre of mass
   void planar_kinematics(const CRef& q);
-  void planar_dynamics(const CRef& v, Mat& H, Vec& nle);
-  template <bool Kinematics>
-  void planar_forward(const CRef& q, const CRef& v);
+  void planar_forward(const CRef& q, const CRef& v);  // placements and the forward recursion
   void planar_backward(Mat& H, Vec& nle);
   void planar_frame(Vec3& o, Mat6X& J6) const;
   void planar_frame_rotation(Mat3& R) const;

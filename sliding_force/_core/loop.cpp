@@ -100,13 +100,7 @@ bool Loop::check(const Vec& q, const Vec& v, const Vec& z, const Stage& first) {
 void Loop::trial(double t, double h, const Vec& vel, const Stage& from, const Vec* hold, Vec& qk, Vec& vk,
                  Vec& zk, Stage& out) {
   const bool cont = hold == nullptr;
-  if (ps_.data().vector_space()) {  // q + (h vel), as integrate computes it, in one loop
-    qk.resize(q_.size());
-    for (Eigen::Index i = 0; i < q_.size(); ++i) qk[i] = q_[i] + h * vel[i];
-  } else {
-    dq_ = h * vel;
-    ps_.data().integrate(q_, dq_, qk);
-  }
+  ps_.data().integrate(q_, h, vel, qk);
   vk.resize(v_.size());
   for (Eigen::Index i = 0; i < v_.size(); ++i) vk[i] = v_[i] + h * from.a[i];
   if (cont) zk = z_ + h * from.zdot;
@@ -130,8 +124,7 @@ void Loop::step_rk4(double t, const Vec* hold, const Stage& first) {
 void Loop::step_midpoint(double t, const Vec* hold, const Stage& first) {
   const double dt = cfg_.dt, h2 = 0.5 * cfg_.dt;
   trial(t + h2, h2, v_, first, hold, q2_, v2_, z2_, s2_);
-  dq_ = dt * v2_;
-  ps_.data().integrate(q_, dq_, q_new_);
+  ps_.data().integrate(q_, dt, v2_, q_new_);
   v_ += dt * s2_.a;
   if (hold == nullptr) z_ += dt * s2_.zdot;
   q_.swap(q_new_);

@@ -170,24 +170,20 @@ struct ArmData::Impl {
     J6.setZero();
   }
   void frame_jacobian(const CRef& q);
-  void world_terms(const CRef& q, const CRef& v, pinocchio::SE3& oMf, pinocchio::Motion& acc);
+  void world_terms(const CRef& q, const CRef& v, Eigen::Vector3d& o, Eigen::Vector3d& linear, Eigen::Vector3d& angular);
   void pinocchio_terms(const CRef& q, const CRef& v, pinocchio::SE3& oMf, pinocchio::Motion& acc);
 };
 
-// H (data.M, both triangles), C qd + g (data.nle), the task frame's placement, its 6-row
-// LOCAL_WORLD_ALIGNED Jacobian (J6) and classical acceleration at qdd = 0 (acc), for arms of
-// one-degree-of-freedom joints: the engine's own pass (chain.hpp).
-void ArmData::Impl::world_terms(const CRef& q, const CRef& v, pinocchio::SE3& oMf, pinocchio::Motion& acc) {
-  pass.kinematics(q);
-  pass.dynamics(v, data.M, data.nle);
-  Mat3 R;
-  Eigen::Vector3d o, linear, angular;
-  pass.frame(R, o, J6);
+// H (data.M, both triangles), C qd + g (data.nle), the task frame's origin o, its 6-row
+// LOCAL_WORLD_ALIGNED Jacobian (J6) and classical acceleration at qdd = 0, for arms of
+// one-degree-of-freedom joints: the engine's own pass (chain.hpp). The frame's rotation is left to
+// frame_rotation, on demand (rotation_pending).
+void ArmData::Impl::world_terms(const CRef& q, const CRef& v, Eigen::Vector3d& o, Eigen::Vector3d& linear,
+                                Eigen::Vector3d& angular) {
+  pass.terms(q, v, data.M, data.nle);
+  pass.frame(o, J6);
   pass.frame_acceleration(o, linear, angular);
-  oMf.rotation() = R;
-  oMf.translation() = o;
-  acc.linear() = linear;
-  acc.angular() = angular;
+  rotation_pending = true;
 }
 
 // The same terms with Pinocchio's algorithms (any joint): nonLinearEffects gives C qd + g and
@@ -211,19 +207,17 @@ ArmData::ArmData(std::shared_ptr<const Arm> arm)
     : impl_(std::make_unique<Impl>(std::move(arm))),
       nq_(impl_->arm->model.nq),
       nv_(impl_->arm->model.nv),
-      m_(static_cast<int>(impl_->arm->rows.size())) {}
+      m_(static_cast<int>(impl_->arm->rows.size())),
+      vector_space_(impl_->arm->vector_space) {}
 
 ArmData::~ArmData() = default;
 
 void ArmData::dynamics_terms(const CRef& q, const CRef& v, Vec& X, Mat& J, Vec& Jdq) {
   auto& I = *impl_;
   const auto& rows = I.arm->rows;
-  if (I.arm->one_dof_joints) {  // world_terms, written straight into the outputs
+  if (I.arm->one_dof_joints) {
     Eigen::Vector3d o, linear, angular;
-    I.pass.terms(q, v, I.data.M, I.data.nle);
-    I.pass.frame(o, I.J6);
-    I.rotation_pending = true;
-    I.pass.frame_acceleration(o, linear, angular);
+    I.world_terms(q, v, o, linear, angular);
     for (int i = 0; i < m_; ++i) {
       X[i] = o[rows[i]];
       Jdq[i] = linear[rows[i]];
@@ -262,10 +256,16 @@ DynamicsCheck ArmData::check_dynamics(const CRef& q, const CRef& v) {
   out.R_pinocchio = oMf.rotation();
   impl_->J6.setZero();
   data.M.setZero();
-  if (impl_->arm->one_dof_joints)  // what dynamics_terms uses
-    impl_->world_terms(q, v, oMf, acc);
-  else
+  if (impl_->arm->one_dof_joints) {  // what dynamics_terms uses
+    Eigen::Vector3d o, linear, angular;
+    impl_->world_terms(q, v, o, linear, angular);
+    Mat3 R;
+    impl_->pass.frame_rotation(R);
+    oMf = pinocchio::SE3(R, o);
+    acc = pinocchio::Motion(linear, angular);
+  } else {
     impl_->pinocchio_terms(q, v, oMf, acc);
+  }
   out.H = data.M.selfadjointView<Eigen::Upper>();
   out.nle = data.nle;
   out.J6 = impl_->J6;
@@ -472,8 +472,6 @@ Vec ArmData::dynamic_parameters() const {
   return theta;
 }
 
-bool ArmData::vector_space() const { return impl_->arm->vector_space; }
-
 void ArmData::integrate(const CRef& q, const CRef& dq, Vec& out) const {
   out.resize(nq_);
   if (impl_->arm->vector_space)
@@ -483,6 +481,12 @@ void ArmData::integrate(const CRef& q, const CRef& dq, Vec& out) const {
     impl_->qb = dq;
     pinocchio::integrate(impl_->arm->model, impl_->qa, impl_->qb, out);
   }
+}
+
+void ArmData::integrate_scaled(const Vec& q, double h, const Vec& v, Vec& out) const {
+  impl_->qb = h * v;
+  out.resize(nq_);
+  pinocchio::integrate(impl_->arm->model, q, impl_->qb, out);
 }
 
 void ArmData::difference(const CRef& q0, const CRef& q1, Vec& out) const {
