@@ -7,7 +7,7 @@
 
 namespace sf {
 
-ChainPass::ChainPass(const Chain& chain) : c_(chain), b_(chain.joints.size()), pl_(chain.planar.on ? chain.joints.size() : 0) {
+ChainPass::ChainPass(const Chain& chain) : c_(chain), pl_(chain.planar.on ? chain.joints.size() : 0), b_(chain.joints.size()) {
   b_[0].R.setIdentity();
   b_[0].p.setZero();
 }

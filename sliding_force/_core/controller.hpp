@@ -6,6 +6,9 @@
 #include <memory>
 
 namespace sf {
+struct Desired;
+class Reference;
+
 // What the controller's sensors give at one instant (views into the engine's state).
 // R (the task frame's rotation, 9 entries column-major) and omega (its world angular velocity)
 // are empty when the caller has none; the orientation channel refuses such a measurement.
@@ -34,6 +37,9 @@ class Controller {
   // Whether the measurement must carry R and omega (an orientation channel); the plant computes
   // them only then, so that position-only runs cost what they did.
   virtual bool needs_orientation() const { return false; }
+  // The controller's own sample of ref at t, when it holds one (the loop's log row reuses it instead
+  // of sampling the reference again); nullptr otherwise.
+  virtual const Desired* sample_of(const Reference& ref, double t) const { return nullptr; }
 };
 
 }  // namespace sf

@@ -53,11 +53,15 @@ void Loop::record(double t, const Vec& q, const Vec& v, const Vec& z, const Stag
   put(L.v, n, v);
   put(L.X, n, ps_.X);
   put(L.Xdot, n, ps_.Xdot);
-  ref_->sample(t, desired_);
-  put(L.X_d, n, desired_.X);
-  put(L.Xdot_d, n, desired_.Xd);
+  const Desired* d = ctrl_->sample_of(*ref_, t);  // the law's sample at t, when it has one
+  if (d == nullptr) {
+    ref_->sample(t, desired_);
+    d = &desired_;
+  }
+  put(L.X_d, n, d->X);
+  put(L.Xdot_d, n, d->Xd);
   put(L.lam, n, first.lam);
-  put(L.lam_d, n, desired_.force);
+  put(L.lam_d, n, d->force);
   put(L.tau, n, first.tau);
   put(L.phi, n, ps_.dist);
   put(L.z, n, z);

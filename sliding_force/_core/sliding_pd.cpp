@@ -47,6 +47,7 @@ SlidingPD::SlidingPD(std::shared_ptr<const Arm> estimate, Mat premultiply, std::
   Jh_.resize(M_, n_);
   Jw_.resize(3, n_);
   dX_.resize(m_);
+  X_.resize(m_);
   v_p_.resize(m_);
   qdot_r_.resize(n_);
   tmp_n_.resize(n_);
@@ -57,18 +58,56 @@ std::unique_ptr<Controller> SlidingPD::clone() const {
   return std::make_unique<SlidingPD>(arm_, jacobian_.premultiply, surface_, reference_, g_, jacobian_.callback);
 }
 
-// S_p = Q_X (dXdot + alpha dX) (projected if asked), S_qp = S_p - S_dp (eq. 10).
+void SlidingPD::decays(double t) {
+  if (decay_valid_ && decay_t_ == t) return;
+  decay_p_ = std::exp(-g_.kappa_p * (t - t0_));
+  decay_f_ = std::exp(-g_.kappa_f * (t - t0_));
+  decay_t_ = t;
+  decay_valid_ = true;
+}
+
+namespace {
+// A copy of x's n entries into out (sized n already): a loop, not an Eigen assignment.
+inline void copy_into(const CRef& x, Vec& out) {
+  for (Eigen::Index i = 0; i < x.size(); ++i) out[i] = x[i];
+}
+
+// out = A x. The law's products are small: a coefficient loop when the inner size is at most 3
+// (sequential sums: what Eigen's lazy product computes at those sizes, so the bits stay), Eigen's
+// lazy product otherwise (its sums over 4 or more terms go in another order).
+inline void small_mul(const Mat& A, const double* x, Vec& out) {
+  const Eigen::Index rows = A.rows(), inner = A.cols();
+  if (inner > 3) {
+    out.noalias() = A.lazyProduct(Eigen::Map<const Vec>(x, inner));
+    return;
+  }
+  out.resize(rows);
+  for (Eigen::Index i = 0; i < rows; ++i) {
+    double s = A(i, 0) * x[0];
+    for (Eigen::Index j = 1; j < inner; ++j) s += A(i, j) * x[j];
+    out[i] = s;
+  }
+}
+}  // namespace
+
+// S_p = Q_X (dXdot + alpha dX) (projected if asked), S_qp = S_p - S_dp (eq. 10). Coefficient loops
+// (m <= 3 entries: Eigen's vector expressions cost more than their arithmetic), in Eigen's order.
 void SlidingPD::position_surface(double t, const Measurement& y, Vec& S_p, Vec& S_qp) {
   const Desired& d = reference_->sample_cached(t, desired_);
-  dX_ = y.X - d.X;
-  S_p = (y.Xdot - d.Xd) + g_.alpha * dX_;
-  if (g_.tangent_projection) {
-    X_ = y.X;  // the surface takes a Vec: a copy into the workspace, not a temporary
-    surface_->tangent_projector(X_, QX_);
-    tmp_m_.noalias() = QX_.lazyProduct(S_p);
-    S_p = tmp_m_;
+  decays(t);
+  S_p.resize(m_);
+  S_qp.resize(m_);
+  for (int i = 0; i < m_; ++i) {
+    dX_[i] = y.X[i] - d.X[i];
+    S_p[i] = (y.Xdot[i] - d.Xd[i]) + g_.alpha * dX_[i];
   }
-  S_qp = S_p - S_p0_ * std::exp(-g_.kappa_p * (t - t0_));
+  if (g_.tangent_projection) {
+    copy_into(y.X, X_);  // the surface takes a Vec
+    surface_->tangent_projector(X_, QX_);
+    small_mul(QX_, S_p.data(), S_tmp_);
+    copy_into(S_tmp_, S_p);
+  }
+  for (int i = 0; i < m_; ++i) S_qp[i] = S_p[i] - S_p0_[i] * decay_p_;
 }
 
 
@@ -205,7 +244,7 @@ namespace {
 bool small_inverse(const Mat& A, Mat& inv) {
   const auto k = A.rows();
   if (k > 3) return false;
-  inv.resize(k, k);
+  if (inv.rows() != k || inv.cols() != k) inv.resize(k, k);
   if (k == 1)
     inv(0, 0) = 1.0 / A(0, 0);
   else if (k == 2)
@@ -229,7 +268,7 @@ void SlidingPD::factorise() {
 
 void SlidingPD::solve_m(const CRef& x, Vec& out) {
   if (small_m_)
-    out.noalias() = inv_m_.lazyProduct(x);
+    small_mul(inv_m_, x.data(), out);
   else
     out = lu_m_.solve(x);
 }
@@ -253,28 +292,41 @@ void SlidingPD::null_space_project(const CRef& x, Vec& out) {
 // Eq. 15 in the chosen reading; leaves J-hat in Jh_, J-hat_phi in Jphi_, S_qf in S_qf_.
 void SlidingPD::nominal_reference(double t, const CRef& z, const Measurement& y, Vec& qdot_r) {
   const Desired& d = reference_->sample_cached(t, desired_);
-  const auto I_p = z.head(m_);
-  const auto dF = z.segment(m_, r_);
-  const auto I_f = z.segment(m_ + r_, r_);
-  dX_ = y.X - d.X;
+  decays(t);
+  // v_p = Xdot_d - alpha dX + S_dp - gamma_p int sw(S_qp) (the integral clipped to its limit, if any);
+  // coefficient loops over the m <= 3 position rows, in Eigen's order.
+  const double* I_p = z.data();
   if (g_.integral_limit > 0) {
-    I_p_ = I_p.cwiseMax(-g_.integral_limit).cwiseMin(g_.integral_limit);
-    v_p_ = d.Xd - g_.alpha * dX_ + S_p0_ * std::exp(-g_.kappa_p * (t - t0_)) - g_.gamma_p * I_p_;
-  } else {
-    v_p_ = d.Xd - g_.alpha * dX_ + S_p0_ * std::exp(-g_.kappa_p * (t - t0_)) - g_.gamma_p * I_p;
+    I_p_ = z.head(m_).cwiseMax(-g_.integral_limit).cwiseMin(g_.integral_limit);
+    I_p = I_p_.data();
   }
-  X_ = y.X;  // the surface takes a Vec: a copy into the workspace, not a temporary
+  v_p_.resize(m_);
+  for (int i = 0; i < m_; ++i) {
+    dX_[i] = y.X[i] - d.X[i];
+    v_p_[i] = ((d.Xd[i] - g_.alpha * dX_[i]) + S_p0_[i] * decay_p_) - g_.gamma_p * I_p[i];
+  }
+  copy_into(y.X, X_);  // the surface takes a Vec: a copy into the workspace, not a temporary
   if (g_.tangent_projection) {
     surface_->tangent_projector(X_, QX_);
-    tmp_m_.noalias() = QX_.lazyProduct(v_p_);
-    v_p_ = tmp_m_;
+    small_mul(QX_, v_p_.data(), tmp_m_);
+    copy_into(tmp_m_, v_p_);
   }
-  S_qf_ = dF - dF0_ * std::exp(-g_.kappa_f * (t - t0_));
-  S_vf_ = S_qf_ + g_.gamma_F * I_f;
+  S_qf_.resize(r_);
+  S_vf_.resize(r_);
+  for (int i = 0; i < r_; ++i) {
+    S_qf_[i] = z[m_ + i] - dF0_[i] * decay_f_;
+    S_vf_[i] = S_qf_[i] + g_.gamma_F * z[m_ + r_ + i];
+  }
   surface_->normal(X_, N_);
   if (k_ == 0) {
     estimate_jacobian(y.q, Jh_);
-    Jphi_.noalias() = N_.lazyProduct(Jh_);
+    Jphi_.resize(r_, n_);  // N J-hat: inner size m <= 3, a coefficient loop
+    for (int k = 0; k < n_; ++k)
+      for (int i = 0; i < r_; ++i) {
+        double s = N_(i, 0) * Jh_(0, k);
+        for (int j = 1; j < m_; ++j) s += N_(i, j) * Jh_(j, k);
+        Jphi_(i, k) = s;
+      }
   } else {
     // Stacked task: J-hat = [J-hat_p; T J-hat_w]. The position rows as without orientation (the
     // callback or (I + Delta) apply to them); the angular rows are the estimate's.
@@ -301,18 +353,32 @@ void SlidingPD::nominal_reference(double t, const CRef& z, const Measurement& y,
   } else {
     // Q u = u - J_phi^T (J_phi J_phi^T)^-1 J_phi u with u = J-hat^-1 v_p (eq. 6), + beta J_phi^T S_vf
     inverse_jacobian(v_p_, u_);
-    tmp_r_.noalias() = Jphi_.lazyProduct(u_);
+    small_mul(Jphi_, u_.data(), tmp_r_);
     if (r_ == 1) {  // one constraint: (J_phi J_phi^T)^-1 is a division
       tmp_r2_.resize(1);
-      tmp_r2_[0] = tmp_r_[0] / Jphi_.row(0).squaredNorm();
+      double nn;
+      if (n_ <= 3) {  // the squared norm's sum in Eigen's order at these sizes
+        nn = Jphi_(0, 0) * Jphi_(0, 0);
+        for (int k = 1; k < n_; ++k) nn += Jphi_(0, k) * Jphi_(0, k);
+      } else {
+        nn = Jphi_.row(0).squaredNorm();
+      }
+      tmp_r2_[0] = tmp_r_[0] / nn;
     } else {
       JJr_.noalias() = Jphi_.lazyProduct(Jphi_.transpose());
       lu_r_.compute(JJr_);
       tmp_r2_ = lu_r_.solve(tmp_r_);
     }
-    qdot_r = u_;  // small sizes: coefficient loops, not GEMV calls
-    qdot_r.noalias() -= Jphi_.transpose().lazyProduct(tmp_r2_);
-    qdot_r.noalias() += g_.beta * Jphi_.transpose().lazyProduct(S_vf_);
+    // qdot_r = u - J_phi^T tmp_r2 + beta J_phi^T S_vf: inner size r <= 3, coefficient loops.
+    qdot_r.resize(n_);
+    for (int k = 0; k < n_; ++k) {
+      double a = Jphi_(0, k) * tmp_r2_[0], b = Jphi_(0, k) * S_vf_[0];
+      for (int i = 1; i < r_; ++i) {
+        a += Jphi_(i, k) * tmp_r2_[i];
+        b += Jphi_(i, k) * S_vf_[i];
+      }
+      qdot_r[k] = (u_[k] - a) + g_.beta * b;
+    }
   }
   if (redundant_ && g_.posture_gain > 0) {
     data_->difference(posture_, y.q, dq_);
@@ -324,6 +390,7 @@ void SlidingPD::nominal_reference(double t, const CRef& z, const Measurement& y,
 void SlidingPD::reset(double t0, const Measurement& y0, Vec& z0) {
   t0_ = t0;
   desired_.valid = false;
+  decay_valid_ = false;
   if (g_.posture.size() == 0) posture_ = y0.q;
   S_p0_.setZero();
   dF0_.setZero();
@@ -350,9 +417,14 @@ void SlidingPD::torque(double t, const CRef& z, const Measurement& y, Vec& tau) 
   f_.resize(r_);
   for (int i = 0; i < r_; ++i)
     f_[i] = g_.eta * dF[i] - d.force[i] + g_.gamma_F * (std::tanh(g_.mu * S_qf_[i]) + g_.eta * I_f[i]);
-  tmp_n_ = qdot_r_ - y.v;
-  tau.noalias() = g_.Kd.lazyProduct(tmp_n_);  // small sizes: coefficient loops, not GEMV calls
-  tau.noalias() += Jphi_.transpose().lazyProduct(f_);
+  tmp_n_.resize(n_);
+  for (int i = 0; i < n_; ++i) tmp_n_[i] = qdot_r_[i] - y.v[i];
+  small_mul(g_.Kd, tmp_n_.data(), tau);
+  for (int k = 0; k < n_; ++k) {  // + J-hat_phi^T f: inner size r <= 3
+    double s = Jphi_(0, k) * f_[0];
+    for (int i = 1; i < r_; ++i) s += Jphi_(i, k) * f_[i];
+    tau[k] += s;
+  }
   if (redundant_) {
     null_space_project(y.v, tmp_n2_);
     tau.noalias() -= g_.null_damping * tmp_n2_;
@@ -361,14 +433,13 @@ void SlidingPD::torque(double t, const CRef& z, const Measurement& y, Vec& tau) 
 
 // zdot = (sw(S_qp), lambda - lambda_d, sw(S_qf)).
 void SlidingPD::state_derivative(double t, const CRef& z, const Measurement& y, Vec& zdot) {
-  S_p_.resize(m_);
-  S_qp_.resize(m_);
   position_surface(t, y, S_p_, S_qp_);
   const Desired& d = reference_->sample_cached(t, desired_);
-  S_qf2_ = z.segment(m_, r_) - dF0_ * std::exp(-g_.kappa_f * (t - t0_));
+  S_qf2_.resize(r_);
+  for (int i = 0; i < r_; ++i) S_qf2_[i] = z[m_ + i] - dF0_[i] * decay_f_;
   zdot.resize(n_states());
   switch_fn(S_qp_, g_.eps_p, zdot.head(m_));
-  zdot.segment(m_, r_) = y.force - d.force;
+  for (int i = 0; i < r_; ++i) zdot[m_ + i] = y.force[i] - d.force[i];
   switch_fn(S_qf2_, g_.eps_f, zdot.segment(m_ + r_, r_));
   if (k_ > 0) {
     orientation_surface(t, y, S_o_, S_qo_);
@@ -422,6 +493,7 @@ bool SlidingPD::set_scalar_gain(const std::string& name, double value) {
   for (const auto& [key, member] : scalars)
     if (name == key) {
       g_.*member = value;
+      decay_valid_ = false;  // kappa_p, kappa_f
       return true;
     }
   for (const auto& [key, member] : orientation)

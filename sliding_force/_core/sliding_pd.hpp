@@ -122,6 +122,7 @@ class SlidingPD final : public TaskLaw {
     S_o0_ = S_o0;
     desired_.valid = false;
     target_t_valid_ = false;
+    decay_valid_ = false;
   }
   const Vec& S_p0() const { return S_p0_; }
   const Vec& S_o0() const { return S_o0_; }
@@ -163,6 +164,9 @@ class SlidingPD final : public TaskLaw {
   void inverse_jacobian(const CRef& x, Vec& out);
   // (I - J-hat^+ J-hat) x, the null-space projection (redundant arms).
   void null_space_project(const CRef& x, Vec& out);
+  // e^{-kappa_p (t - t0)} and e^{-kappa_f (t - t0)} into decay_p_, decay_f_: once per t (the
+  // torque and zdot of one instant share them).
+  void decays(double t);
 
   SlidingPDGains g_;
   int k_ = 0, M_;
@@ -184,6 +188,9 @@ class SlidingPD final : public TaskLaw {
   bool small_m_ = false;  // factorise() left the closed-form inverse in inv_m_ (not lu_m_)
   Mat inv_m_;
   Vec X_;  // the measured X as a Vec (for the surface)
+  bool decay_valid_ = false;  // decays(): at decay_t_
+  double decay_t_ = 0.0, decay_p_ = 1.0, decay_f_ = 1.0;
+  Vec S_tmp_;
 };
 
 // Q = I - J^T (J J^T)^-1 J (eq. 6), the projector on the constraint's null space.

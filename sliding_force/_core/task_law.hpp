@@ -28,6 +28,9 @@ class TaskLaw : public Controller {
  public:
   int n() const { return n_; }
   int m() const { return m_; }
+  const Desired* sample_of(const Reference& ref, double t) const override {
+    return reference_.get() == &ref && desired_.valid && desired_.t == t ? &desired_ : nullptr;
+  }
 
  protected:
   // estimate: the controller's model (its J is J-hat's, its H, C, g the model-based laws'); jacobian:
