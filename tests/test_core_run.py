@@ -228,3 +228,32 @@ def test_the_integrator_table_names_the_engine_integrators():
     for f in FIXED_STEP.values():
         order = {4: 4, 2: 2}[f.stages]
         assert f.stability(z) == pytest.approx(sum(z**k / math.factorial(k) for k in range(order + 1)), rel=1e-15)
+
+
+def test_the_memory_of_dropped_logs_serves_the_next_runs(paper):
+    """A dropped log's columns go to the engine's pool (columns of a page or more) and the next runs'
+    logs of the same sizes take them back; a run's log is the same from reused memory."""
+    from sliding_force._core import engine
+
+    sims = [sf.Simulator(paper.robot, paper.surface, pd(paper, make_estimate(paper.robot, "per_link", delta=0.25,
+                                                                             seed=s), switching="sign"),
+                         paper.reference, control="sampled", period=1e-3, dt=1e-3) for s in (1, 2)]
+    runs = []
+    for s in sims:
+        q, v = s.consistent_state(paper.q0, paper.v0)
+        runs.append((*er.handles(s), q, v))
+    cfg = er.run_config(sims[0], 300, 0.0)
+    engine.log_pool_release()
+    assert engine.log_pool_bytes() == 0
+    logs = engine.run_batch(runs, cfg, threads=2)
+    pooled = sum(a.nbytes for log in logs for a in log.values() if isinstance(a, np.ndarray) and a.nbytes >= 4096)
+    first_q = [log["q"].copy() for log in logs]
+    assert pooled > 0 and engine.log_pool_bytes() == 0
+    del logs
+    assert engine.log_pool_bytes() == pooled  # every column of a page or more kept
+    again = engine.run_batch(runs, cfg, threads=2)
+    assert engine.log_pool_bytes() == 0  # the same sizes taken back
+    for q, log in zip(first_q, again):
+        np.testing.assert_array_equal(q, log["q"])
+    del again, log
+    assert engine.log_pool_release() == pooled and engine.log_pool_bytes() == 0

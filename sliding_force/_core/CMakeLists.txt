@@ -66,6 +66,7 @@ set(SLIDING_FORCE_ENGINE_SOURCES
   joint_sliding_pid.cpp
   plant_state.cpp
   sensor.cpp
+  log_pool.cpp
   loop.cpp
   sampled_law.cpp
   contact.cpp

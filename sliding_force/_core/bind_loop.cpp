@@ -3,9 +3,12 @@
 
 namespace sf::py {
 
-static nb::object to_numpy(std::vector<double>&& v, std::vector<size_t> shape) {
-  auto* heap = new std::vector<double>(std::move(v));
-  nb::capsule owner(heap, [](void* p) noexcept { delete static_cast<std::vector<double>*>(p); });
+// The column as a numpy array that owns it (no copy; a log column's block goes back to the pool
+// when the array is dropped).
+template <class Column>
+static nb::object to_numpy(Column&& v, std::vector<size_t> shape) {
+  auto* heap = new Column(std::move(v));
+  nb::capsule owner(heap, [](void* p) noexcept { delete static_cast<Column*>(p); });
   return nb::cast(nb::ndarray<nb::numpy, double>(heap->data(), shape.size(), shape.data(), owner));
 }
 
@@ -125,6 +128,10 @@ void bind_loop(nb::module_& m) {
       },
       "runs"_a, "config"_a, nb::kw_only(), "threads"_a = 1,
       "B runs (plant, controller, reference, q0, v0) on `threads` threads; each run clones its controller.");
+
+  m.def("log_pool_bytes", &sf::log_pool_bytes,
+        "Bytes of dropped run logs' columns kept for the next runs' logs (at most 64 MiB; columns of a page or more).");
+  m.def("log_pool_release", &sf::log_pool_release, "Frees the memory log_pool_bytes() counts; the bytes freed.");
 }
 
 }  // namespace sf::py

@@ -16,7 +16,7 @@ namespace sf {
 
 namespace {
 // Row n of a log array of x.size() entries per row (the caller has made room for it: Loop::record).
-void put(std::vector<double>& dst, long n, const Vec& x) {
+void put(LogColumn& dst, long n, const Vec& x) {
   std::copy_n(x.data(), x.size(), dst.data() + static_cast<std::size_t>(n) * static_cast<std::size_t>(x.size()));
 }
 }  // namespace

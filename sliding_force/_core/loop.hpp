@@ -3,6 +3,7 @@
 #pragma once
 
 #include "contact.hpp"
+#include "log_pool.hpp"
 #include "controller.hpp"
 #include "plant_state.hpp"
 #include "reference.hpp"
@@ -61,7 +62,7 @@ using InterruptCheck = std::function<bool()>;
 struct RunLog {
   int nq = 0, nv = 0, m = 0, r = 0, nz = 0;
   long n = 0;  // rows written (the arrays may hold more, preallocated: trim() cuts them to n)
-  std::vector<double> t, q, v, X, Xdot, X_d, Xdot_d, lam, lam_d, tau, phi, z, normal;
+  LogColumn t, q, v, X, Xdot, X_d, Xdot_d, lam, lam_d, tau, phi, z, normal;  // the pool's memory (log_pool.hpp)
   Status status = Status::Ok;
   double t_end = 0.0;  // time at which the run stopped
   // Divergence: the values divergence_cause() turns into the message.
