@@ -56,6 +56,36 @@ def test_a_folder_with_another_comparison_is_refused(tmp_path, capsys):
             "holds a comparison with other settings")
 
 
+def test_a_comparison_csv_of_another_version_is_refused_naming_its_columns(tmp_path, capsys):
+    """A table whose columns are not this version's (here: one dropped, one renamed) is refused on resume with
+    the columns named (it used to say "cannot be read back ('old_name')", a bare KeyError), and read_csv names
+    a line with a missing field."""
+    import csv
+
+    from faults import refused
+
+    from sliding_force.cli import main
+
+    out = tmp_path / "c"
+    one = ["--duration", "0.1", "--cases", "exact_cont", "--controllers", "sliding_pd_task", "--no-figures", "--quiet"]
+    assert main(["compare", "--out", str(out), *one]) == 0
+    table = out / "comparison.csv"
+    with table.open(newline="") as fh:
+        lines = list(csv.reader(fh))
+    header = lines[0]
+    assert read_csv(table)[0].controller == "sliding_pd_task"
+    old = [[v for k, v in zip(header, line) if k != "wall_time_s"] for line in lines]
+    old[0] = ["us_per_eval" if k == "us_per_call" else k for k in old[0]]
+    with table.open("w", newline="") as fh:
+        csv.writer(fh).writerows(old)
+    line = refused(capsys, ["compare", "--out", out, *one], "cannot be read back")
+    assert "missing: us_per_call, wall_time_s; unexpected: us_per_eval" in line
+    with table.open("w", newline="") as fh:
+        csv.writer(fh).writerows([header, lines[1][:-1]])
+    with pytest.raises(ValueError, match="line 2: 23 fields, the header has 24"):
+        read_csv(table)
+
+
 @pytest.mark.slow
 def test_a_killed_compare_worker_is_noticed_and_its_run_runs_again(tmp_path):
     # 12 continuous runs of 5 s (about 0.5 s each) on 2 workers: the workers are busy for a few seconds.

@@ -5,9 +5,10 @@ from __future__ import annotations
 import csv
 import dataclasses
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 __all__ = ["ComparisonRow", "CSV_COLUMNS", "write_csv", "read_csv", "write_markdown"]
 
@@ -65,16 +66,37 @@ def write_csv(rows: Sequence[ComparisonRow], path: str | Path) -> Path:
     return atomic_write(path, write)  # whole or not at all: the table is rewritten after every run
 
 
+#: How a ``comparison.csv`` field's text becomes the value of a :class:`ComparisonRow` field, by the field's type.
+_PARSE: dict[str, Callable[[str], object]] = {"bool": lambda text: text == "True", "str": str, "float": float}
+
+
 def read_csv(path: str | Path) -> list[ComparisonRow]:
-    """The rows of a ``comparison.csv`` written by :func:`write_csv`."""
-    types = {f.name: f.type for f in dataclasses.fields(ComparisonRow)}
+    """The rows of a ``comparison.csv`` written by :func:`write_csv`.
+
+    Raises:
+        ValueError: When the file's columns are not :data:`CSV_COLUMNS` (a table written by another version:
+            the message names the missing and the unexpected columns), a line has another number of fields
+            than the header, or a number does not parse.
+    """
+    parse = {f.name: _PARSE[str(f.type)] for f in dataclasses.fields(ComparisonRow)}
     rows = []
     with Path(path).open(newline="") as fh:
-        for raw in csv.DictReader(fh):
-            values = {}
-            for key, text in raw.items():
-                kind = types[key]
-                values[key] = (text == "True") if kind == "bool" else text if kind == "str" else float(text)
+        reader = csv.reader(fh)
+        header = next(reader, None)
+        if header is None:
+            return []
+        if sorted(header) != sorted(CSV_COLUMNS):
+            missing = [c for c in CSV_COLUMNS if c not in header]
+            unexpected = [c for c in header if c not in CSV_COLUMNS]
+            raise ValueError(f"{path} is not a comparison.csv of this version: its columns are not "
+                             f"ComparisonRow's (missing: {', '.join(missing) or 'none'}; unexpected: "
+                             f"{', '.join(unexpected) or 'none'})")
+        for fields in reader:
+            if len(fields) != len(header):
+                raise ValueError(f"{path}, line {reader.line_num}: {len(fields)} fields, the header has "
+                                 f"{len(header)}")
+            # Any: each value has its field's type, by _PARSE, which a type checker cannot follow.
+            values: dict[str, Any] = {key: parse[key](text) for key, text in zip(header, fields)}
             rows.append(ComparisonRow(**values))
     return rows
 
