@@ -88,6 +88,10 @@ def test_spec_validation():
     spec = TuneSpec(kd="scalar")
     assert "controller.Kd" in [g.key for g in spec.space]
     assert TuneSpec.from_dict(spec.to_dict()) == spec
+    # an empty space (the default) is kd's default space, never a study that searches nothing
+    assert TuneSpec(space=()).space == TuneSpec().space == tn.DEFAULT_SPACE
+    assert TuneSpec(kd="scalar", space=()).space == spec.space
+    assert TuneSpec(space=list(SPACE)).space == SPACE
 
 
 # -- tiny studies on the paper arm (0.3 s runs, sampled at 1 ms) -------------------------------

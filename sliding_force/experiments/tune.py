@@ -182,7 +182,8 @@ def _check_spec(spec) -> None:
 
 
 def _space(kd: str, space: Sequence[Gain] | None) -> tuple[Gain, ...]:
-    if space is not None:
+    """The searched gains: ``space`` itself, or (empty or ``None``) the default space of ``kd``."""
+    if space:
         return tuple(space)
     if kd == "inertia":
         return DEFAULT_SPACE
@@ -212,7 +213,8 @@ class TuneSpec:
         metrics_from: Start of the training runs' metrics window [s] (the held-out sweeps use
             the sweeps' window, from 1 s).
         kd: ``"inertia"`` (search ``Kd_inertia_rate``) or ``"scalar"`` (search ``Kd``), when ``space`` is not given.
-        space: The searched gains (default :data:`DEFAULT_SPACE`, or its scalar-``K_d`` variant).
+        space: The searched gains; empty (the default): :data:`DEFAULT_SPACE`, or its scalar-``K_d``
+            variant (``kd``).
         weights: The score's weights (:class:`~sliding_force.experiments.tune_score.ScoreWeights`).
         corners: Also train on the corners of the per-link box ``[1 − δ, 1 + δ]ⁿ`` (all links at
             an end of their range; ``per_link`` only) when there are at most ``corners`` of them
@@ -245,7 +247,7 @@ class TuneSpec:
     test_duration: float = 5.0
     metrics_from: float = 1.0
     kd: str = "inertia"
-    space: tuple[Gain, ...] | None = None
+    space: tuple[Gain, ...] = ()
     weights: ScoreWeights = field(default_factory=ScoreWeights)
     corners: int = 16
     corner_scales: tuple = ()
@@ -301,11 +303,12 @@ class TuneSpec:
         base.update(dict(gains or {}))
         return base
 
-    def training_runs(self, gains: Mapping[str, Any]) -> list[dict]:
+    def training_runs(self, gains: Mapping[str, Any]) -> list[Mapping[str, Any]]:
         """The full parameter dicts of one trial's runs (``gains`` × the training seeds)."""
         seeds = [TRAIN_SEED_OFFSET + i for i in range(self.train_seeds)]
         base = self.run_base(duration=self.train_duration, gains=gains)
-        runs = SweepSpec(name=self.name, base={**base, "estimate.delta": float(self.delta)},
+        runs: list[Mapping[str, Any]] = []
+        runs += SweepSpec(name=self.name, base={**base, "estimate.delta": float(self.delta)},
                          grid={"estimate.seed": seeds}).runs()
         if self.corner_scales:
             corner = {**base, "estimate.model": "scale"}
@@ -997,7 +1000,7 @@ def _with_recipe_file(spec: TuneSpec, out: Path) -> TuneSpec:
     target = out / "base_recipe.toml"
     recipe = Recipe.from_file(spec.scenario)
     robot = recipe.build_scenario(check_path=False).robot
-    if spec.space == _space(spec.kd, None) and robot.nv > robot.m:
+    if spec.space == _space(spec.kd, ()) and robot.nv > robot.m:
         spec = dataclasses.replace(spec, space=spec.space + NULL_SPACE_GAINS)
     n_links = robot.model.njoints - 1
     if spec.uncertainty == "per_link" and spec.delta > 0 and 0 < 2**n_links <= spec.corners and not spec.corner_scales:
