@@ -149,7 +149,7 @@ class ScenarioRecipe:
 
     def tables(self) -> dict:
         """The scenario-file dict of this section."""
-        out = {"name": self.name, "description": self.description}
+        out: dict[str, object] = {"name": self.name, "description": self.description}
         out.update({k: dict(getattr(self, k)) for k in _SCENARIO_TABLES if getattr(self, k)})
         return out
 
@@ -394,7 +394,9 @@ class Recipe:
         for k in _SCENARIO_TABLES:
             if k in scen and not isinstance(scen[k], Mapping):
                 raise ValueError(f"[{k}] must be a table; got {scen[k]!r}")
-        scenario = ScenarioRecipe(**{k: (dict(v) if isinstance(v, Mapping) else str(v)) for k, v in scen.items()})
+        # Any: a table (name, description: str; the others: Mapping) has its field's type, which mypy cannot follow.
+        fields: dict[str, Any] = {k: (dict(v) if isinstance(v, Mapping) else str(v)) for k, v in scen.items()}
+        scenario = ScenarioRecipe(**fields)
         estimate = _estimate_from_table(dict(data.get("estimate", {})), base)
         controller = _controller_from_table(dict(data.get("controller", {})))
         sim_table = dict(data.get("sim", {}))
@@ -438,7 +440,7 @@ class Recipe:
         """The recipe as TOML-ready tables, every default filled in (gains and ``dt`` resolved)."""
         out = self.scenario.tables()
         e = self.estimate
-        est = {"model": e.model}
+        est: dict[str, object] = {"model": e.model}
         if e.model == "scale":
             est["scale"] = _plain(e.scale)
         elif e.model in ("per_link", "multiplicative"):
@@ -449,7 +451,7 @@ class Recipe:
             est.update(axis_tilt_deg=e.axis_tilt_deg, seed=e.seed)
         out["estimate"] = est
         c = self.controller
-        ctrl = {"name": c.name}
+        ctrl: dict[str, object] = {"name": c.name}
         if c.Kd_inertia_rate is not None:
             ctrl["Kd_inertia_rate"] = float(c.Kd_inertia_rate)
             if c.Kd_inertia != "diag":
@@ -876,8 +878,12 @@ def sections(recipe_cls: type | None = None) -> dict[str, type]:
     cls = recipe_cls or Recipe
     found = _SECTIONS_OF.get(cls)
     if found is None:  # a class's fields are fixed: read once (Recipe.value calls this for every key)
-        found = _SECTIONS_OF[cls] = {f.name: f.default_factory for f in dataclasses.fields(cls)
-                                     if dataclasses.is_dataclass(f.default_factory)}
+        found = {}
+        for f in dataclasses.fields(cls):
+            factory = f.default_factory
+            if isinstance(factory, type) and dataclasses.is_dataclass(factory):
+                found[f.name] = factory
+        _SECTIONS_OF[cls] = found
     return dict(found)
 
 
