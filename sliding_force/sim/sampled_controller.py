@@ -34,11 +34,16 @@ outward normal at the measured ``X``; ``λ > 0`` when the surface pushes the too
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from ..controllers.base import Controller, Measurement
 from ..controllers.encoder_task import EncoderTaskMeasurement
 from .realism import TASK_SOURCES
+
+if TYPE_CHECKING:
+    from ..task.surfaces import Surface
 
 __all__ = ["SampledController", "TASK_SOURCES"]
 
@@ -62,8 +67,8 @@ class SampledController:
             limit of the wrong size, or ``"encoders"`` without a model.
     """
 
-    def __init__(self, controller: Controller, period: float, *, surface=None, torque_limit=None,
-                 task_source: str = "tracker", kinematics=None):
+    def __init__(self, controller: Controller, period: float, *, surface: Surface | None = None,
+                 torque_limit=None, task_source: str = "tracker", kinematics=None):
         if not (np.isfinite(period) and period > 0):
             raise ValueError(f"the control period must be a finite number > 0 [s]; got {period!r}")
         if isinstance(controller, EncoderTaskMeasurement):  # a recipe's controller with task_source "encoders"
@@ -73,10 +78,11 @@ class SampledController:
             raise ValueError(f"task_source is {task_source!r}; choose one of {', '.join(TASK_SOURCES)}")
         self.controller = controller
         self.period = float(period)
-        self.surface = surface if surface is not None else getattr(controller, "surface", None)
-        if self.surface is None:
+        surface = surface if surface is not None else getattr(controller, "surface", None)
+        if surface is None:
             raise ValueError("give the surface (surface=...): the controller has none, and the wrench's normal "
                              "component needs it")
+        self.surface: Surface = surface
         self.task_source = task_source
         model = kinematics if kinematics is not None else getattr(controller, "model", None)
         if task_source == "encoders" and model is None:
@@ -87,6 +93,7 @@ class SampledController:
         self.m = int(self.surface.dim)
         self.r = int(self.surface.r)
         n = int(getattr(controller, "n", model.nv if model is not None else 0))
+        self.torque_limit: np.ndarray | None = None
         if torque_limit is not None:
             lim = np.asarray(torque_limit, dtype=float)
             lim = np.full(n, float(lim)) if lim.ndim == 0 else lim.reshape(-1)
@@ -94,8 +101,6 @@ class SampledController:
                 raise ValueError(f"torque_limit must be positive, a scalar or shape ({n},); got {torque_limit!r}")
             self.torque_limit = lim
             self._neg_limit = -lim
-        else:
-            self.torque_limit = None
         from ..task.surfaces import Plane
 
         # A plane's normal is constant: read once (the hot path then does one dot product).
@@ -103,16 +108,17 @@ class SampledController:
             self.surface) is Plane else None
         self._axes = tuple(model.axes) if model is not None else tuple(range(self.m))
         self._lam = np.zeros(self.r)
-        self._zdot = None
+        self._zdot: np.ndarray | None = None
         self.z = np.zeros(int(controller.n_states))
-        self.t = None  # time of the last call
+        self.t: float | None = None  # time of the last call
         self._orientation = int(getattr(controller, "k", 0) or 0) > 0
         from ..controllers._common import CompiledBaseline
         from ..controllers.sliding_pd import CartesianSlidingPD
 
-        compiled = type(controller) is CartesianSlidingPD or (
-            isinstance(controller, CompiledBaseline) and "compiled_law" in type(controller).__dict__)
-        self._law = controller.law if compiled else None
+        self._law = None
+        if type(controller) is CartesianSlidingPD or (
+                isinstance(controller, CompiledBaseline) and "compiled_law" in type(controller).__dict__):
+            self._law = controller.law
         # The compiled step (one call: z += T_s zdot, lambda, tau, zdot, the limit), when the law is the
         # compiled one and the measurement needs nothing from Python.
         self._compiled = None
@@ -123,7 +129,6 @@ class SampledController:
                 effort = np.zeros(0) if self.torque_limit is None else self.torque_limit
                 self._compiled = _core.engine.SampledLaw(self._law, _core.surface(self.surface), self.period,
                                                          effort, [int(a) for a in self._axes])
-                self.step = self._compiled_step
 
     # -- construction ------------------------------------------------------------------
 
@@ -174,7 +179,7 @@ class SampledController:
         q = np.asarray(q, dtype=float)
         v = np.asarray(v, dtype=float)
         if self._encoders is not None:
-            y = self._encoders.measured(Measurement(t, q, v, None, None, None, R, omega))
+            y = self._encoders.measured(Measurement(t, q, v, _UNREAD, _UNREAD, _UNREAD, R, omega))
             return y._replace(force=self.normal_force(y.X, wrench))
         if X is None or Xdot is None:
             raise ValueError("task_source 'tracker' reads X and Xdot from an external tracker: pass X= and Xdot= "
@@ -201,14 +206,6 @@ class SampledController:
         self.t = None
         return self.z
 
-    def _compiled_step(self, t, q, v, wrench, *, X=None, Xdot=None, R=None, omega=None):
-        try:
-            return self._compiled.step(t, q, v, X, Xdot, wrench)
-        except TypeError:
-            if X is None or Xdot is None:
-                raise ValueError(_NEED_X) from None
-            return self._compiled.step(t, *_arrays(q, v, X, Xdot, wrench))
-
     def step(self, t: float, q, v, wrench, *, X=None, Xdot=None, R=None, omega=None) -> np.ndarray:
         """One sample at ``t`` [s]: ``z += T_s ż`` (after the first), then ``τ`` [N·m], shape ``(n,)``.
 
@@ -222,6 +219,14 @@ class SampledController:
         Raises:
             ValueError: As :meth:`measurement`.
         """
+        compiled = self._compiled
+        if compiled is not None:  # the whole step in the engine
+            try:
+                return compiled.step(t, q, v, X, Xdot, wrench)
+            except TypeError:  # arrays of another dtype or layout, or no X / Xdot
+                if X is None or Xdot is None:
+                    raise ValueError(_NEED_X) from None
+                return compiled.step(t, *_arrays(q, v, X, Xdot, wrench))
         if self._zdot is not None:
             self._zdot *= self.period
             self.z += self._zdot
@@ -245,6 +250,12 @@ class SampledController:
 
 _NEED_X = ("task_source 'tracker' reads X and Xdot from an external tracker: pass X= and Xdot= "
            "(or use task_source='encoders', X-hat from the model's forward kinematics)")
+
+
+#: The fields of a measurement not read yet (X, Xdot: the encoders' forward kinematics fills them; the force,
+#: from the wrench at that X, follows).
+_UNREAD = np.empty(0)
+_UNREAD.flags.writeable = False
 
 
 def _arrays(*xs):
