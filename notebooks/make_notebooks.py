@@ -1,13 +1,15 @@
 """Write the example notebooks from the cells below (so that they stay reviewable as code), executed.
 
-    python notebooks/make_notebooks.py              # write and execute (about a minute each)
+    python notebooks/make_notebooks.py              # write and execute (~15 s each, most of it the viewer screenshot)
     python notebooks/make_notebooks.py --no-execute # write them without outputs
+    python notebooks/make_notebooks.py --only paper_reproduction.ipynb   # that one only
 
 The ``.ipynb`` files are committed executed, with small outputs: figures as PNG, and the 3-D viewer
 (a Meshcat page of a few MB) replaced by a PNG screenshot of it (headless Chromium; without one, a
 line saying how to see it) and a note of the command that writes the page.  ``tests/test_notebooks.py``
 executes them again and checks that they still run and show their figures and the viewer.  Each uses
-only the public API.
+only the public API.  The playground's notebook is always stored without outputs (:data:`UNEXECUTED`).
+A rewrite keeps the stored cells' ids, so that its diff holds the changed cells and outputs only.
 """
 
 from __future__ import annotations
@@ -54,11 +56,16 @@ scenario = paper_wall()
 estimate = scaled_link_lengths(scenario.robot, 1.25)   # J-hat: links 25 % too long
 controller = CartesianSlidingPD(estimate, scenario.surface, scenario.reference)
 result = simulate(scenario, controller, duration=1.5)
-print(result.status, f"{result.wall_time_s:.1f} s wall for {result.duration:g} s simulated")
+print(result.status, f"{result.wall_time_s * 1e3:.0f} ms wall for {result.duration:g} s simulated")
+"""),
+    md("""
+The metrics over [1 s, 1.5 s]. `sliding-force paper` runs the whole 5 s and measures over [1 s, 5 s]:
+its times to 1 mm and to 0.1 mm are these, its force RMS and smallest `λ` cover the longer window.
 """),
     code("""
 m = summary(result, t_from=1.0)
-for key in ("tangential_rms_m", "time_to_1mm_s", "force_rms_N", "max_abs_phi_m", "min_lambda_N"):
+for key in ("tangential_rms_m", "time_to_1mm_s", "time_to_0_1mm_s", "force_rms_N", "max_abs_phi_m",
+            "min_lambda_N"):
     print(f"{key:20s} {m[key]:.4g}")
 """),
     md("## Fig. 1: Cartesian errors"),
@@ -72,7 +79,8 @@ for key in ("tangential_rms_m", "time_to_1mm_s", "force_rms_N", "max_abs_phi_m",
 
 Meshcat's static page with its animation (no server): the orange arm, the wall, the
 desired path (green), the end effector's trace (blue) and the contact force on the arm
-(red arrow, 5 mm per newton). Drag to orbit; *Open Controls → Animations* replays it.
+(red arrow, scaled so that the run's largest force spans 30 % of the arm's reach; the cell prints
+the scale). Drag to orbit; *Open Controls → Animations* replays it.
 The same page is written by `sliding-force view RUN_DIR --html run.html`.
 """),
     code("""
@@ -80,6 +88,7 @@ from sliding_force.viz import Frames, Viewer, notebook_html
 
 viewer = Viewer(scenario.robot, scenario.surface, live=False)
 page = viewer.animation_html(Frames.from_result(result), fps=30)
+print(f"force arrow: {viewer.force_scale * 1e3:.2f} mm per newton")
 notebook_html(page, height=420)
 """),
 ]
@@ -292,6 +301,10 @@ contact_force(rerun, title="Steered in the playground: force step to 30 N, then 
 ]
 
 
+#: Stored without outputs: the playground's page is served by the kernel that ran it (in a stored copy its
+#: frame would be empty, and its printed save folder a temporary one).
+UNEXECUTED = {"playground.ipynb"}
+
 NOTEBOOKS = {
     "paper_reproduction.ipynb": PAPER,
     "uncertainty_study.ipynb": UNCERTAINTY,
@@ -336,8 +349,8 @@ def _small_outputs(nb) -> None:
         for out in cell.get("outputs", []):
             html = out.get("data", {}).get("text/html", "")
             if "MeshCat.Viewer" in html and len(html) > MAX_OUTPUT_CHARS:
-                note = ("The 3-D replay (a Meshcat page, {:.1f} MB) is not stored: run the cell to see it, "
-                        "or write it with <code>sliding-force view RUN_DIR --html run.html</code>.").format(len(html) / 1e6)
+                note = (f"The 3-D replay (a Meshcat page, {len(html) / 1e6:.1f} MB) is not stored: run the cell to "
+                        "see it, or write it with <code>sliding-force view RUN_DIR --html run.html</code>.")
                 png = _viewer_png(html)
                 if png is not None:
                     outputs.append(nbformat.v4.new_output("display_data", data={
@@ -347,6 +360,30 @@ def _small_outputs(nb) -> None:
                 continue
             outputs.append(out)
         cell["outputs"] = outputs
+
+
+def _keep_cell_ids(nb, path: Path) -> None:
+    """Give each cell the id of its counterpart in the stored notebook, so that a rewrite's diff shows what
+    changed, not a new random id per cell (nbformat draws one for every new cell).
+
+    Counterparts: the same cell (type and source), or a cell of the same type in the place of an edited one.
+    """
+    import difflib
+
+    if not path.exists():
+        return
+    stored = nbformat.read(path, as_version=4).cells
+    ops = difflib.SequenceMatcher(a=[(c.cell_type, c.source) for c in stored],
+                                  b=[(c.cell_type, c.source) for c in nb.cells], autojunk=False).get_opcodes()
+    for tag, i1, i2, j1, j2 in ops:
+        if tag in ("equal", "replace"):
+            olds = list(stored[i1:i2])
+            for cell in nb.cells[j1:j2]:  # in order, the next unused stored cell of the same type
+                old = next((c for c in olds if c.cell_type == cell.cell_type), None)
+                if old is not None:
+                    olds.remove(old)
+                    if "id" in old:
+                        cell["id"] = old["id"]
 
 
 def main() -> None:
@@ -361,16 +398,19 @@ def main() -> None:
             "kernelspec": {"display_name": "Python 3", "language": "python", "name": "python3"},
             "language_info": {"name": "python"},
         })
-        if not args.no_execute:
+        _keep_cell_ids(nb, HERE / name)
+        execute = not args.no_execute and name not in UNEXECUTED
+        if execute:
             import nbclient
 
-            nbclient.NotebookClient(nb, timeout=600, kernel_name="python3",
+            # coalesce_streams: one output per stream, however the kernel's messages were timed
+            nbclient.NotebookClient(nb, timeout=600, kernel_name="python3", coalesce_streams=True,
                                     resources={"metadata": {"path": str(HERE)}}).execute()
             _small_outputs(nb)
         nbformat.validate(nb)
         nbformat.write(nb, HERE / name)
         size = (HERE / name).stat().st_size
-        print(f"wrote {HERE / name} ({'executed, ' if not args.no_execute else ''}{size / 1e3:.0f} kB)")
+        print(f"wrote {HERE / name} ({'executed, ' if execute else ''}{size / 1e3:.0f} kB)")
 
 
 if __name__ == "__main__":
