@@ -69,9 +69,14 @@ def test_a_session_advanced_in_chunks_is_the_one_call_run_bit_for_bit(case):
     rng = np.random.default_rng(3)
     for chunks in ("random steps", "1/60 s", "single steps then the rest"):
         s = EngineSession(_simulator(recipe, built), sc.q0, sc.v0, built.duration)
-        if chunks == "random steps":
+        if chunks == "random steps":  # the log read between chunks: the rows so far, and the run goes on the same
             while s.running:
                 s.advance(steps=int(rng.integers(0, 40)))
+                part = s.result()
+                n = len(part.t)
+                assert 1 <= n <= len(one.t) and part.t[-1] <= s.t
+                for f in ("t", "q", "v", "lam", "tau"):
+                    assert np.array_equal(getattr(part, f), getattr(one, f)[:n]), f
         elif chunks == "1/60 s":
             while s.running:
                 s.advance(1 / 60)

@@ -85,7 +85,7 @@ void bind_session(nb::module_& m) {
           "log",
           [](SessionHandle& s) {
             sf::RunLog& own = running(s).log();
-            sf::RunLog copy = own;  // the loop keeps its rows
+            sf::RunLog copy = own.copy_written();  // the loop keeps its rows
             own.callback_error.reset();  // a callback's exception goes to Python once (it may hold the session)
             return log_to_dict(copy);
           },

@@ -9,6 +9,7 @@
 
 #include <cstddef>
 #include <new>
+#include <utility>
 #include <vector>
 
 namespace sf {
@@ -34,6 +35,16 @@ struct LogAllocator {
   LogAllocator(const LogAllocator<U>&) noexcept {}
   T* allocate(std::size_t n) { return static_cast<T*>(log_block_acquire(n * sizeof(T))); }
   void deallocate(T* p, std::size_t n) noexcept { log_block_release(p, n * sizeof(T)); }
+  // resize() leaves new entries uninitialised (no zero fill of a whole log at its start): the loop
+  // writes every entry of a row when it records it, and the log is cut to the rows written.
+  template <class U>
+  void construct(U* p) noexcept {
+    ::new (static_cast<void*>(p)) U;
+  }
+  template <class U, class... Args>
+  void construct(U* p, Args&&... args) {
+    ::new (static_cast<void*>(p)) U(std::forward<Args>(args)...);
+  }
   template <class U>
   bool operator==(const LogAllocator<U>&) const noexcept { return true; }
   template <class U>

@@ -31,6 +31,14 @@ void RunLog::reserve_rows(std::size_t rows) {
   normal.resize(rows * r * m);
 }
 
+RunLog RunLog::copy_written() {
+  const std::size_t rows = t.size();
+  trim();
+  RunLog c = *this;
+  reserve_rows(rows);
+  return c;
+}
+
 void RunLog::trim() {
   const auto rows = static_cast<std::size_t>(n);
   t.resize(rows);

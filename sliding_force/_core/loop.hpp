@@ -75,6 +75,9 @@ struct RunLog {
   void reserve_rows(std::size_t rows);
   // The arrays cut to the n rows written (the loop preallocates rows ahead).
   void trim();
+  // A copy of the n rows written (the rows preallocated past them hold nothing yet); this log keeps
+  // its preallocated rows.
+  RunLog copy_written();
 };
 
 // The closed loop as an object that keeps all of its state between calls (sliding_force.sim.session):
