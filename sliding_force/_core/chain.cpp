@@ -226,9 +226,10 @@ void ChainPass::planar_kinematics(const CRef& q) {
 }
 
 // The placements and the forward recursion of the planar pass in one loop.
-void ChainPass::planar_forward(const CRef& q, const CRef& v) {
+template <std::size_t NJ>
+void ChainPass::planar_forward_n(const CRef& q, const CRef& v) {
   const auto& pc = c_.planar;
-  const auto nj = pc.joints.size();
+  const std::size_t nj = NJ > 0 ? NJ : pc.joints.size();  // NJ = 0: read at run time
   pl_[0].w = 0.0;
   pl_[0].ax = -pc.gx;
   pl_[0].ay = -pc.gy;
@@ -252,9 +253,10 @@ void ChainPass::planar_forward(const CRef& q, const CRef& v) {
   }
 }
 
-void ChainPass::planar_backward(Mat& H, Vec& nle) {
+template <std::size_t NJ>
+void ChainPass::planar_backward_n(Mat& H, Vec& nle) {
   const auto& pc = c_.planar;
-  const auto nj = pc.joints.size();
+  const std::size_t nj = NJ > 0 ? NJ : pc.joints.size();  // NJ = 0: read at run time
   for (std::size_t i = nj - 1; i > 0; --i) {
     const auto& J = pc.joints[i];
     Planar& B = pl_[i];
@@ -278,6 +280,34 @@ void ChainPass::planar_backward(Mat& H, Vec& nle) {
       P.hy += B.hy;
       P.J += B.J;
     }
+  }
+}
+
+// The planar recursions with the number of bodies known at compile time (the loops unrolled), for
+// chains of 1 to 7 joints; the same code with the count read at run time above that.
+void ChainPass::planar_forward(const CRef& q, const CRef& v) {
+  switch (c_.planar.joints.size()) {
+    case 2: return planar_forward_n<2>(q, v);
+    case 3: return planar_forward_n<3>(q, v);
+    case 4: return planar_forward_n<4>(q, v);
+    case 5: return planar_forward_n<5>(q, v);
+    case 6: return planar_forward_n<6>(q, v);
+    case 7: return planar_forward_n<7>(q, v);
+    case 8: return planar_forward_n<8>(q, v);
+    default: return planar_forward_n<0>(q, v);
+  }
+}
+
+void ChainPass::planar_backward(Mat& H, Vec& nle) {
+  switch (c_.planar.joints.size()) {
+    case 2: return planar_backward_n<2>(H, nle);
+    case 3: return planar_backward_n<3>(H, nle);
+    case 4: return planar_backward_n<4>(H, nle);
+    case 5: return planar_backward_n<5>(H, nle);
+    case 6: return planar_backward_n<6>(H, nle);
+    case 7: return planar_backward_n<7>(H, nle);
+    case 8: return planar_backward_n<8>(H, nle);
+    default: return planar_backward_n<0>(H, nle);
   }
 }
 

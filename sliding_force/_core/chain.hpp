@@ -105,6 +105,10 @@ class ChainPass {
   void planar_kinematics(const CRef& q);
   void planar_forward(const CRef& q, const CRef& v);  // placements and the forward recursion
   void planar_backward(Mat& H, Vec& nle);
+  template <std::size_t NJ>
+  void planar_forward_n(const CRef& q, const CRef& v);  // NJ bodies (the world's included); 0: any
+  template <std::size_t NJ>
+  void planar_backward_n(Mat& H, Vec& nle);
   void planar_frame(Vec3& o, Mat6X& J6) const;
   void planar_frame_rotation(Mat3& R) const;
   void planar_frame_acceleration(const Vec3& o, Vec3& linear) const;
