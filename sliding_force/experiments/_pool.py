@@ -123,6 +123,7 @@ def run_pool(chunks: list[list[Item]], workers: int, run: Callable[[list[Item]],
                 ignore_epipe(pool)
                 futures = {pool.submit(_started, run, items, tag): tag for tag, (items, _) in pending.items()}
                 processes = dict(getattr(pool, "_processes", None) or {})
+                manager = getattr(pool, "_executor_manager_thread", None)  # shutdown() forgets it: kept here
             finally:
                 signal.pthread_sigmask(signal.SIG_SETMASK, old_mask)
             broken = False
@@ -148,12 +149,15 @@ def run_pool(chunks: list[list[Item]], workers: int, run: Callable[[list[Item]],
                 pool.shutdown(wait=True)
                 continue
             early = {pid: proc.exitcode for pid, proc in processes.items()}
-            terminate(pool)  # the others get SIGTERM (from the pool's manager thread too) and are joined
+            _join_manager(manager)
+            terminate(pool)  # the others got SIGTERM from the pool's manager thread; anything left gets it here
             read_started()
             restarts += 1
-            # The dead: any end but SIGTERM (the pool's manager thread may reap a worker first, and then its code
-            # only shows after the join). SIGTERM is how the pool ends its other workers once one died, before
+            # The dead: any end but SIGTERM. SIGTERM is how the pool ends its other workers once one died, before
             # this thread looks too, so a SIGTERM seen early is the victim's only when there is no other death.
+            # Each code is read once no other thread reaps: the manager thread polls and joins every worker as
+            # the pool breaks (CPython's terminate_broken), and a waitpid that loses that race reads "not yet"
+            # (multiprocessing's Popen.poll returns None on ECHILD) although the worker is gone.
             codes = {pid: early[pid] if early[pid] is not None else proc.exitcode for pid, proc in processes.items()}
             dead = {pid: code for pid, code in codes.items() if code is not None and code != -signal.SIGTERM}
             if not dead:
@@ -185,6 +189,20 @@ def run_pool(chunks: list[list[Item]], workers: int, run: Callable[[list[Item]],
     finally:
         os.close(read_fd)
         os.close(write_fd)
+
+
+#: Seconds to wait for a broken pool's manager thread to join its workers before their exit codes are read.
+_MANAGER_JOIN_TIMEOUT = 30.0
+
+
+def _join_manager(manager) -> None:
+    """Wait for a broken pool's manager thread to end: CPython's ``terminate_broken`` marks the futures failed
+    (which is how this thread learns that the pool broke), then sends SIGTERM to every worker and joins them
+    all, reaping each one. Until it has, a worker's ``exitcode`` read here may come back ``None`` (two threads
+    in ``waitpid`` for one child: the one that loses gets ``ECHILD``, which ``Popen.poll`` reads as "still
+    running"), and the death would be charged to no run."""
+    if manager is not None and manager.is_alive():
+        manager.join(timeout=_MANAGER_JOIN_TIMEOUT)
 
 
 def ignore_epipe(pool: ProcessPoolExecutor) -> None:
