@@ -17,9 +17,9 @@ pairs, new seeds each time); prints each wall time, the median ratio and the loa
 
 ``--overhead N`` runs an N-run sweep in this process (``workers=1``) and splits its CPU time: the engine's
 batch calls, and per run what is outside them (recipes, estimates, handles, metrics, rows), with the
-shares of ``metrics.summary`` and of ``_core.arm`` (the engine's arms: a parsed model, or an estimate's made
-from its base's); it reads nothing that ``run_sweep`` does not have in every version, so
-``PYTHONPATH=OTHER_CHECKOUT`` times another version.
+shares of the metrics (``metrics.summary``, or ``metrics.summaries`` of a batch) and of ``_core.arm`` (the
+engine's arms: a parsed model, or an estimate's made from its base's); it reads nothing that ``run_sweep``
+does not have in every version, so ``PYTHONPATH=OTHER_CHECKOUT`` times another version.
 """
 
 from __future__ import annotations
@@ -148,6 +148,8 @@ def overhead(n: int) -> None:
 
     engine_run.engine = Engine()
     sweep_module._metrics.summary = timed("summary", sweep_module._metrics.summary)
+    if hasattr(sweep_module._metrics, "summaries"):  # a batch's metrics at once (a version that has it)
+        sweep_module._metrics.summaries = timed("summary", sweep_module._metrics.summaries)
     core.arm = timed("arm", core.arm)
     with tempfile.TemporaryDirectory() as tmp:
         run_sweep(spec(8, 900_000), tmp, workers=1, progress=False)  # warm
@@ -158,7 +160,7 @@ def overhead(n: int) -> None:
         total, wall = time.process_time() - c0, time.perf_counter() - t0
     print(f"{n}-run sweep in one process (workers=1): {total:.2f} s CPU ({wall:.2f} s wall), engine batch calls "
           f"{spent['engine']:.2f} s = {spent['engine'] / n * 1e3:.2f} ms per run; outside the engine "
-          f"{(total - spent['engine']) / n * 1e3:.2f} ms per run, of it metrics.summary {spent['summary'] / n * 1e3:.2f}"
+          f"{(total - spent['engine']) / n * 1e3:.2f} ms per run, of it the metrics {spent['summary'] / n * 1e3:.2f}"
           f" and _core.arm {spent['arm'] / n * 1e3:.2f}; total / engine {total / spent['engine']:.3f}  "
           f"(load {os.getloadavg()[0]:.2f})")
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 import functools
 import math
 import warnings
+from typing import NamedTuple
 
 import numpy as np
 
@@ -24,6 +25,7 @@ __all__ = [
     "saturated_fraction",
     "contact_fraction",
     "summary",
+    "summaries",
     "push_response",
     "MetricsWindowWarning",
     "METRIC_KEYS",
@@ -91,7 +93,10 @@ def _column_mean(x: np.ndarray) -> np.ndarray:
     one contiguous run, which numpy sums pairwise: left to it; ``tests/test_sweep_lean.py``)."""
     if x.ndim != 2 or not x.shape[0] or x.shape[1] < 2 or not x.flags.c_contiguous:
         return x.mean(axis=0)
-    return np.cumsum(np.ascontiguousarray(x.T), axis=1)[:, -1] / x.shape[0]
+    total = np.empty(x.shape[1])
+    for j in range(x.shape[1]):  # a running sum along one column (strided: no copy)
+        total[j] = np.add.accumulate(x[:, j])[-1]
+    return total / x.shape[0]
 
 
 def time_to_stay_below(t: np.ndarray, err: np.ndarray, bound: float) -> float:
@@ -108,18 +113,48 @@ def time_to_stay_below(t: np.ndarray, err: np.ndarray, bound: float) -> float:
     return float(t[last + 1])
 
 
-def _window(t: np.ndarray, t_from: float):
+def _window(t: np.ndarray, t_from: float, increasing: bool | None = None):
     """The samples ``t >= t_from``: a slice when ``t`` increases (an output's times always do; a view, no copy,
-    the same values in the same layout as the mask would copy), else the boolean mask."""
-    if t.size < 2 or bool(np.all(t[1:] > t[:-1])):
+    the same values in the same layout as the mask would copy), else the boolean mask.  ``increasing``:
+    whether it does, when the caller knows (:func:`_increases`)."""
+    if increasing is None:
+        increasing = _increases(t)
+    if increasing:
         return slice(int(np.searchsorted(t, t_from, side="left")), None)
     return t >= t_from
 
 
+def _increases(t: np.ndarray) -> bool:
+    return t.size < 2 or bool(np.all(t[1:] > t[:-1]))
+
+
+class _Times(NamedTuple):
+    """What the metrics of :func:`summary` read from a run's output times ``t`` alone, for one window start:
+    the same for every run of a batch with the same times (:func:`summaries` makes it once for them)."""
+
+    window: slice | np.ndarray  # t >= t_from
+    n_window: int
+    whole: slice | np.ndarray  # t >= 0: the torque's total variation
+    first: int  # the first rfft bin above the cutoff of the window's torque (0 when it holds < 8 samples)
+    rader: bool  # whether that window takes Rader's path (:func:`_prime_length_hf`)
+
+
+def _times(t: np.ndarray, t_from: float, cutoff_hz: float = 50.0) -> _Times:
+    increasing = _increases(t)
+    window = _window(t, t_from, increasing)
+    n = len(t) - window.start if isinstance(window, slice) else int(np.count_nonzero(window))
+    first = _first_bin_above(t, n, cutoff_hz) if n >= 8 else 0
+    return _Times(window, n, _window(t, 0.0, increasing), first,
+                  first >= 1 and n >= _RADER_MIN and _is_prime(n))
+
+
 def torque_total_variation_per_s(result: SimulationResult, t_from: float = 0.0) -> float:
     """``Σ ‖τ_{k+1} − τ_k‖₁`` over the output samples, per simulated second [N·m/s]."""
-    mask = _window(result.t, t_from)
-    tau, t = result.tau[mask], result.t[mask]
+    return _total_variation(result, _window(result.t, t_from))
+
+
+def _total_variation(result: SimulationResult, window) -> float:
+    tau, t = result.tau[window], result.t[window]
     if len(t) < 2:
         return math.nan
     return float(np.sum(np.abs(np.diff(tau, axis=0))) / (t[-1] - t[0]))
@@ -134,12 +169,17 @@ def high_frequency_energy(result: SimulationResult, cutoff_hz: float = 50.0, t_f
     Bluestein transform, and the denominator from Parseval's theorem: the same quantity, rounding apart
     (:func:`_prime_length_hf`).
     """
-    tau = result.tau[_window(result.t, t_from)]
+    return _high_frequency(result, _times(result.t, t_from, cutoff_hz))
+
+
+def _high_frequency(result: SimulationResult, times: _Times) -> float:
+    """:func:`high_frequency_energy` of the window and bins that ``times`` gives."""
+    tau = result.tau[times.window]
     if len(tau) < 8:
         return math.nan
     tau = tau - _column_mean(tau)
-    first = _first_bin_above(result.t, len(tau), cutoff_hz)  # the bins above the cutoff: spec[first:]
-    if first >= 1 and len(tau) >= _RADER_MIN and _is_prime(len(tau)):
+    first = times.first  # the bins above the cutoff: spec[first:]
+    if times.rader:
         return _prime_length_hf(tau, first)
     spec = np.abs(np.fft.rfft(tau, axis=0)) ** 2
     total = float(spec.sum())
@@ -310,15 +350,44 @@ def summary(result: SimulationResult, t_from: float = 1.0) -> dict:
             fewer than two output samples, so its RMS and peak values are ``nan`` or one
             sample's (a run stopped early is explained by its ``status`` instead).
     """
+    return _summary(result, t_from, _times(result.t, t_from))
+
+
+def summaries(results, t_from: float = 1.0) -> list[dict]:
+    """:func:`summary` of each run, in order: equal to it value for value (``tests/test_metrics_batch.py``).
+
+    The runs of a batch share their output times (every run that reached its end: same step, same
+    duration), and what the metrics read from the times alone (windows, the spectrum's bins) is found once
+    for the runs that share them.
+
+    Args:
+        results: The runs (any mix: a run stopped early has its own times).
+        t_from: Start of the window [s].
+
+    Warns:
+        MetricsWindowWarning: As :func:`summary`, once per run whose window is too short.
+    """
+    known: list[tuple[np.ndarray, _Times]] = []
+    out = []
+    for result in results:
+        t = result.t
+        times = next((c for u, c in known if u is t or (u.shape == t.shape and np.array_equal(u, t))), None)
+        if times is None:
+            times = _times(t, t_from)
+            known.append((t, times))
+        out.append(_summary(result, t_from, times, stacklevel=3))
+    return out
+
+
+def _summary(result: SimulationResult, t_from: float, times: _Times, stacklevel: int = 3) -> dict:
     t = result.t
     etan = tangential_error_norm(result)
-    window = _window(t, t_from)
-    n_window = int(np.count_nonzero(window)) if not isinstance(window, slice) else len(t) - window.start
+    window, n_window = times.window, times.n_window
     if n_window < 2 and result.status == "ok":
         end = float(t[-1]) if t.size else math.nan
         warnings.warn(f"metrics window [{t_from:g} s, end = {end:g} s] holds {n_window} sample(s): its RMS and peak "
                       f"values are {'nan' if n_window == 0 else 'one sample'}; run longer than t_from = {t_from:g} s "
-                      "or pass a smaller t_from", MetricsWindowWarning, stacklevel=2)
+                      "or pass a smaller t_from", MetricsWindowWarning, stacklevel=stacklevel)
     df = result.lam[window] - result.lam_d[window]
     etan_w = etan[window]
     sim_s = result.duration
@@ -333,8 +402,8 @@ def summary(result: SimulationResult, t_from: float = 1.0) -> dict:
         "max_abs_phi_m": float(np.max(np.abs(result.phi))),
         "min_lambda_N": float(np.min(result.lam)),
         "peak_abs_tau_Nm": float(np.max(np.abs(result.tau))),
-        "torque_tv_per_s": torque_total_variation_per_s(result),
-        "torque_hf_fraction": high_frequency_energy(result, t_from=t_from),
+        "torque_tv_per_s": _total_variation(result, times.whole),
+        "torque_hf_fraction": _high_frequency(result, times),
         "saturated_fraction": saturated_fraction(result),
         "contact_fraction": contact_fraction(result),
         "wall_time_s": float(result.wall_time_s),

@@ -172,7 +172,7 @@ class SweepSpec:
                 raise SweepSpecError(f"[{where}] {key} = nan: nan is not a value; give a number or leave the key out")
             given = {"scenario": scenario, **context, **({key: value} if key else {})}
             try:
-                return recipe_for(given), str(given["scenario"])
+                return recipe_for(given, shared=tuple(context)), str(given["scenario"])
             except (ValueError, FileNotFoundError, SlidingForceError) as exc:
                 shown = f"[{where}] {key} = {value!r}" if key else f"[{where}]"
                 raise SweepSpecError(f"{shown}: {exc}") from None
@@ -315,11 +315,12 @@ class SweepSpec:
         grid_points = [dict(zip(self.grid, values)) for values in itertools.product(*self.grid.values())] or [{}]
         draws = self._draws() if self.random else [{}]
         extra = self.extra_keys()
+        shared = tuple(k for k in self.base if k not in self.grid and k not in self.random)
         out = []
         for point in grid_points:
             for draw in draws:
                 given = {"scenario": "paper_wall", **self.base, **point, **draw}
-                recipe = recipe_for(given)
+                recipe = recipe_for(given, shared=shared)
                 params = _resolve(recipe, str(given["scenario"]), extra)
                 params.update({k: v for k, v in given.items() if k.startswith("gain_") and k not in PARAMETERS})
                 out.append((params, recipe))
@@ -428,10 +429,12 @@ def load_spec(path: str | Path) -> SweepSpec:
 # -- one run -----------------------------------------------------------------------------
 
 
-def _row(params: dict, result=None, error: Exception | None = None, wall: float = 0.0, metrics_from: float = 1.0) -> dict:
+def _row(params: dict, result=None, error: Exception | None = None, wall: float = 0.0, metrics_from: float = 1.0,
+         metrics: dict | None = None) -> dict:
+    """A run's row; ``metrics``: its :func:`~sliding_force.analysis.metrics.summary` when the caller has it."""
     row = {"run_id": run_id(params), **params}
     if error is None:
-        row.update(_metrics.summary(result, t_from=metrics_from))
+        row.update(_metrics.summary(result, t_from=metrics_from) if metrics is None else metrics)
         row["cause"] = "" if result.ok else result.status
     else:
         row.update({k: math.nan for k in (*_metrics.METRIC_KEYS, *_metrics.ORIENTATION_METRIC_KEYS,
@@ -531,7 +534,8 @@ def run_batch(param_list: list[Mapping[str, Any]], save_dir: str | Path | None =
     results = [dataclasses.replace(r, recipe=rec) for r, rec in zip(results, recipes)]
     for p, r in zip(params, results):
         _save(r, save_dir, p)
-    return [_row(p, r, metrics_from=metrics_from) for p, r in zip(params, results)]
+    summaries = _metrics.summaries(results, t_from=metrics_from)  # the batch's times read once
+    return [_row(p, r, metrics=m) for p, r, m in zip(params, results, summaries)]
 
 
 #: The scenarios this process built for :func:`run_batch` (most recent last): the tasks of a sweep share one.

@@ -161,11 +161,17 @@ def _params_key(params: Mapping[str, Any]) -> tuple:
             tuple((k, type(v).__name__, repr(v)) for k, v in params.items() if k != "scenario"))
 
 
-def recipe_for(params: Mapping[str, Any]):
+def recipe_for(params: Mapping[str, Any], *, shared: tuple[str, ...] = ()):
     """The :class:`~sliding_force.recipe.Recipe` of one run's parameters (a spec's run or a row).
 
     A recipe is frozen: the same parameters (same entries, order, types and values) give the same
     recipe object, built once per process (the last :data:`RECIPE_CACHE_SIZE` are kept).
+
+    Args:
+        params: The run's parameters.
+        shared: Names among ``params`` whose values the caller's other runs share (a spec's ``[base]``): the
+            recipe of those is built once and each run's own fields replaced over it. The recipe is the
+            same either way.
     """
     try:
         key = _params_key(params)
@@ -176,7 +182,7 @@ def recipe_for(params: Mapping[str, Any]):
         with contextlib.suppress(KeyError):  # another thread may have dropped it meanwhile
             _RECIPES.move_to_end(key)
         return recipe
-    recipe = _build_recipe(params)
+    recipe = _build_recipe(params, shared)
     if key is not None:
         _RECIPES[key] = recipe
         if len(_RECIPES) > RECIPE_CACHE_SIZE:
@@ -184,7 +190,7 @@ def recipe_for(params: Mapping[str, Any]):
     return recipe
 
 
-def _build_recipe(params: Mapping[str, Any]):
+def _build_recipe(params: Mapping[str, Any], shared: tuple[str, ...] = ()):
     params = dict(params)
     scenario = str(params.pop("scenario", "paper_wall"))
     overrides = {}
@@ -208,11 +214,13 @@ def _build_recipe(params: Mapping[str, Any]):
         return recipe
     from ..recipe import FIELD_KEYS
 
-    fields = {k: v for k, v in overrides.items() if k.partition(".")[2] in FIELD_KEYS.get(k.partition(".")[0], ())}
+    common = {_recipe_key(name) for name in shared if name != "scenario"}
+    fields = {k: v for k, v in overrides.items()
+              if k.partition(".")[2] in FIELD_KEYS.get(k.partition(".")[0], ()) and k not in common}
     if fields and len(fields) < len(overrides):
         # A sweep's runs share every key but a few fields (seeds, levels, periods): the recipe of the shared
-        # keys is built once, each run's fields are replaced over it.  Equal to the one call below, which
-        # also decides (and words) any refusal.
+        # keys (with the fields every run shares: ``shared``) is built once, each run's own fields are replaced
+        # over it.  Equal to the one call below, which also decides (and words) any refusal.
         rest = {k: v for k, v in overrides.items() if k not in fields}
         with contextlib.suppress(Exception):
             return _shared(scenario, rest).with_overrides(fields)

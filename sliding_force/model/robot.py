@@ -81,6 +81,9 @@ class RobotModel:
     #: On an estimate whose model is another robot's with new joint and frame placements only, how it was made
     #: (:class:`~sliding_force.model.uncertainty.PlacementEdit`): the engine makes its arm from that robot's.
     engine_placements: object | None = None
+    #: A copy of ``model`` that the estimates made from this robot share as their base's model
+    #: (:func:`sliding_force.model.uncertainty._model_as_now`; renewed when ``model`` no longer equals it).
+    _model_copy: pin.Model | None = None
 
     def __init__(self, model: pin.Model, frame: str, axes: str | Sequence[str] = "xyz", *, name: str | None = None):
         self.model = model
@@ -182,8 +185,15 @@ class RobotModel:
 
     def copy(self) -> RobotModel:
         """An independent copy: its own ``pin.Model`` and its own ``pin.Data``."""
+        return self._copy()
+
+    def _copy(self, edit=None) -> RobotModel:
+        """:meth:`copy`, with ``edit(model)`` applied to the copy's ``pin.Model`` before its ``pin.Data`` is
+        made (an estimate's placements: one ``createData``, not one before the edit and one after)."""
         new = _copy.copy(self)
         new.model = self.model.copy()
+        if edit is not None:
+            edit(new.model)
         new.data = new.model.createData()
         new._zero_v = np.zeros(self.model.nv)
         return new

@@ -51,12 +51,22 @@ def _placements_edited(robot: RobotModel, est: RobotModel) -> RobotModel:
     if prior is not None and prior.model == robot.model:
         base, base_model = prior.base, prior.base_model
     else:
-        base, base_model = robot, robot.model.copy()
+        base, base_model = robot, _model_as_now(robot)
     model = est.model
     est.engine_placements = PlacementEdit(
         base, base_model, model.copy(), np.concatenate([p.homogeneous for p in model.jointPlacements]),
         np.concatenate([f.placement.homogeneous for f in model.frames]))
     return est
+
+
+def _model_as_now(robot: RobotModel):
+    """A copy of ``robot.model`` as it is now, one per robot while its model stays equal to it (the estimates of
+    a sweep share their base: each :class:`PlacementEdit` holds it and only reads it)."""
+    kept = getattr(robot, "_model_copy", None)
+    if kept is None or not kept == robot.model:
+        kept = robot.model.copy()
+        robot._model_copy = kept
+    return kept
 
 
 def exact(robot: RobotModel) -> RobotModel:
@@ -79,26 +89,29 @@ def scaled_link_lengths(robot: RobotModel, scale) -> RobotModel:
     Raises:
         ValueError: If ``scale`` has the wrong length or is not positive.
     """
-    est = robot.copy()
-    model = est.model
-    n_links = model.njoints - 1
-    s = np.broadcast_to(np.asarray(scale, dtype=float), (n_links,)) if np.ndim(scale) == 0 else np.asarray(scale, float)
+    n_links = robot.model.njoints - 1
+    s = np.asarray(scale, dtype=float)
+    if s.ndim == 0:
+        s = np.full(n_links, s)
     if s.shape != (n_links,):
         raise ValueError(f"scale has {s.size} entries; give one, or one per joint ({n_links})")
-    if not np.all(s > 0):
+    if not (s > 0).all():
         raise ValueError(f"link scales must be positive; got {s.tolist()}")
-    for j in range(1, model.njoints):
-        parent = model.parents[j]
-        if parent > 0:
-            placement = model.jointPlacements[j]
-            placement.translation = placement.translation * s[parent - 1]
-            model.jointPlacements[j] = placement
-    for frame in model.frames:
-        if frame.parentJoint > 0:
-            placement = frame.placement
-            placement.translation = placement.translation * s[frame.parentJoint - 1]
-            frame.placement = placement
-    est.data = model.createData()
+
+    def scale_links(model) -> None:
+        for j in range(1, model.njoints):
+            parent = model.parents[j]
+            if parent > 0:
+                placement = model.jointPlacements[j]
+                placement.translation = placement.translation * s[parent - 1]
+                model.jointPlacements[j] = placement
+        for frame in model.frames:
+            if frame.parentJoint > 0:
+                placement = frame.placement
+                placement.translation = placement.translation * s[frame.parentJoint - 1]
+                frame.placement = placement
+
+    est = robot._copy(scale_links)  # the copy's data made once, after the edit
     est.name = f"{robot.name} (links x {np.round(s, 4).tolist()})"
     return _placements_edited(robot, est)
 

@@ -81,8 +81,21 @@ class SimulationResult:
     def tangential_error(self) -> np.ndarray:
         """``Q_X ΔX`` at each output instant, ``(N, m)`` [m]."""
         dX = self.X - self.X_d
-        normal_part = np.einsum("nrm,nm->nr", self.normal, dX)
-        return dX - np.einsum("nrm,nr->nm", self.normal, normal_part)
+        normal = self.normal
+        r, m = normal.shape[1:]
+        if r > 2 or m > 2:
+            normal_part = np.einsum("nrm,nm->nr", normal, dX)
+            return dX - np.einsum("nrm,nr->nm", normal, normal_part)
+        # Up to two rows and two axes (the paper's arm, a plane or a wall and its line) the two sums as numpy's
+        # einsum adds them, term by term from zero, bit for bit (tests/test_metrics_batch.py), without its
+        # per-element call; for three terms einsum's inner loop adds in another order.
+        part = 0.0 + normal[:, :, 0] * dX[:, None, 0]
+        if m == 2:
+            part = part + normal[:, :, 1] * dX[:, None, 1]
+        along = 0.0 + normal[:, 0, :] * part[:, 0, None]
+        if r == 2:
+            along = along + normal[:, 1, :] * part[:, 1, None]
+        return dX - along
 
     def csv_columns(self) -> list[str]:
         """Column names of :meth:`save_csv`, in order (their units: :meth:`csv_units`)."""
