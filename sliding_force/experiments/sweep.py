@@ -717,14 +717,34 @@ def _indexed_batch(items, save_dir=None):
     return [(index, row) for (index, _, _), row in zip(items, rows)]
 
 
+#: Fewest runs in a task that :func:`_chunks` cuts smaller toward the sweep's end.
+_MIN_TAIL_CHUNK = 4
+
+
 def _chunks(pending: list, workers: int, batch_size: int | None) -> list[list]:
-    """Pending runs grouped by batch key, in spec order, cut into chunks."""
+    """Pending runs grouped by batch key, in spec order, cut into chunks.
+
+    Without ``batch_size``: chunks of ``min(64, runs / (4 workers))``, and with several workers smaller ones
+    toward the end (each at most the runs left over ``2 workers``, at least :data:`_MIN_TAIL_CHUNK` or the
+    size), so that the workers finish together: the last task of a worker is short.
+    """
     groups: dict = {}
     for item in pending:
         key = _batch_key(item[1])  # the spec's runs are full, coerced parameter dicts
         groups.setdefault(("single", item[0]) if key is None else key, []).append(item)
-    size = batch_size or max(1, min(64, math.ceil(len(pending) / (4 * max(1, workers)))))
-    return [items[i : i + size] for items in groups.values() for i in range(0, len(items), size)]
+    workers = max(1, workers)
+    if batch_size:
+        return [items[i : i + batch_size] for items in groups.values() for i in range(0, len(items), batch_size)]
+    size = max(1, min(64, math.ceil(len(pending) / (4 * workers))))
+    chunks, left = [], len(pending)
+    for items in groups.values():
+        i = 0
+        while i < len(items):
+            n = size if workers == 1 else max(min(size, _MIN_TAIL_CHUNK), min(size, math.ceil(left / (2 * workers))))
+            chunks.append(items[i : i + n])
+            i += n
+            left -= len(chunks[-1])
+    return chunks
 
 
 def _connect(scheduler: str, timeout: float):
