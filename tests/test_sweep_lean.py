@@ -280,3 +280,60 @@ def test_runs_that_share_a_start_made_consistent_once_equal_each_alone():
         for key in ("q", "v", "lam", "tau"):
             assert np.array_equal(getattr(run, key), getattr(alone, key)), key
     assert not np.array_equal(among[0].q[0], q0)  # the start was projected
+
+
+# -- the parent's work: shared fields built once, tasks cut for the workers to finish together -----------
+
+
+SHARED_CASES = [
+    ({"estimate.model": "per_link", "estimate.delta": 0.1, "sim.control": "sampled", "sim.period": 1e-3,
+      "sim.dt": 1e-3, "sim.duration": 5.0, "controller.eps_p": 0.01}, {"estimate.seed": 7}),
+    ({"estimate.model": "scale", "sim.duration": 2}, {"estimate.scale": 1.3, "sim.period": 2e-3}),
+    ({"sim.control": "sampled", "sim.dt": 1e-4}, {"sim.period": 2.5e-4}),  # the run's own field refused
+    ({"sim.control": "sampled", "sim.period": 1e-3, "estimate.delta": 0.2}, {"estimate.seed": 1.5}),
+    ({"scenario": "ur5_table", "estimate.model": "per_link", "estimate.delta": 0.3}, {"estimate.seed": 4}),
+]
+
+
+@pytest.mark.parametrize("base, own", SHARED_CASES)
+def test_a_recipe_built_over_its_shared_keys_is_the_recipe_or_its_refusal(base, own):
+    params = {"scenario": base.get("scenario", "paper_wall"), **{k: v for k, v in base.items() if k != "scenario"},
+              **own}
+    shared = tuple(k for k in base if k != "scenario")
+
+    def build(**kw):
+        sweep_params._RECIPES.clear()
+        sweep_params._SHARED.clear()
+        return _outcome(lambda: sweep_params.recipe_for(params, **kw))
+
+    plain, plain_error = build()
+    over, over_error = build(shared=shared)
+    assert over_error == plain_error
+    if plain is not None:
+        assert over == plain and over.to_toml() == plain.to_toml()
+
+
+def test_a_specs_runs_are_the_same_built_over_its_base():
+    spec = _spec(3)
+    with_shared = spec.runs_with_recipes()
+    sweep_params._RECIPES.clear()
+    sweep_params._SHARED.clear()
+    for params, recipe in with_shared:
+        given = {"scenario": "paper_wall", **spec.base, "estimate.seed": params["seed"],
+                 "controller.alpha": params["gain_alpha"]}
+        assert sweep_params.recipe_for(given).to_toml() == recipe.to_toml()
+
+
+def test_tasks_get_smaller_toward_the_end_with_several_workers():
+    from sliding_force.experiments.sweep import _chunks
+
+    spec = SweepSpec(base={"sim.duration": 0.3}, grid={"estimate.seed": list(range(1000))})
+    pending = [(i, p, None) for i, p in enumerate(spec.runs())]
+    chunks = _chunks(pending, 2, None)
+    sizes = [len(c) for c in chunks]
+    assert [item for c in chunks for item in c] == pending  # every run once, in order
+    assert max(sizes) == 64 and sizes == sorted(sizes, reverse=True) and sizes[-4:] == [4, 4, 4, 4]
+    assert [len(c) for c in _chunks(pending, 1, None)] == [64] * 15 + [40]  # one worker: as before
+    assert {len(c) for c in _chunks(pending, 2, 10)} == {10}  # a batch size is kept
+    few = [(i, p, None) for i, p in enumerate(spec.runs()[:24])]
+    assert [len(c) for c in _chunks(few, 2, None)] == [3] * 8  # a small sweep: tasks of runs / (4 workers)
