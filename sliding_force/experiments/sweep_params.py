@@ -214,7 +214,7 @@ def _build_recipe(params: Mapping[str, Any], shared: tuple[str, ...] = ()):
         return recipe
     from ..recipe import FIELD_KEYS
 
-    common = {_recipe_key(name) for name in shared if name != "scenario"}
+    common = _recipe_keys(shared)
     fields = {k: v for k, v in overrides.items()
               if k.partition(".")[2] in FIELD_KEYS.get(k.partition(".")[0], ()) and k not in common}
     if fields and len(fields) < len(overrides):
@@ -225,6 +225,12 @@ def _build_recipe(params: Mapping[str, Any], shared: tuple[str, ...] = ()):
         with contextlib.suppress(Exception):
             return _shared(scenario, rest).with_overrides(fields)
     return recipe.with_overrides(overrides)
+
+
+@functools.lru_cache(maxsize=64)
+def _recipe_keys(names: tuple[str, ...]) -> frozenset:
+    """The recipe keys of parameter names (``scenario`` has none): a spec's ``[base]``, looked up once."""
+    return frozenset(_recipe_key(name) for name in names if name != "scenario")
 
 
 #: Recipes of the keys a sweep's runs share (:func:`_build_recipe`), by scenario and overrides.
