@@ -14,6 +14,7 @@ pairs, new seeds each time); prints each wall time, the median ratio and the loa
     python sims/bench_sweep.py --sweep 1000    # and the 1000-run sweep
     python sims/bench_sweep.py --compare 1000 --repeats 3   # run_sweep / bare batch, interleaved
     python sims/bench_sweep.py --overhead 100   # CPU per run outside the engine (one process, workers=1)
+    python sims/bench_sweep.py --parent 1000    # the parent's serial work before its pool starts
 
 ``--overhead N`` runs an N-run sweep in this process (``workers=1``) and splits its CPU time: the engine's
 batch calls, and per run what is outside them (recipes, estimates, handles, metrics, rows), with the
@@ -165,6 +166,27 @@ def overhead(n: int) -> None:
           f"(load {os.getloadavg()[0]:.2f})")
 
 
+def parent(n: int, repeats: int) -> None:
+    """The parent's serial work before the first worker starts, for an ``n``-run sweep: the spec (its check
+    builds each value's recipe), the expansion (each run's recipe and parameters) and the run ids."""
+    from sliding_force.experiments.sweep import run_id
+
+    spec(8, 900_000).runs_with_recipes()  # warm: the scenario files read, the base recipe built
+    times = []
+    for k in range(repeats):
+        c0 = time.process_time()
+        s = spec(n, 200_000 + k * n)
+        c1 = time.process_time()
+        expanded = s.runs_with_recipes()
+        c2 = time.process_time()
+        [run_id(p) for p, _ in expanded]
+        times.append((c1 - c0, c2 - c1, time.process_time() - c2))
+    check, expand, ids = (statistics.median(t[i] for t in times) for i in range(3))
+    print(f"{n}-run sweep, the parent's work before its pool (median of {repeats}, CPU): spec and its check "
+          f"{check:.3f} s, expansion {expand:.3f} s, run ids {ids:.3f} s; {check + expand + ids:.3f} s in all  "
+          f"(load {os.getloadavg()[0]:.2f})")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--runs", type=int, default=20, help="runs for each of the serial and pool measurements")
@@ -177,7 +199,12 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3, help="pairs of --compare (default 3)")
     parser.add_argument("--overhead", type=int, default=0, metavar="N",
                         help="only the CPU per run outside the engine, an N-run sweep in this process")
+    parser.add_argument("--parent", type=int, default=0, metavar="N",
+                        help="only the parent's serial work before its pool for an N-run sweep (--repeats times)")
     args = parser.parse_args()
+    if args.parent:
+        parent(args.parent, args.repeats)
+        return
     if args.overhead:
         overhead(args.overhead)
         return
