@@ -337,3 +337,20 @@ def test_tasks_get_smaller_toward_the_end_with_several_workers():
     assert {len(c) for c in _chunks(pending, 2, 10)} == {10}  # a batch size is kept
     few = [(i, p, None) for i, p in enumerate(spec.runs()[:24])]
     assert [len(c) for c in _chunks(few, 2, None)] == [3] * 8  # a small sweep: tasks of runs / (4 workers)
+
+
+@pytest.mark.parametrize("scenario", ["paper", "ur5_table", "panda_table", "paper_approach"])
+def test_the_resolved_columns_are_the_recipes_values(scenario):
+    """Each column ``_resolve`` gives is ``Recipe.value`` of its key (``[estimate]`` read as attributes)."""
+    base = Recipe.from_file(scenario)
+    for overrides in ({}, {"estimate.model": "per_link", "estimate.delta": 0.2, "estimate.seed": 9},
+                      {"estimate.model": "scale", "estimate.scale": 1.25, "controller.Kd_inertia_rate": 4.0},
+                      {"estimate.model": "multiplicative", "estimate.delta": 0.1}):
+        recipe = base.with_overrides(overrides)
+        row = sweep_params._resolve(recipe, scenario, [])
+        for name, key in sweep_params.PARAMETERS.items():
+            if name != "scenario":
+                want = recipe.value(key)
+                if name.startswith("gain_") and isinstance(want, int) and not isinstance(want, bool):
+                    want = float(want)
+                assert row[name] == want and type(row[name]) is type(want), (name, overrides)

@@ -142,11 +142,28 @@ def _section_entry(section) -> tuple:
 
 
 def _section_value(recipe, key: str):
-    """``recipe.value(key)`` for a ``controller.``, ``estimate.`` or ``sim.`` key (a function of that section only)."""
-    values = _section_entry(getattr(recipe, key.partition(".")[0]))[1]
+    """``recipe.value(key)`` for a ``controller.``, ``estimate.`` or ``sim.`` key (a function of that section only).
+
+    A field of ``[estimate]`` is read as the attribute it is (what :meth:`Recipe.value
+    <sliding_force.recipe.Recipe.value>` returns for it, ``tests/test_sweep_lean.py``): each run of a sweep
+    has its own estimate section (its seed), so those are read for every run."""
+    section, _, name = key.partition(".")
+    values = _section_entry(getattr(recipe, section))[1]
     if key not in values:
-        values[key] = recipe.value(key)
+        if section == "estimate" and name in _estimate_fields():
+            values[key] = getattr(recipe.estimate, name)
+        else:
+            values[key] = recipe.value(key)
     return values[key]
+
+
+@functools.cache
+def _estimate_fields() -> frozenset:
+    import dataclasses
+
+    from ..recipe import EstimateRecipe
+
+    return frozenset(f.name for f in dataclasses.fields(EstimateRecipe))
 
 
 #: Recipes already built by :func:`recipe_for` in this process, by their parameters (most recent last).
