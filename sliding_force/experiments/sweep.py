@@ -522,8 +522,11 @@ def run_batch(param_list: list[Mapping[str, Any]], save_dir: str | Path | None =
             return [run_one(p, save_dir, metrics_from=metrics_from, recipe=r) for p, r in zip(params, recipes)]
         scenario = _scenario_of(recipes[0])
         builts = [r.build(scenario) for r in recipes]
-        sims = [Simulator(scenario.robot, scenario.surface, b.controller, scenario.reference, **b.simulator_options)
-                for b in builts]
+        first = Simulator(scenario.robot, scenario.surface, builts[0].controller, scenario.reference,
+                          **builts[0].simulator_options)
+        sims = [first] + [_alike(first, b.controller) if b.simulator_options == builts[0].simulator_options else
+                          Simulator(scenario.robot, scenario.surface, b.controller, scenario.reference,
+                                    **b.simulator_options) for b in builts[1:]]
     except Exception:
         return [run_one(p, save_dir, metrics_from=metrics_from, recipe=r) for p, r in zip(params, given)]
     try:
@@ -536,6 +539,17 @@ def run_batch(param_list: list[Mapping[str, Any]], save_dir: str | Path | None =
         _save(r, save_dir, p)
     summaries = _metrics.summaries(results, t_from=metrics_from)  # the batch's times read once
     return [_row(p, r, metrics=m) for p, r, m in zip(params, results, summaries)]
+
+
+def _alike(sim, controller):
+    """``sim`` with another controller: what ``Simulator(...)`` with ``sim``'s arguments would be, the checks
+    of those arguments not run again and ``sim``'s copy of the robot shared (the runs of a batch simulate in
+    the engine, which reads the robot from its own handle)."""
+    import copy
+
+    other = copy.copy(sim)
+    other.controller = controller
+    return other
 
 
 #: The scenarios this process built for :func:`run_batch` (most recent last): the tasks of a sweep share one.
