@@ -149,8 +149,10 @@ def run_pool(chunks: list[list[Item]], workers: int, run: Callable[[list[Item]],
                 pool.shutdown(wait=True)
                 continue
             early = {pid: proc.exitcode for pid, proc in processes.items()}
-            _join_manager(manager)
-            terminate(pool)  # the others got SIGTERM from the pool's manager thread; anything left gets it here
+            try:
+                _join_manager(manager)
+            finally:  # Ctrl-C while waiting too: the workers end now
+                terminate(pool)  # the others got SIGTERM from the pool's manager thread; anything left gets it here
             read_started()
             restarts += 1
             # The dead: any end but SIGTERM. SIGTERM is how the pool ends its other workers once one died, before
