@@ -172,7 +172,7 @@ class SweepSpec:
                 raise SweepSpecError(f"[{where}] {key} = nan: nan is not a value; give a number or leave the key out")
             given = {"scenario": scenario, **context, **({key: value} if key else {})}
             try:
-                return recipe_for(given), str(given["scenario"])
+                return recipe_for(given, shared=tuple(context)), str(given["scenario"])
             except (ValueError, FileNotFoundError, SlidingForceError) as exc:
                 shown = f"[{where}] {key} = {value!r}" if key else f"[{where}]"
                 raise SweepSpecError(f"{shown}: {exc}") from None
@@ -315,11 +315,12 @@ class SweepSpec:
         grid_points = [dict(zip(self.grid, values)) for values in itertools.product(*self.grid.values())] or [{}]
         draws = self._draws() if self.random else [{}]
         extra = self.extra_keys()
+        shared = tuple(k for k in self.base if k not in self.grid and k not in self.random)
         out = []
         for point in grid_points:
             for draw in draws:
                 given = {"scenario": "paper_wall", **self.base, **point, **draw}
-                recipe = recipe_for(given)
+                recipe = recipe_for(given, shared=shared)
                 params = _resolve(recipe, str(given["scenario"]), extra)
                 params.update({k: v for k, v in given.items() if k.startswith("gain_") and k not in PARAMETERS})
                 out.append((params, recipe))
@@ -428,10 +429,12 @@ def load_spec(path: str | Path) -> SweepSpec:
 # -- one run -----------------------------------------------------------------------------
 
 
-def _row(params: dict, result=None, error: Exception | None = None, wall: float = 0.0, metrics_from: float = 1.0) -> dict:
+def _row(params: dict, result=None, error: Exception | None = None, wall: float = 0.0, metrics_from: float = 1.0,
+         metrics: dict | None = None) -> dict:
+    """A run's row; ``metrics``: its :func:`~sliding_force.analysis.metrics.summary` when the caller has it."""
     row = {"run_id": run_id(params), **params}
     if error is None:
-        row.update(_metrics.summary(result, t_from=metrics_from))
+        row.update(_metrics.summary(result, t_from=metrics_from) if metrics is None else metrics)
         row["cause"] = "" if result.ok else result.status
     else:
         row.update({k: math.nan for k in (*_metrics.METRIC_KEYS, *_metrics.ORIENTATION_METRIC_KEYS,
@@ -519,8 +522,11 @@ def run_batch(param_list: list[Mapping[str, Any]], save_dir: str | Path | None =
             return [run_one(p, save_dir, metrics_from=metrics_from, recipe=r) for p, r in zip(params, recipes)]
         scenario = _scenario_of(recipes[0])
         builts = [r.build(scenario) for r in recipes]
-        sims = [Simulator(scenario.robot, scenario.surface, b.controller, scenario.reference, **b.simulator_options)
-                for b in builts]
+        first = Simulator(scenario.robot, scenario.surface, builts[0].controller, scenario.reference,
+                          **builts[0].simulator_options)
+        sims = [first] + [_alike(first, b.controller) if b.simulator_options == builts[0].simulator_options else
+                          Simulator(scenario.robot, scenario.surface, b.controller, scenario.reference,
+                                    **b.simulator_options) for b in builts[1:]]
     except Exception:
         return [run_one(p, save_dir, metrics_from=metrics_from, recipe=r) for p, r in zip(params, given)]
     try:
@@ -531,7 +537,19 @@ def run_batch(param_list: list[Mapping[str, Any]], save_dir: str | Path | None =
     results = [dataclasses.replace(r, recipe=rec) for r, rec in zip(results, recipes)]
     for p, r in zip(params, results):
         _save(r, save_dir, p)
-    return [_row(p, r, metrics_from=metrics_from) for p, r in zip(params, results)]
+    summaries = _metrics.summaries(results, t_from=metrics_from)  # the batch's times read once
+    return [_row(p, r, metrics=m) for p, r, m in zip(params, results, summaries)]
+
+
+def _alike(sim, controller):
+    """``sim`` with another controller: what ``Simulator(...)`` with ``sim``'s arguments would be, the checks
+    of those arguments not run again and ``sim``'s copy of the robot shared (the runs of a batch simulate in
+    the engine, which reads the robot from its own handle)."""
+    import copy
+
+    other = copy.copy(sim)
+    other.controller = controller
+    return other
 
 
 #: The scenarios this process built for :func:`run_batch` (most recent last): the tasks of a sweep share one.
@@ -713,14 +731,34 @@ def _indexed_batch(items, save_dir=None):
     return [(index, row) for (index, _, _), row in zip(items, rows)]
 
 
+#: Fewest runs in a task that :func:`_chunks` cuts smaller toward the sweep's end.
+_MIN_TAIL_CHUNK = 4
+
+
 def _chunks(pending: list, workers: int, batch_size: int | None) -> list[list]:
-    """Pending runs grouped by batch key, in spec order, cut into chunks."""
+    """Pending runs grouped by batch key, in spec order, cut into chunks.
+
+    Without ``batch_size``: chunks of ``min(64, runs / (4 workers))``, and with several workers smaller ones
+    toward the end (each at most the runs left over ``2 workers``, at least :data:`_MIN_TAIL_CHUNK` or the
+    size), so that the workers finish together: the last task of a worker is short.
+    """
     groups: dict = {}
     for item in pending:
         key = _batch_key(item[1])  # the spec's runs are full, coerced parameter dicts
         groups.setdefault(("single", item[0]) if key is None else key, []).append(item)
-    size = batch_size or max(1, min(64, math.ceil(len(pending) / (4 * max(1, workers)))))
-    return [items[i : i + size] for items in groups.values() for i in range(0, len(items), size)]
+    workers = max(1, workers)
+    if batch_size:
+        return [items[i : i + batch_size] for items in groups.values() for i in range(0, len(items), batch_size)]
+    size = max(1, min(64, math.ceil(len(pending) / (4 * workers))))
+    chunks, left = [], len(pending)
+    for items in groups.values():
+        i = 0
+        while i < len(items):
+            n = size if workers == 1 else max(min(size, _MIN_TAIL_CHUNK), min(size, math.ceil(left / (2 * workers))))
+            chunks.append(items[i : i + n])
+            i += n
+            left -= len(chunks[-1])
+    return chunks
 
 
 def _connect(scheduler: str, timeout: float):

@@ -142,11 +142,28 @@ def _section_entry(section) -> tuple:
 
 
 def _section_value(recipe, key: str):
-    """``recipe.value(key)`` for a ``controller.``, ``estimate.`` or ``sim.`` key (a function of that section only)."""
-    values = _section_entry(getattr(recipe, key.partition(".")[0]))[1]
+    """``recipe.value(key)`` for a ``controller.``, ``estimate.`` or ``sim.`` key (a function of that section only).
+
+    A field of ``[estimate]`` is read as the attribute it is (what :meth:`Recipe.value
+    <sliding_force.recipe.Recipe.value>` returns for it, ``tests/test_sweep_lean.py``): each run of a sweep
+    has its own estimate section (its seed), so those are read for every run."""
+    section, _, name = key.partition(".")
+    values = _section_entry(getattr(recipe, section))[1]
     if key not in values:
-        values[key] = recipe.value(key)
+        if section == "estimate" and name in _estimate_fields():
+            values[key] = getattr(recipe.estimate, name)
+        else:
+            values[key] = recipe.value(key)
     return values[key]
+
+
+@functools.cache
+def _estimate_fields() -> frozenset:
+    import dataclasses
+
+    from ..recipe import EstimateRecipe
+
+    return frozenset(f.name for f in dataclasses.fields(EstimateRecipe))
 
 
 #: Recipes already built by :func:`recipe_for` in this process, by their parameters (most recent last).
@@ -161,11 +178,17 @@ def _params_key(params: Mapping[str, Any]) -> tuple:
             tuple((k, type(v).__name__, repr(v)) for k, v in params.items() if k != "scenario"))
 
 
-def recipe_for(params: Mapping[str, Any]):
+def recipe_for(params: Mapping[str, Any], *, shared: tuple[str, ...] = ()):
     """The :class:`~sliding_force.recipe.Recipe` of one run's parameters (a spec's run or a row).
 
     A recipe is frozen: the same parameters (same entries, order, types and values) give the same
     recipe object, built once per process (the last :data:`RECIPE_CACHE_SIZE` are kept).
+
+    Args:
+        params: The run's parameters.
+        shared: Names among ``params`` whose values the caller's other runs share (a spec's ``[base]``): the
+            recipe of those is built once and each run's own fields replaced over it. The recipe is the
+            same either way.
     """
     try:
         key = _params_key(params)
@@ -176,7 +199,7 @@ def recipe_for(params: Mapping[str, Any]):
         with contextlib.suppress(KeyError):  # another thread may have dropped it meanwhile
             _RECIPES.move_to_end(key)
         return recipe
-    recipe = _build_recipe(params)
+    recipe = _build_recipe(params, shared)
     if key is not None:
         _RECIPES[key] = recipe
         if len(_RECIPES) > RECIPE_CACHE_SIZE:
@@ -184,7 +207,7 @@ def recipe_for(params: Mapping[str, Any]):
     return recipe
 
 
-def _build_recipe(params: Mapping[str, Any]):
+def _build_recipe(params: Mapping[str, Any], shared: tuple[str, ...] = ()):
     params = dict(params)
     scenario = str(params.pop("scenario", "paper_wall"))
     overrides = {}
@@ -208,15 +231,23 @@ def _build_recipe(params: Mapping[str, Any]):
         return recipe
     from ..recipe import FIELD_KEYS
 
-    fields = {k: v for k, v in overrides.items() if k.partition(".")[2] in FIELD_KEYS.get(k.partition(".")[0], ())}
+    common = _recipe_keys(shared)
+    fields = {k: v for k, v in overrides.items()
+              if k.partition(".")[2] in FIELD_KEYS.get(k.partition(".")[0], ()) and k not in common}
     if fields and len(fields) < len(overrides):
         # A sweep's runs share every key but a few fields (seeds, levels, periods): the recipe of the shared
-        # keys is built once, each run's fields are replaced over it.  Equal to the one call below, which
-        # also decides (and words) any refusal.
+        # keys (with the fields every run shares: ``shared``) is built once, each run's own fields are replaced
+        # over it.  Equal to the one call below, which also decides (and words) any refusal.
         rest = {k: v for k, v in overrides.items() if k not in fields}
         with contextlib.suppress(Exception):
             return _shared(scenario, rest).with_overrides(fields)
     return recipe.with_overrides(overrides)
+
+
+@functools.lru_cache(maxsize=64)
+def _recipe_keys(names: tuple[str, ...]) -> frozenset:
+    """The recipe keys of parameter names (``scenario`` has none): a spec's ``[base]``, looked up once."""
+    return frozenset(_recipe_key(name) for name in names if name != "scenario")
 
 
 #: Recipes of the keys a sweep's runs share (:func:`_build_recipe`), by scenario and overrides.
