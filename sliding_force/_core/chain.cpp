@@ -283,32 +283,11 @@ void ChainPass::planar_backward_n(Mat& H, Vec& nle) {
   }
 }
 
-// The planar recursions with the number of bodies known at compile time (the loops unrolled), for
-// chains of 1 to 7 joints; the same code with the count read at run time above that.
-void ChainPass::planar_forward(const CRef& q, const CRef& v) {
-  switch (c_.planar.joints.size()) {
-    case 2: return planar_forward_n<2>(q, v);
-    case 3: return planar_forward_n<3>(q, v);
-    case 4: return planar_forward_n<4>(q, v);
-    case 5: return planar_forward_n<5>(q, v);
-    case 6: return planar_forward_n<6>(q, v);
-    case 7: return planar_forward_n<7>(q, v);
-    case 8: return planar_forward_n<8>(q, v);
-    default: return planar_forward_n<0>(q, v);
-  }
-}
-
-void ChainPass::planar_backward(Mat& H, Vec& nle) {
-  switch (c_.planar.joints.size()) {
-    case 2: return planar_backward_n<2>(H, nle);
-    case 3: return planar_backward_n<3>(H, nle);
-    case 4: return planar_backward_n<4>(H, nle);
-    case 5: return planar_backward_n<5>(H, nle);
-    case 6: return planar_backward_n<6>(H, nle);
-    case 7: return planar_backward_n<7>(H, nle);
-    case 8: return planar_backward_n<8>(H, nle);
-    default: return planar_backward_n<0>(H, nle);
-  }
+// Both planar recursions with the number of bodies a compile-time constant (the loops unrolled).
+template <std::size_t NJ>
+void ChainPass::planar_terms_n(const CRef& q, const CRef& v, Mat& H, Vec& nle) {
+  planar_forward_n<NJ>(q, v);
+  planar_backward_n<NJ>(H, nle);
 }
 
 void ChainPass::terms(const CRef& q, const CRef& v, Mat& H, Vec& nle) {
@@ -317,8 +296,18 @@ void ChainPass::terms(const CRef& q, const CRef& v, Mat& H, Vec& nle) {
     dynamics_3d(v, H, nle);
     return;
   }
-  planar_forward(q, v);
-  planar_backward(H, nle);
+  // Planar: instantiated for chains of 1 to 7 joints (2 to 8 bodies, the world's included); above that,
+  // the same code with the count read at run time.
+  switch (c_.planar.joints.size()) {
+    case 2: return planar_terms_n<2>(q, v, H, nle);
+    case 3: return planar_terms_n<3>(q, v, H, nle);
+    case 4: return planar_terms_n<4>(q, v, H, nle);
+    case 5: return planar_terms_n<5>(q, v, H, nle);
+    case 6: return planar_terms_n<6>(q, v, H, nle);
+    case 7: return planar_terms_n<7>(q, v, H, nle);
+    case 8: return planar_terms_n<8>(q, v, H, nle);
+    default: return planar_terms_n<0>(q, v, H, nle);
+  }
 }
 
 void ChainPass::planar_frame_rotation(Mat3& R) const {

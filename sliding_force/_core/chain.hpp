@@ -103,10 +103,12 @@ class ChainPass {
   void dynamics_3d(const CRef& v, Mat& H, Vec& nle);  // terms' recursions after kinematics, 3-D pass
   void planar_place(std::size_t i, const CRef& q);    // joint i's placement and its body's centre of mass
   void planar_kinematics(const CRef& q);
-  void planar_forward(const CRef& q, const CRef& v);  // placements and the forward recursion
-  void planar_backward(Mat& H, Vec& nle);
+  // The planar recursions over NJ bodies (the world's included; 0: any number, read at run time): the
+  // placements and the forward recursion, then the backward one into H and C qd + g.
   template <std::size_t NJ>
-  void planar_forward_n(const CRef& q, const CRef& v);  // NJ bodies (the world's included); 0: any
+  void planar_terms_n(const CRef& q, const CRef& v, Mat& H, Vec& nle);
+  template <std::size_t NJ>
+  void planar_forward_n(const CRef& q, const CRef& v);
   template <std::size_t NJ>
   void planar_backward_n(Mat& H, Vec& nle);
   void planar_frame(Vec3& o, Mat6X& J6) const;
