@@ -522,11 +522,12 @@ def run_batch(param_list: list[Mapping[str, Any]], save_dir: str | Path | None =
             return [run_one(p, save_dir, metrics_from=metrics_from, recipe=r) for p, r in zip(params, recipes)]
         scenario = _scenario_of(recipes[0])
         builts = [r.build(scenario) for r in recipes]
-        first = Simulator(scenario.robot, scenario.surface, builts[0].controller, scenario.reference,
-                          **builts[0].simulator_options)
+        def simulator(b):
+            return Simulator(scenario.robot, scenario.surface, b.controller, scenario.reference, **b.simulator_options)
+
+        first = simulator(builts[0])
         sims = [first] + [_alike(first, b.controller) if b.simulator_options == builts[0].simulator_options else
-                          Simulator(scenario.robot, scenario.surface, b.controller, scenario.reference,
-                                    **b.simulator_options) for b in builts[1:]]
+                          simulator(b) for b in builts[1:]]
     except Exception:
         return [run_one(p, save_dir, metrics_from=metrics_from, recipe=r) for p, r in zip(params, given)]
     try:
