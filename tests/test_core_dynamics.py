@@ -170,3 +170,63 @@ def test_an_axis_off_the_plane_takes_the_3d_pass():
     rng = np.random.default_rng(12)
     q = pin.randomConfiguration(robot.model, -np.pi * np.ones(robot.nq), np.pi * np.ones(robot.nq))
     assert check(robot, Plane([0.0, 0.0, 0.0], [0.0, 0.0, 1.0]), q, rng.standard_normal(robot.nv)) == (True, False)
+
+
+def _kkt(robot, plane, q, v, tau, w):
+    """The rigid plant at (q, v) under tau from Pinocchio's terms (pinocchio_terms) and a dense KKT solve:
+    X, J, J̇q̇ (the task rows), d = n·X - n·p, J_φ = n^T J, γ = n·J̇q̇ + 2w J_φ q̇ + w² d, then
+    H q̈ = τ - (C q̇ + g) + J_φ^T λ with J_φ q̈ = -γ."""
+    H, nle, pos, _, J6, acc = pinocchio_terms(robot, q, v)
+    rows = list(robot.axes)
+    n_, p_ = np.asarray(plane.normal, float), np.asarray(plane.point, float)
+    n_ = n_ / np.linalg.norm(n_)
+    X, J, Jdq = pos[rows], J6[rows], acc[:3][rows]
+    d = n_ @ X - n_ @ p_
+    Jphi = (n_ @ J)[None, :]
+    gamma = n_ @ Jdq + 2.0 * w * (Jphi @ v)[0] + w * w * d
+    nv = robot.nv
+    K = np.block([[H, -Jphi.T], [Jphi, np.zeros((1, 1))]])
+    sol = np.linalg.solve(K, np.concatenate([tau - nle, [-gamma]]))
+    return {"X": X, "J": J, "Jdot_qdot": Jdq, "Xdot": J @ v, "dist": np.array([d]), "Jphi": Jphi,
+            "gamma": np.array([gamma]), "a": sol[:nv], "lam": sol[nv:]}
+
+
+@pytest.mark.parametrize("base_rpy, tree, axes", [((0.0, 0.0, 0.3), False, "xyz"), (_X_UP_TO_MINUS_Y, False, "xz"),
+                                                  (_Z_TO_MINUS_X, False, "zy"), ((0.0, 0.0, 0.3), True, "yx"),
+                                                  ((0.0, 0.0, 0.3), False, "zx"), ((0.3, -0.2, 0.5), False, "xyz")])
+def test_the_plants_pass_on_a_plane_equals_pinocchio(base_rpy, tree, axes):
+    # The plant's own path on a plane (ArmData::plane_terms after dynamics_terms; a planar chain about a world
+    # axis writes its task rows directly, ChainPass::task_terms): planar chains about z, -y and -x, a branch off
+    # the frame's path, the task axes in any order and number, and a chain turned off every world axis (the
+    # planar pass through the 6-row Jacobian), against Pinocchio's terms and a dense KKT solve.
+    robot = RobotModel(_planar(base_rpy, tree=tree), "tool", axes)
+    m = len(axes)
+    plane = Plane(0.1 * np.arange(1.0, m + 1.0), np.array([0.3, -1.0, 0.6])[:m])
+    plant = _core.plant(robot, plane, 30.0)
+    rng = np.random.default_rng(13)
+    for _ in range(10):
+        q = pin.randomConfiguration(robot.model, -np.pi * np.ones(robot.nq), np.pi * np.ones(robot.nq))
+        v, tau = 3.0 * rng.standard_normal(robot.nv), 5.0 * rng.standard_normal(robot.nv)
+        out = plant.evaluate(q, v, tau)
+        want = _kkt(robot, plane, q, v, tau, 30.0)
+        for name, value in want.items():
+            assert np.shape(out[name]) == np.shape(value), name
+            assert rel(out[name], value) < 1e-12, (name, out[name], value)
+
+
+def test_the_plants_pass_on_a_plane_equals_pinocchio_on_spatial_arms():
+    # The same one-row kernels on arms that are not planar: six joints of every one-degree-of-freedom kind
+    # (the engine's 3-D pass), and eight (above the fixed-size kernels: the general path).
+    joints = [pin.JointModelRX(), pin.JointModelRevoluteUnaligned(np.array([0.0, 0.6, 0.8])), pin.JointModelRUBZ(),
+              pin.JointModelPY(), pin.JointModelPrismaticUnaligned(np.array([0.6, 0.0, 0.8])), pin.JointModelRZ()]
+    rng = np.random.default_rng(14)
+    for chain in (joints, joints + [pin.JointModelRY(), pin.JointModelRX()]):
+        robot = RobotModel(_chain(chain), "tool", "xyz")
+        plane = Plane([0.1, 0.0, 0.2], [0.2, -0.4, 1.0])
+        plant = _core.plant(robot, plane, 30.0)
+        for _ in range(5):
+            q = pin.randomConfiguration(robot.model, -np.ones(robot.nq), np.ones(robot.nq))
+            v, tau = 2.0 * rng.standard_normal(robot.nv), 5.0 * rng.standard_normal(robot.nv)
+            out = plant.evaluate(q, v, tau)
+            for name, value in _kkt(robot, plane, q, v, tau, 30.0).items():
+                assert rel(out[name], value) < 1e-12, (len(chain), name, out[name], value)

@@ -380,6 +380,84 @@ void ChainPass::planar_frame_acceleration(const Vec3& o, Vec3& linear) const {
   }
 }
 
+// planar_frame and planar_frame_acceleration for a basis that permutes the world's axes, the task rows
+// picked as they are computed: world axis r is b0 (the plane's x), b1 (its y) or k (the normal). NJ bodies
+// (0: read at run time), M task rows (0: read at run time); fixed sizes unroll every loop.
+template <std::size_t NJ, int M>
+void ChainPass::planar_task_terms_n(const CRef& q, const CRef& v, const std::vector<int>& rows, Mat& H, Vec& nle,
+                                    Vec& X, Mat& J, Vec& Jdq) {
+  planar_forward_n<NJ>(q, v);
+  planar_backward_n<NJ>(H, nle);
+  const auto& pc = c_.planar;
+  const std::size_t nj = NJ > 0 ? NJ : pc.joints.size();
+  const int m = M > 0 ? M : static_cast<int>(rows.size());  // J: m x n, column-major
+  const Planar& F = pl_[c_.frame_joint];
+  const double ox = F.ox + F.c * pc.fx - F.s * pc.fy, oy = F.oy + F.s * pc.fx + F.c * pc.fy;
+  const double w2 = F.w * F.w;
+  const double ax = F.ax + pc.gx - w2 * (ox - F.ox), ay = F.ay + pc.gy - w2 * (oy - F.oy);
+  const int b0 = pc.b0, b1 = pc.b1;
+  double o[3], lin[3];  // world axes
+  o[b0] = ox;
+  o[b1] = oy;
+  o[pc.axis_k] = pc.n_sign * pc.fz;
+  lin[b0] = ax;
+  lin[b1] = ay;
+  lin[pc.axis_k] = 0.0;
+  const int* rw = rows.data();
+  for (int i = 0; i < m; ++i) {
+    X[i] = o[rw[i]];
+    Jdq[i] = lin[rw[i]];
+  }
+  double* Jd = J.data();
+  double col[3];
+  col[pc.axis_k] = 0.0;
+  const auto column = [&](std::size_t i) {  // sigma n x (o_f - o_i)
+    const auto& Ji = pc.joints[i];
+    const Planar& B = pl_[i];
+    col[b0] = -Ji.sigma * (oy - B.oy);
+    col[b1] = Ji.sigma * (ox - B.ox);
+    double* Jc = Jd + m * Ji.iv;
+    for (int r = 0; r < m; ++r) Jc[r] = col[rw[r]];
+  };
+  if (c_.path.size() + 1 == nj && c_.frame_joint + 1 == static_cast<int>(nj)) {
+    for (std::size_t i = 1; i < nj; ++i) column(i);  // a serial chain to the last body: every joint
+  } else {
+    J.setZero();  // the columns off the frame's path
+    for (const int i : c_.path) column(static_cast<std::size_t>(i));
+  }
+}
+
+void ChainPass::task_terms(const CRef& q, const CRef& v, const std::vector<int>& rows, Mat& H, Vec& nle, Vec& X,
+                           Mat& J, Vec& Jdq) {
+#define SF_TASK_TERMS(NJ)                                                              \
+  switch (rows.size()) {                                                               \
+    case 1: return planar_task_terms_n<NJ, 1>(q, v, rows, H, nle, X, J, Jdq);           \
+    case 2: return planar_task_terms_n<NJ, 2>(q, v, rows, H, nle, X, J, Jdq);           \
+    case 3: return planar_task_terms_n<NJ, 3>(q, v, rows, H, nle, X, J, Jdq);           \
+    default: return planar_task_terms_n<NJ, 0>(q, v, rows, H, nle, X, J, Jdq);          \
+  }
+  switch (c_.planar.joints.size()) {  // as terms()
+    case 2: SF_TASK_TERMS(2)
+    case 3: SF_TASK_TERMS(3)
+    case 4: SF_TASK_TERMS(4)
+    case 5: SF_TASK_TERMS(5)
+    case 6: SF_TASK_TERMS(6)
+    case 7: SF_TASK_TERMS(7)
+    case 8: SF_TASK_TERMS(8)
+    default: SF_TASK_TERMS(0)
+  }
+#undef SF_TASK_TERMS
+}
+
+void ChainPass::planar_angular_rows(Mat6X& J6) const {
+  const auto& pc = c_.planar;
+  for (const int i : c_.path) {
+    const auto& J = pc.joints[i];
+    for (int r = 0; r < 3; ++r)
+      J6(3 + r, J.iv) = pc.axis_k >= 0 ? (r == pc.axis_k ? J.sigma * pc.n_sign : 0.0) : J.sigma * pc.B(r, 2);
+  }
+}
+
 void plan_planar(Chain& chain) {
   PlanarChain& pc = chain.planar;
   pc = PlanarChain{};

@@ -96,6 +96,17 @@ class ChainPass {
   void frame_rotation(Mat3& R) const;
   // After terms and frame: the task frame's classical acceleration at qdd = 0 at its origin o.
   void frame_acceleration(const Vec3& o, Vec3& linear, Vec3& angular) const;
+  // A planar chain whose normal is a world axis (PlanarChain::axis_k >= 0), the plant's path: terms' H and
+  // C qd + g, then the task frame's rows `rows` (world axes 0..2) of its origin X, of its Jacobian J
+  // (m x n; the columns outside the frame's path 0) and of its classical acceleration at qdd = 0 Jdq,
+  // written directly instead of through the 6-row Jacobian (terms, frame and frame_acceleration's
+  // arithmetic, value for value). X, J and Jdq have their sizes.
+  bool planar_axis() const { return c_.planar.on && c_.planar.axis_k >= 0; }
+  void task_terms(const CRef& q, const CRef& v, const std::vector<int>& rows, Mat& H, Vec& nle, Vec& X, Mat& J,
+                  Vec& Jdq);
+  // A planar chain's angular rows of the frame's 6-row Jacobian (sigma_i n in the columns of the frame's
+  // path; constant), as frame() writes them.
+  void planar_angular_rows(Mat6X& J6) const;
 
  private:
   friend void plan_planar(Chain& chain);  // reads the 3-D pass's placements at q = 0
@@ -111,6 +122,9 @@ class ChainPass {
   void planar_forward_n(const CRef& q, const CRef& v);
   template <std::size_t NJ>
   void planar_backward_n(Mat& H, Vec& nle);
+  template <std::size_t NJ, int M>
+  void planar_task_terms_n(const CRef& q, const CRef& v, const std::vector<int>& rows, Mat& H, Vec& nle, Vec& X,
+                           Mat& J, Vec& Jdq);
   void planar_frame(Vec3& o, Mat6X& J6) const;
   void planar_frame_rotation(Mat3& R) const;
   void planar_frame_acceleration(const Vec3& o, Vec3& linear) const;

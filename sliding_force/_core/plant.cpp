@@ -148,10 +148,28 @@ struct ArmData::Impl {
   // H = L D L^T of an arm of at most kSmall joints (Pinocchio's sparse U D U^T above that).
   static constexpr int kSmall = 7;
   bool small = false;
+  // A planar chain about a world axis (ChainPass::planar_axis): dynamics_terms writes the task rows directly.
+  bool planar_axis = false;
   double L[kSmall * kSmall] = {}, dinv[kSmall] = {};  // L row-major, unit lower; 1 / D
   void decompose();
   template <class V>
   void mass_solve_in_place(V&& x) const;
+  // One constraint row at a compile-time size N = nv <= kSmall (M = m task rows): the plane's row and the
+  // factorisation (plane_row_n: ArmData::plane_terms), the factorisation alone (factor_row_n) and the solve
+  // (solve_row_n); chosen once for the arm's sizes (null: none).
+  template <int N>
+  static void factor_row_n(Impl& I, const double* jphi);
+  template <int N, int M>
+  static void plane_row_n(Impl& I, const CRef& v, const double* c, double offset, double w, const Vec& X,
+                          const Mat& J, const Vec& Jdq, Vec& Xdot, Vec& d, Mat& Jphi, Vec& gamma);
+  template <int N>
+  static void solve_row_n(const Impl& I, const Vec& tau, const double* jphi, double gamma, Vec& a, Vec& lam);
+  using PlaneRow = void (*)(Impl&, const CRef&, const double*, double, double, const Vec&, const Mat&, const Vec&,
+                            Vec&, Vec&, Mat&, Vec&);
+  PlaneRow plane_row = nullptr;
+  void (*factor_row)(Impl&, const double*) = nullptr;
+  void (*solve_row)(const Impl&, const Vec&, const double*, double, Vec&, Vec&) = nullptr;
+  void choose_row_kernels();
   // KKT workspace (factorise_constraint / solve_constrained)
   Mat MinvJt, JMinvJt;  // H^-1 J_phi^T and J_phi H^-1 J_phi^T
   Eigen::LLT<Mat> llt;
@@ -166,8 +184,13 @@ struct ArmData::Impl {
         data(arm->model),
         J6(6, arm->model.nv),
         pass(arm->chain_model),
-        small(arm->model.nv <= kSmall) {
+        small(arm->model.nv <= kSmall),
+        planar_axis(arm->one_dof_joints && pass.planar_axis()) {
     J6.setZero();
+    // dynamics_terms' planar path (ChainPass::task_terms) leaves J6 alone: its angular rows, constant on a
+    // planar chain, are set here for frame_orientation and angular_jacobian.
+    if (planar_axis) pass.planar_angular_rows(J6);
+    choose_row_kernels();
   }
   void frame_jacobian(const CRef& q);
   void world_terms(const CRef& q, const CRef& v, Eigen::Vector3d& o, Eigen::Vector3d& linear, Eigen::Vector3d& angular);
@@ -215,6 +238,12 @@ ArmData::~ArmData() = default;
 void ArmData::dynamics_terms(const CRef& q, const CRef& v, Vec& X, Mat& J, Vec& Jdq) {
   auto& I = *impl_;
   const auto& rows = I.arm->rows;
+  if (I.planar_axis) {
+    J.resize(m_, nv_);
+    I.pass.task_terms(q, v, rows, I.data.M, I.data.nle, X, J, Jdq);
+    I.rotation_pending = true;
+    return;
+  }
   if (I.arm->one_dof_joints) {
     Eigen::Vector3d o, linear, angular;
     I.world_terms(q, v, o, linear, angular);
@@ -319,6 +348,92 @@ constexpr std::array<void (*)(const double*, const double*, double*), sizeof...(
 }
 }  // namespace
 
+template <int N>
+void ArmData::Impl::factor_row_n(Impl& I, const double* jphi) {  // factorise_constraint, one row
+  ldlt_small<N, kSmall>(I.data.M, I.L, I.dinv);
+  auto& K = I.MinvJt;
+  if (K.rows() != N || K.cols() != 1) K.resize(N, 1);
+  double* k = K.data();
+  for (int i = 0; i < N; ++i) k[i] = jphi[i];
+  ldlt_solve_small<N, kSmall>(I.L, I.dinv, k);
+  double s = 0.0;
+  for (int i = 0; i < N; ++i) s += jphi[i] * k[i];
+  I.inv_schur = 1.0 / s;
+}
+
+template <int N, int M>
+void ArmData::Impl::plane_row_n(Impl& I, const CRef& v, const double* c, double offset, double w, const Vec& X,
+                                const Mat& J, const Vec& Jdq, Vec& Xdot, Vec& d, Mat& Jphi, Vec& gamma) {
+  const double* Jd = J.data();  // M x N, column-major
+  for (int i = 0; i < M; ++i) {  // PlantState::terms
+    double s = 0.0;
+    for (int k = 0; k < N; ++k) s += Jd[k * M + i] * v[k];
+    Xdot[i] = s;
+  }
+  double dx = 0.0, dj = 0.0;  // Plane::constraint_terms
+  for (int k = 0; k < M; ++k) {
+    dx += c[k] * X[k];
+    dj += c[k] * Jdq[k];
+  }
+  if (d.size() != 1) d.resize(1);
+  if (Jphi.rows() != 1 || Jphi.cols() != N) Jphi.resize(1, N);
+  if (gamma.size() != 1) gamma.resize(1);
+  const double dist = dx - offset;
+  d[0] = dist;
+  double* jphi = Jphi.data();
+  for (int j = 0; j < N; ++j) {
+    double s = 0.0;
+    for (int k = 0; k < M; ++k) s += c[k] * Jd[j * M + k];
+    jphi[j] = s;
+  }
+  double s = 0.0;  // PlantState::terms: gamma = drift + 2 w J_phi qd + w^2 d
+  for (int k = 0; k < N; ++k) s += jphi[k] * v[k];
+  gamma[0] = dj + ((2.0 * w) * s + (w * w) * dist);
+  factor_row_n<N>(I, jphi);
+}
+
+template <int N>
+void ArmData::Impl::solve_row_n(const Impl& I, const Vec& tau, const double* jphi, double gamma, Vec& a, Vec& lam) {
+  double res[N];  // solve_constrained, one row
+  const double* b = I.data.nle.data();
+  for (int i = 0; i < N; ++i) res[i] = tau[i] - b[i];
+  ldlt_solve_small<N, kSmall>(I.L, I.dinv, res);  // H^-1 (tau - b)
+  double s = 0.0;
+  for (int i = 0; i < N; ++i) s += jphi[i] * res[i];
+  if (lam.size() != 1) lam.resize(1);
+  const double l = -(s + gamma) * I.inv_schur;
+  lam[0] = l;
+  if (a.size() != N) a.resize(N);
+  const double* k = I.MinvJt.data();
+  for (int i = 0; i < N; ++i) a[i] = res[i] + k[i] * l;
+}
+
+void ArmData::Impl::choose_row_kernels() {
+  const int n = arm->model.nv, m = static_cast<int>(arm->rows.size());
+  if (!small || n < 1) return;
+  static constexpr void (*factors[])(Impl&, const double*) = {&factor_row_n<1>, &factor_row_n<2>, &factor_row_n<3>,
+                                                              &factor_row_n<4>, &factor_row_n<5>, &factor_row_n<6>,
+                                                              &factor_row_n<7>};
+  static constexpr void (*solves[])(const Impl&, const Vec&, const double*, double, Vec&, Vec&) = {
+      &solve_row_n<1>, &solve_row_n<2>, &solve_row_n<3>, &solve_row_n<4>, &solve_row_n<5>, &solve_row_n<6>,
+      &solve_row_n<7>};
+#define SF_ROWS(N) {&plane_row_n<N, 1>, &plane_row_n<N, 2>, &plane_row_n<N, 3>}
+  static constexpr PlaneRow planes[][3] = {SF_ROWS(1), SF_ROWS(2), SF_ROWS(3), SF_ROWS(4),
+                                           SF_ROWS(5), SF_ROWS(6), SF_ROWS(7)};
+#undef SF_ROWS
+  static_assert(sizeof(factors) / sizeof(factors[0]) == kSmall, "one kernel per small size");
+  factor_row = factors[n - 1];
+  solve_row = solves[n - 1];
+  if (m >= 1 && m <= 3) plane_row = planes[n - 1][m - 1];
+}
+
+bool ArmData::plane_terms(const CRef& v, const Vec& c, double offset, double w, const Vec& X, const Mat& J,
+                          const Vec& Jdq, Vec& Xdot, Vec& d, Mat& Jphi, Vec& gamma) {
+  if (impl_->plane_row == nullptr) return false;
+  impl_->plane_row(*impl_, v, c.data(), offset, w, X, J, Jdq, Xdot, d, Jphi, gamma);
+  return true;
+}
+
 void ArmData::Impl::decompose() {
   if (!small) {
     pinocchio::cholesky::decompose(arm->model, data);  // H = U D U^T
@@ -344,6 +459,10 @@ void ArmData::Impl::mass_solve_in_place(V&& x) const {
 // state: H = L D L^T and K = H^-1 J_phi^T once, then per torque one solve r = H^-1 (tau - b),
 // lambda = -(J_phi K)^-1 (J_phi r + gamma), a = r + K lambda (one constraint: scalar division).
 void ArmData::factorise_constraint(const Mat& Jphi) {
+  if (Jphi.rows() == 1 && impl_->factor_row != nullptr) {
+    impl_->factor_row(*impl_, Jphi.data());
+    return;
+  }
   impl_->decompose();
   auto& K = impl_->MinvJt;
   if (Jphi.rows() == 1) {  // one constraint: K = H^-1 J_phi^T and 1 / (J_phi K) in coefficient loops
@@ -364,6 +483,10 @@ void ArmData::factorise_constraint(const Mat& Jphi) {
 }
 
 void ArmData::solve_constrained(const Vec& tau, const Mat& Jphi, const Vec& gamma, Vec& a, Vec& lam) {
+  if (Jphi.rows() == 1 && impl_->solve_row != nullptr) {
+    impl_->solve_row(*impl_, tau, Jphi.data(), gamma[0], a, lam);
+    return;
+  }
   auto& data = impl_->data;
   auto& res = impl_->residual;
   const auto& K = impl_->MinvJt;

@@ -17,6 +17,7 @@ PlantState::PlantState(const Plant& plant)
   Jdq.resize(m);
   J.resize(m, n);
   if (surface_->dim != m) throw std::invalid_argument("the surface's dimension differs from the task's");
+  plane_ = dynamic_cast<const Plane*>(surface_.get());
   for (const Vec* p : {&plant.viscous, &plant.coulomb, &plant.effort})
     if (p->size() != 0 && p->size() != n)
       throw std::invalid_argument("friction and effort vectors need one entry per joint velocity (" +
@@ -44,6 +45,15 @@ void Plant::friction(const CRef& v, Vec& out) const {
 // lambda = max(0, k(-d) - c J_phi qd) at this state (d = phi/|grad phi|, so J_phi qd = d-dot).
 void PlantState::terms(const CRef& q, const CRef& v) {
   data_.dynamics_terms(q, v, X, J, Jdq);
+  // A plane and the rigid contact closed: Xdot, the constraint row, gamma and the factorisation in one pass
+  // at the arm's sizes (the same arithmetic as below).
+  if (plane_ != nullptr && !open_ && !plant_.compliant &&
+      data_.plane_terms(v, plane_->unit_normal(), plane_->offset(), w_, X, J, Jdq, Xdot, dist, Jphi, gamma)) {
+    if (orientation) data_.frame_orientation(v, R, omega);
+    if (plant_.has_friction()) plant_.friction(v, fric);
+    if (wrench_.size() > X.size()) data_.angular_jacobian(Jw_);
+    return;
+  }
   // Small sizes: coefficient loops (Eigen's dynamic-size products cost more than the arithmetic here).
   const Eigen::Index m = J.rows(), n = J.cols();
   for (Eigen::Index i = 0; i < m; ++i) {

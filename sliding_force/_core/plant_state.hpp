@@ -89,6 +89,7 @@ class PlantState {
  private:
   ArmData data_;
   std::shared_ptr<const Surface> surface_;
+  const Plane* plane_ = nullptr;  // the surface when it is a plane (terms' one pass: ArmData::plane_terms)
   double w_;
   bool open_ = false;
   Plant plant_;
