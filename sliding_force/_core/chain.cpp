@@ -5,6 +5,13 @@
 
 #include <cmath>
 
+// GCC's straight-line (SLP) vectoriser packs these scalar recursions into 2-wide SSE2 operations whose
+// shuffles cost more than they save (the planar forward recursion: 339 -> 243 instructions per call on the
+// paper's arm without it; the 3-D pass a little fewer too). The results are the same: it reorders nothing.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC push_options
+#pragma GCC optimize("no-tree-slp-vectorize")
+#endif
 namespace sf {
 
 ChainPass::ChainPass(const Chain& chain) : c_(chain), pl_(chain.planar.on ? chain.joints.size() : 0), b_(chain.joints.size()) {
@@ -382,31 +389,38 @@ void ChainPass::planar_frame_acceleration(const Vec3& o, Vec3& linear) const {
 
 // planar_frame and planar_frame_acceleration for a basis that permutes the world's axes, the task rows
 // picked as they are computed: world axis r is b0 (the plane's x), b1 (its y) or k (the normal). NJ bodies
-// (0: read at run time), M task rows (0: read at run time); fixed sizes unroll every loop.
-template <std::size_t NJ, int M>
-void ChainPass::planar_task_terms_n(const CRef& q, const CRef& v, const std::vector<int>& rows, Mat& H, Vec& nle,
-                                    Vec& X, Mat& J, Vec& Jdq) {
-  planar_forward_n<NJ>(q, v);
-  planar_backward_n<NJ>(H, nle);
+// (0: read at run time), M task rows (0: read at run time); fixed sizes unroll every loop. Dyn: after both
+// recursions, with X and Jdq (task_terms); else after the placements alone, J only (task_jacobian).
+template <std::size_t NJ, int M, bool Dyn>
+void ChainPass::planar_task_n(const CRef& q, const CRef& v, const std::vector<int>& rows, Mat& H, Vec& nle, Vec& X,
+                              Mat& J, Vec& Jdq) {
   const auto& pc = c_.planar;
   const std::size_t nj = NJ > 0 ? NJ : pc.joints.size();
+  if constexpr (Dyn) {
+    planar_forward_n<NJ>(q, v);
+    planar_backward_n<NJ>(H, nle);
+  } else {
+    for (std::size_t i = 1; i < nj; ++i) planar_place(i, q);
+  }
   const int m = M > 0 ? M : static_cast<int>(rows.size());  // J: m x n, column-major
+  const int* rw = rows.data();
   const Planar& F = pl_[c_.frame_joint];
   const double ox = F.ox + F.c * pc.fx - F.s * pc.fy, oy = F.oy + F.s * pc.fx + F.c * pc.fy;
-  const double w2 = F.w * F.w;
-  const double ax = F.ax + pc.gx - w2 * (ox - F.ox), ay = F.ay + pc.gy - w2 * (oy - F.oy);
   const int b0 = pc.b0, b1 = pc.b1;
-  double o[3], lin[3];  // world axes
-  o[b0] = ox;
-  o[b1] = oy;
-  o[pc.axis_k] = pc.n_sign * pc.fz;
-  lin[b0] = ax;
-  lin[b1] = ay;
-  lin[pc.axis_k] = 0.0;
-  const int* rw = rows.data();
-  for (int i = 0; i < m; ++i) {
-    X[i] = o[rw[i]];
-    Jdq[i] = lin[rw[i]];
+  if constexpr (Dyn) {
+    const double w2 = F.w * F.w;
+    const double ax = F.ax + pc.gx - w2 * (ox - F.ox), ay = F.ay + pc.gy - w2 * (oy - F.oy);
+    double o[3], lin[3];  // world axes
+    o[b0] = ox;
+    o[b1] = oy;
+    o[pc.axis_k] = pc.n_sign * pc.fz;
+    lin[b0] = ax;
+    lin[b1] = ay;
+    lin[pc.axis_k] = 0.0;
+    for (int i = 0; i < m; ++i) {
+      X[i] = o[rw[i]];
+      Jdq[i] = lin[rw[i]];
+    }
   }
   double* Jd = J.data();
   double col[3];
@@ -427,26 +441,40 @@ void ChainPass::planar_task_terms_n(const CRef& q, const CRef& v, const std::vec
   }
 }
 
+// One dispatch over the chain's size and the task's rows (instantiated for 1 to 7 joints and 1 to 3 rows, as
+// terms(); any other size through the same template read at run time).
+template <bool Dyn>
+void ChainPass::planar_task(const CRef& q, const CRef& v, const std::vector<int>& rows, Mat& H, Vec& nle, Vec& X,
+                            Mat& J, Vec& Jdq) {
+#define SF_PLANAR_TASK(NJ)                                                            \
+  switch (rows.size()) {                                                              \
+    case 1: return planar_task_n<NJ, 1, Dyn>(q, v, rows, H, nle, X, J, Jdq);           \
+    case 2: return planar_task_n<NJ, 2, Dyn>(q, v, rows, H, nle, X, J, Jdq);           \
+    case 3: return planar_task_n<NJ, 3, Dyn>(q, v, rows, H, nle, X, J, Jdq);           \
+    default: return planar_task_n<NJ, 0, Dyn>(q, v, rows, H, nle, X, J, Jdq);          \
+  }
+  switch (c_.planar.joints.size()) {
+    case 2: SF_PLANAR_TASK(2)
+    case 3: SF_PLANAR_TASK(3)
+    case 4: SF_PLANAR_TASK(4)
+    case 5: SF_PLANAR_TASK(5)
+    case 6: SF_PLANAR_TASK(6)
+    case 7: SF_PLANAR_TASK(7)
+    case 8: SF_PLANAR_TASK(8)
+    default: SF_PLANAR_TASK(0)
+  }
+#undef SF_PLANAR_TASK
+}
+
 void ChainPass::task_terms(const CRef& q, const CRef& v, const std::vector<int>& rows, Mat& H, Vec& nle, Vec& X,
                            Mat& J, Vec& Jdq) {
-#define SF_TASK_TERMS(NJ)                                                              \
-  switch (rows.size()) {                                                               \
-    case 1: return planar_task_terms_n<NJ, 1>(q, v, rows, H, nle, X, J, Jdq);           \
-    case 2: return planar_task_terms_n<NJ, 2>(q, v, rows, H, nle, X, J, Jdq);           \
-    case 3: return planar_task_terms_n<NJ, 3>(q, v, rows, H, nle, X, J, Jdq);           \
-    default: return planar_task_terms_n<NJ, 0>(q, v, rows, H, nle, X, J, Jdq);          \
-  }
-  switch (c_.planar.joints.size()) {  // as terms()
-    case 2: SF_TASK_TERMS(2)
-    case 3: SF_TASK_TERMS(3)
-    case 4: SF_TASK_TERMS(4)
-    case 5: SF_TASK_TERMS(5)
-    case 6: SF_TASK_TERMS(6)
-    case 7: SF_TASK_TERMS(7)
-    case 8: SF_TASK_TERMS(8)
-    default: SF_TASK_TERMS(0)
-  }
-#undef SF_TASK_TERMS
+  planar_task<true>(q, v, rows, H, nle, X, J, Jdq);
+}
+
+void ChainPass::task_jacobian(const CRef& q, const std::vector<int>& rows, Mat& J) {
+  static Mat no_H;  // not written (Dyn = false)
+  static Vec no_vec;
+  planar_task<false>(q, q, rows, no_H, no_vec, no_vec, J, no_vec);
 }
 
 void ChainPass::planar_angular_rows(Mat6X& J6) const {
@@ -532,3 +560,6 @@ void plan_planar(Chain& chain) {
 }
 
 }  // namespace sf
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC pop_options
+#endif

@@ -104,6 +104,8 @@ class ChainPass {
   bool planar_axis() const { return c_.planar.on && c_.planar.axis_k >= 0; }
   void task_terms(const CRef& q, const CRef& v, const std::vector<int>& rows, Mat& H, Vec& nle, Vec& X, Mat& J,
                   Vec& Jdq);
+  // The same chain: the placements at q (kinematics) and the task rows of the frame's Jacobian alone (J: m x n).
+  void task_jacobian(const CRef& q, const std::vector<int>& rows, Mat& J);
   // A planar chain's angular rows of the frame's 6-row Jacobian (sigma_i n in the columns of the frame's
   // path; constant), as frame() writes them.
   void planar_angular_rows(Mat6X& J6) const;
@@ -122,9 +124,12 @@ class ChainPass {
   void planar_forward_n(const CRef& q, const CRef& v);
   template <std::size_t NJ>
   void planar_backward_n(Mat& H, Vec& nle);
-  template <std::size_t NJ, int M>
-  void planar_task_terms_n(const CRef& q, const CRef& v, const std::vector<int>& rows, Mat& H, Vec& nle, Vec& X,
-                           Mat& J, Vec& Jdq);
+  template <std::size_t NJ, int M, bool Dyn>
+  void planar_task_n(const CRef& q, const CRef& v, const std::vector<int>& rows, Mat& H, Vec& nle, Vec& X, Mat& J,
+                     Vec& Jdq);
+  template <bool Dyn>
+  void planar_task(const CRef& q, const CRef& v, const std::vector<int>& rows, Mat& H, Vec& nle, Vec& X, Mat& J,
+                   Vec& Jdq);
   void planar_frame(Vec3& o, Mat6X& J6) const;
   void planar_frame_rotation(Mat3& R) const;
   void planar_frame_acceleration(const Vec3& o, Vec3& linear) const;

@@ -543,6 +543,16 @@ void ArmData::Impl::frame_jacobian(const CRef& q) {
 }
 
 void ArmData::jacobian(const CRef& q, Mat& J) {
+  auto& I = *impl_;
+  if (I.planar_axis) {  // frame_jacobian's planar case, the task rows written directly (ChainPass::task_jacobian)
+    if (I.rotation_pending) {
+      I.pass.frame_rotation(I.oRf);
+      I.rotation_pending = false;
+    }
+    if (J.rows() != m_ || J.cols() != nv_) J.resize(m_, nv_);
+    I.pass.task_jacobian(q, I.arm->rows, J);
+    return;
+  }
   impl_->frame_jacobian(q);
   for (int i = 0; i < m_; ++i) J.row(i) = impl_->J6.row(impl_->arm->rows[i]);
 }
