@@ -444,7 +444,7 @@ void ChainPass::planar_task_n(const CRef& q, const CRef& v, const std::vector<in
 // One dispatch over the chain's size and the task's rows (instantiated for 1 to 7 joints and 1 to 3 rows, as
 // terms(); any other size through the same template read at run time).
 template <bool Dyn>
-void ChainPass::planar_task(const CRef& q, const CRef& v, const std::vector<int>& rows, Mat& H, Vec& nle, Vec& X,
+[[gnu::always_inline]] inline void ChainPass::planar_task(const CRef& q, const CRef& v, const std::vector<int>& rows, Mat& H, Vec& nle, Vec& X,
                             Mat& J, Vec& Jdq) {
 #define SF_PLANAR_TASK(NJ)                                                            \
   switch (rows.size()) {                                                              \

@@ -239,7 +239,7 @@ void ArmData::dynamics_terms(const CRef& q, const CRef& v, Vec& X, Mat& J, Vec& 
   auto& I = *impl_;
   const auto& rows = I.arm->rows;
   if (I.planar_axis) {
-    J.resize(m_, nv_);
+    if (J.rows() != m_ || J.cols() != nv_) J.resize(m_, nv_);
     I.pass.task_terms(q, v, rows, I.data.M, I.data.nle, X, J, Jdq);
     I.rotation_pending = true;
     return;

@@ -1,6 +1,7 @@
 // Surfaces: the plane, the sphere and the cylinder (sliding_force/task/surfaces.py, line by line).
 #include "surfaces.hpp"
 
+#include <algorithm>
 #include <stdexcept>
 
 namespace sf {
@@ -30,7 +31,15 @@ Plane::Plane(const Vec& point, const Vec& normal) : p_(point) {
   offset_ = n_.dot(p_);
 }
 
-void Plane::normal(const Vec&, Mat& N) const { N = N_; }
+namespace {
+// out = M for a small constant matrix (a copy without Eigen's dynamic-size assignment call).
+inline void copy_small(const Mat& M, Mat& out) {
+  if (out.rows() != M.rows() || out.cols() != M.cols()) out.resize(M.rows(), M.cols());
+  std::copy_n(M.data(), M.size(), out.data());
+}
+}  // namespace
+
+void Plane::normal(const Vec&, Mat& N) const { copy_small(N_, N); }
 
 void Plane::distance(const Vec& X, Vec& d) const {
   d.resize(1);
@@ -59,7 +68,7 @@ void Plane::constraint_terms(const Vec& X, const Vec&, const Mat& J, const Vec& 
   drift[0] = dj;
 }
 
-void Plane::tangent_projector(const Vec&, Mat& Q) const { Q = Q_; }
+void Plane::tangent_projector(const Vec&, Mat& Q) const { copy_small(Q_, Q); }
 
 bool Plane::project_motion(const Vec& Y, const Vec& Yd, const Vec& Ydd, Vec& X, Vec& Xd, Vec& Xdd) const {
   X = Y - n_ * n_.dot(Y - p_);
