@@ -100,6 +100,16 @@ class ArmData {
     out.resize(nq_);
     for (int i = 0; i < nq_; ++i) out[i] = q[i] + h * v[i];
   }
+  // out = integrate(q, dq) for plain vectors (the loop's RK4 step): q + dq in one loop where configurations form
+  // a vector space, without the two Ref views.
+  void integrate_plain(const Vec& q, const Vec& dq, Vec& out) const {
+    if (!vector_space_) {
+      integrate(CRef(q), CRef(dq), out);
+      return;
+    }
+    if (out.size() != nq_) out.resize(nq_);
+    for (int i = 0; i < nq_; ++i) out[i] = q[i] + dq[i];
+  }
   void difference(const CRef& q0, const CRef& q1, Vec& out) const;
 
  private:

@@ -17,7 +17,7 @@ namespace sf {
 namespace {
 // Row n of a log array of x.size() entries per row (the caller has made room for it: Loop::record).
 void put(LogColumn& dst, long n, const Vec& x) {
-  std::copy_n(x.data(), x.size(), dst.data() + static_cast<std::size_t>(n) * static_cast<std::size_t>(x.size()));
+  copy_few(x.data(), x.size(), dst.data() + static_cast<std::size_t>(n) * static_cast<std::size_t>(x.size()));
 }
 }  // namespace
 
@@ -125,12 +125,15 @@ void Loop::step_rk4(double t, const Vec* hold, const Stage& first) {
   trial(t + h2, h2, v2_, s2_, hold, q3_, v3_, z3_, s3_);
   trial(t + dt, dt, v3_, s3_, hold, q4_, v4_, z4_, s4_);
   const double s = dt / 6.0;
-  dq_ = s * (v_ + 2.0 * v2_ + 2.0 * v3_ + v4_);
-  ps_.data().integrate(q_, dq_, q_new_);
-  v_ += s * (first.a + 2.0 * s2_.a + 2.0 * s3_.a + s4_.a);
+  // Coefficient loops, each sum in Eigen's order: s (x1 + 2 x2 + 2 x3 + x4), left to right.
+  const Eigen::Index n = v_.size();
+  if (dq_.size() != n) dq_.resize(n);
+  for (Eigen::Index i = 0; i < n; ++i) dq_[i] = s * (((v_[i] + 2.0 * v2_[i]) + 2.0 * v3_[i]) + v4_[i]);
+  ps_.data().integrate_plain(q_, dq_, q_new_);
+  for (Eigen::Index i = 0; i < n; ++i) v_[i] += s * (((first.a[i] + 2.0 * s2_.a[i]) + 2.0 * s3_.a[i]) + s4_.a[i]);
   if (hold == nullptr) z_ += s * (first.zdot + 2.0 * s2_.zdot + 2.0 * s3_.zdot + s4_.zdot);
   q_.swap(q_new_);
-  force_prev_ = s4_.lam;
+  assign_few(force_prev_, s4_.lam);
 }
 
 void Loop::step_midpoint(double t, const Vec* hold, const Stage& first) {
@@ -227,7 +230,7 @@ void Loop::evaluate_here() {
   if (k_ > 0 && ps_.plant().unilateral && unilateral_update(ps_, t, q_, v_, force_prev_, log_.contact) &&
       ps_.contact_open())
     force_prev_.setZero();
-  force_eval_ = force_prev_;
+  assign_few(force_eval_, force_prev_);
   if (cfg_.sampled && k_ % sps_ == 0) {
     if (have_hold_) z_ = z_ + cfg_.period * zdot_hold_;
     ps_.terms(q_, v_);
@@ -254,7 +257,7 @@ void Loop::evaluate_here() {
   } else {
     eval(t, q_, v_, z_, have_hold_ ? &tau_hold_ : nullptr, force_prev_, first_);
   }
-  force_prev_ = first_.lam;
+  assign_few(force_prev_, first_.lam);
   if (k_ % spo_ == 0) record(t, q_, v_, z_, first_);
   check(q_, v_, z_, first_);
 }

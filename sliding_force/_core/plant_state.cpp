@@ -143,7 +143,7 @@ void evaluate_at(PlantState& ps, Controller& ctrl, double t, const CRef& q, cons
     const Measurement y2{t, q, v, ps.X, ps.Xdot, out.lam, ps.R, ps.omega};
     ctrl.state_derivative(t, z, y2, out.zdot);
   } else {
-    out.tau = *tau_hold;
+    assign_few(out.tau, *tau_hold);
     ps.plant().saturate(out.tau);  // a no-op for the engine's own holds, which are saturated already
     ps.solve(out.tau, out.a, out.lam);
   }

@@ -35,7 +35,7 @@ namespace {
 // out = M for a small constant matrix (a copy without Eigen's dynamic-size assignment call).
 inline void copy_small(const Mat& M, Mat& out) {
   if (out.rows() != M.rows() || out.cols() != M.cols()) out.resize(M.rows(), M.cols());
-  std::copy_n(M.data(), M.size(), out.data());
+  copy_few(M.data(), M.size(), out.data());
 }
 }  // namespace
 
