@@ -29,6 +29,13 @@ struct DynamicsCheck {
   Vec nle, nle_pinocchio, acc, acc_pinocchio, pos, pos_pinocchio;
 };
 
+// The plant's terms at one state that the arm's one-pass writes (ArmData::plane_state_terms; PlantState holds
+// them): the task frame's X, J (m x n), Jdq, Xdot = J v, and one constraint's d, J_phi (1 x n), gamma.
+struct StateTerms {
+  Vec X, Xdot, Jdq, dist, gamma;
+  Mat J, Jphi;
+};
+
 class ArmData {
  public:
   explicit ArmData(std::shared_ptr<const Arm> arm);
@@ -49,13 +56,13 @@ class ArmData {
   // factorise H = U D U^T and J_phi H^-1 J_phi^T once per state, then solve for any torque
   // (the sampled loop solves twice at a sample: under the held torque and the new one).
   void factorise_constraint(const Mat& Jphi);
-  // After dynamics_terms, the rigid contact with one plane c . X = offset (c: its unit normal, m entries):
-  // Xdot = J v, d = c . X - offset, J_phi = c^T J, gamma = c . Jdq + 2 w J_phi v + w^2 d, then
-  // factorise_constraint(J_phi), in one pass at the arm's sizes as compile-time constants (the arithmetic of
-  // PlantState::terms, Plane::constraint_terms and factorise_constraint, value for value). False, with
-  // nothing done, where there is no such pass (nv > 7 or m > 3).
-  bool plane_terms(const CRef& v, const Vec& c, double offset, double w, const Vec& X, const Mat& J, const Vec& Jdq,
-                   Vec& Xdot, Vec& d, Mat& Jphi, Vec& gamma);
+  // The rigid contact with one plane c . X = offset (c: its unit normal, m entries) closed: dynamics_terms
+  // (out.X, out.J, out.Jdq), then Xdot = J v, d = c . X - offset, J_phi = c^T J,
+  // gamma = c . Jdq + 2 w J_phi v + w^2 d and factorise_constraint(J_phi), in one call at the arm's sizes as
+  // compile-time constants (the arithmetic of PlantState::terms, Plane::constraint_terms and
+  // factorise_constraint, value for value). False, with nothing done, where there is no such pass (nv > 7 or
+  // m > 3).
+  bool plane_state_terms(const CRef& q, const CRef& v, const Vec& c, double offset, double w, StateTerms& out);
   void solve_constrained(const Vec& tau, const Mat& Jphi, const Vec& gamma, Vec& a, Vec& lam);
   // Unconstrained (compliant contact): factorise H = U D U^T once per state, then
   // a = H^-1 (rhs - (C qd + g)) for any rhs.

@@ -155,17 +155,15 @@ struct ArmData::Impl {
   template <class V>
   void mass_solve_in_place(V&& x) const;
   // One constraint row at a compile-time size N = nv <= kSmall (M = m task rows): the plane's row and the
-  // factorisation (plane_row_n: ArmData::plane_terms), the factorisation alone (factor_row_n) and the solve
+  // factorisation (plane_row_n: ArmData::plane_state_terms), the factorisation alone (factor_row_n) and the solve
   // (solve_row_n); chosen once for the arm's sizes (null: none).
   template <int N>
   static void factor_row_n(Impl& I, const double* jphi);
   template <int N, int M>
-  static void plane_row_n(Impl& I, const CRef& v, const double* c, double offset, double w, const Vec& X,
-                          const Mat& J, const Vec& Jdq, Vec& Xdot, Vec& d, Mat& Jphi, Vec& gamma);
+  static void plane_row_n(Impl& I, const CRef& v, const double* c, double offset, double w, StateTerms& out);
   template <int N>
   static void solve_row_n(const Impl& I, const Vec& tau, const double* jphi, double gamma, Vec& a, Vec& lam);
-  using PlaneRow = void (*)(Impl&, const CRef&, const double*, double, double, const Vec&, const Mat&, const Vec&,
-                            Vec&, Vec&, Mat&, Vec&);
+  using PlaneRow = void (*)(Impl&, const CRef&, const double*, double, double, StateTerms&);
   PlaneRow plane_row = nullptr;
   void (*factor_row)(Impl&, const double*) = nullptr;
   void (*solve_row)(const Impl&, const Vec&, const double*, double, Vec&, Vec&) = nullptr;
@@ -362,9 +360,11 @@ void ArmData::Impl::factor_row_n(Impl& I, const double* jphi) {  // factorise_co
 }
 
 template <int N, int M>
-void ArmData::Impl::plane_row_n(Impl& I, const CRef& v, const double* c, double offset, double w, const Vec& X,
-                                const Mat& J, const Vec& Jdq, Vec& Xdot, Vec& d, Mat& Jphi, Vec& gamma) {
-  const double* Jd = J.data();  // M x N, column-major
+void ArmData::Impl::plane_row_n(Impl& I, const CRef& v, const double* c, double offset, double w, StateTerms& out) {
+  const Vec &X = out.X, &Jdq = out.Jdq;
+  Vec &Xdot = out.Xdot, &d = out.dist, &gamma = out.gamma;
+  Mat& Jphi = out.Jphi;
+  const double* Jd = out.J.data();  // M x N, column-major
   for (int i = 0; i < M; ++i) {  // PlantState::terms
     double s = 0.0;
     for (int k = 0; k < N; ++k) s += Jd[k * M + i] * v[k];
@@ -427,10 +427,18 @@ void ArmData::Impl::choose_row_kernels() {
   if (m >= 1 && m <= 3) plane_row = planes[n - 1][m - 1];
 }
 
-bool ArmData::plane_terms(const CRef& v, const Vec& c, double offset, double w, const Vec& X, const Mat& J,
-                          const Vec& Jdq, Vec& Xdot, Vec& d, Mat& Jphi, Vec& gamma) {
-  if (impl_->plane_row == nullptr) return false;
-  impl_->plane_row(*impl_, v, c.data(), offset, w, X, J, Jdq, Xdot, d, Jphi, gamma);
+bool ArmData::plane_state_terms(const CRef& q, const CRef& v, const Vec& c, double offset, double w,
+                                StateTerms& out) {
+  auto& I = *impl_;
+  if (I.plane_row == nullptr) return false;
+  if (I.planar_axis) {  // dynamics_terms' planar path
+    if (out.J.rows() != m_ || out.J.cols() != nv_) out.J.resize(m_, nv_);
+    I.pass.task_terms(q, v, I.arm->rows, I.data.M, I.data.nle, out.X, out.J, out.Jdq);
+    I.rotation_pending = true;
+  } else {
+    dynamics_terms(q, v, out.X, out.J, out.Jdq);
+  }
+  I.plane_row(I, v, c.data(), offset, w, out);
   return true;
 }
 

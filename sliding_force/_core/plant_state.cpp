@@ -44,16 +44,16 @@ void Plant::friction(const CRef& v, Vec& out) const {
 // d, J_phi and gamma = Jdot_phi qd + 2 w J_phi qd + w^2 d (tests/oracle.py's _terms); compliant:
 // lambda = max(0, k(-d) - c J_phi qd) at this state (d = phi/|grad phi|, so J_phi qd = d-dot).
 void PlantState::terms(const CRef& q, const CRef& v) {
-  data_.dynamics_terms(q, v, X, J, Jdq);
-  // A plane and the rigid contact closed: Xdot, the constraint row, gamma and the factorisation in one pass
-  // at the arm's sizes (the same arithmetic as below).
+  // A plane and the rigid contact closed: the arm's terms, Xdot, the constraint row, gamma and the
+  // factorisation in one call at the arm's sizes (the same arithmetic as below).
   if (plane_ != nullptr && !open_ && !plant_.compliant &&
-      data_.plane_terms(v, plane_->unit_normal(), plane_->offset(), w_, X, J, Jdq, Xdot, dist, Jphi, gamma)) {
+      data_.plane_state_terms(q, v, plane_->unit_normal(), plane_->offset(), w_, *this)) {
     if (orientation) data_.frame_orientation(v, R, omega);
     if (plant_.has_friction()) plant_.friction(v, fric);
     if (wrench_.size() > X.size()) data_.angular_jacobian(Jw_);
     return;
   }
+  data_.dynamics_terms(q, v, X, J, Jdq);
   // Small sizes: coefficient loops (Eigen's dynamic-size products cost more than the arithmetic here).
   const Eigen::Index m = J.rows(), n = J.cols();
   for (Eigen::Index i = 0; i < m; ++i) {

@@ -61,7 +61,7 @@ struct Plant : PlantConfig {
 
 // One evaluation of the plant's terms at (q, v), and the KKT solve (or the compliant
 // contact's free solve) for any torque. Friction is subtracted from the torque in solve().
-class PlantState {
+class PlantState : public StateTerms {
  public:
   explicit PlantState(const Plant& plant);
   void terms(const CRef& q, const CRef& v);
@@ -81,10 +81,9 @@ class PlantState {
   bool contact_open() const { return open_; }
   void set_contact_open(bool open) { open_ = open; }
   const Plant& plant() const { return plant_; }
-  // Terms at the last state (R: the task frame's rotation, 9 entries column-major; omega: its
-  // world angular velocity; fric: the joint friction torque)
-  Vec X, Xdot, Jdq, dist, gamma, R, omega, fric;
-  Mat J, Jphi;
+  // Terms at the last state: StateTerms' X, Xdot, Jdq, dist, gamma, J, Jphi, and R (the task frame's rotation,
+  // 9 entries column-major), omega (its world angular velocity), fric (the joint friction torque).
+  Vec R, omega, fric;
 
  private:
   ArmData data_;
