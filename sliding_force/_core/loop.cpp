@@ -253,7 +253,7 @@ void Loop::evaluate_here() {
       sensor_->actuate(tau_cmd_, tau_hold_);
     }
     have_hold_ = true;
-    evaluate_at(ps_, *ctrl_, t, q_, v_, z_, &tau_hold_, force_prev_, first_);
+    evaluate_held(ps_, tau_hold_, first_);  // evaluate_at under the hold
   } else {
     eval(t, q_, v_, z_, have_hold_ ? &tau_hold_ : nullptr, force_prev_, first_);
   }

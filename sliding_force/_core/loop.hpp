@@ -140,7 +140,10 @@ class Loop {
   void evaluate_here();
   void eval(double t, const Vec& q, const Vec& v, const Vec& z, const Vec* hold, const Vec& fprev, Stage& s) {
     ps_.terms(q, v);
-    evaluate_at(ps_, *ctrl_, t, q, v, z, hold, fprev, s);
+    if (hold != nullptr)  // evaluate_at's held branch, without the views of q, v and z it does not read
+      evaluate_held(ps_, *hold, s);
+    else
+      evaluate_at(ps_, *ctrl_, t, q, v, z, hold, fprev, s);
   }
   void record(double t, const Vec& q, const Vec& v, const Vec& z, const Stage& first);
   bool check(const Vec& q, const Vec& v, const Vec& z, const Stage& first);

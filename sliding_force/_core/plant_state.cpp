@@ -143,10 +143,14 @@ void evaluate_at(PlantState& ps, Controller& ctrl, double t, const CRef& q, cons
     const Measurement y2{t, q, v, ps.X, ps.Xdot, out.lam, ps.R, ps.omega};
     ctrl.state_derivative(t, z, y2, out.zdot);
   } else {
-    assign_few(out.tau, *tau_hold);
-    ps.plant().saturate(out.tau);  // a no-op for the engine's own holds, which are saturated already
-    ps.solve(out.tau, out.a, out.lam);
+    evaluate_held(ps, *tau_hold, out);
   }
+}
+
+void evaluate_held(PlantState& ps, const Vec& tau_hold, Stage& out) {
+  assign_few(out.tau, tau_hold);
+  ps.plant().saturate(out.tau);  // a no-op for the engine's own holds, which are saturated already
+  ps.solve(out.tau, out.a, out.lam);
 }
 
 void evaluate(PlantState& ps, Controller& ctrl, double t, const CRef& q, const CRef& v, const CRef& z,

@@ -105,6 +105,9 @@ struct Stage {
 // the held torque, the KKT solve, and (continuous) zdot with the consistent force.
 void evaluate_at(PlantState& ps, Controller& ctrl, double t, const CRef& q, const CRef& v, const CRef& z,
                  const Vec* tau_hold, const Vec& force_prev, Stage& out);
+// evaluate_at under a held torque (which reads neither the state nor the controller): the torque
+// saturated, the KKT solve (out.zdot untouched).
+void evaluate_held(PlantState& ps, const Vec& tau_hold, Stage& out);
 
 
 // One evaluation for a checking path driven from Python (scipy's solve_ivp):
