@@ -5,13 +5,6 @@
 
 #include <cmath>
 
-// GCC's straight-line (SLP) vectoriser packs these scalar recursions into 2-wide SSE2 operations whose
-// shuffles cost more than they save (the planar forward recursion: 339 -> 243 instructions per call on the
-// paper's arm without it; the 3-D pass a little fewer too). The results are the same: it reorders nothing.
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC push_options
-#pragma GCC optimize("no-tree-slp-vectorize")
-#endif
 namespace sf {
 
 ChainPass::ChainPass(const Chain& chain) : c_(chain), pl_(chain.planar.on ? chain.joints.size() : 0), b_(chain.joints.size()) {
@@ -188,6 +181,18 @@ void ChainPass::frame_acceleration(const Vec3& o, Vec3& linear, Vec3& angular) c
   linear = al + aa.cross(o) + F.va.cross(v_o);
   angular = aa;
 }
+
+}  // namespace sf
+
+// GCC's straight-line (SLP) vectoriser packs the planar pass's scalar recursions into 2-wide SSE2
+// operations whose shuffles cost more than they save (the forward recursion: 339 -> 243 instructions per
+// call on the paper's arm without it). The 3-D pass above keeps it (its 3-vector algebra runs faster with
+// it). The results are the same: it reorders nothing.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC push_options
+#pragma GCC optimize("no-tree-slp-vectorize")
+#endif
+namespace sf {
 
 // ---------------------------------------------------------------------------------------
 // Planar chains (PlanarChain). In the plane, with a x b = a_x b_y - a_y b_x and Rot(phi) the planar
@@ -486,6 +491,13 @@ void ChainPass::planar_angular_rows(Mat6X& J6) const {
   }
 }
 
+}  // namespace sf
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC pop_options
+#endif
+
+namespace sf {
+
 void plan_planar(Chain& chain) {
   PlanarChain& pc = chain.planar;
   pc = PlanarChain{};
@@ -560,6 +572,3 @@ void plan_planar(Chain& chain) {
 }
 
 }  // namespace sf
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC pop_options
-#endif
