@@ -115,3 +115,43 @@ def test_a_runs_tangential_error_is_the_einsum_statement(batch):
         assert np.array_equal(got, _einsum_tangential(result))
         flipped = dataclasses.replace(result, normal=-result.normal)
         assert np.array_equal(flipped.tangential_error(), _einsum_tangential(flipped))
+
+
+@pytest.mark.parametrize("r, m", [(1, 1), (1, 2), (2, 1), (2, 2), (1, 3), (2, 3)])
+def test_the_tangential_error_norm_is_the_row_norm_of_the_error_bit_for_bit(r, m):
+    """``tangential_error_norm`` sums the error's columns as they come (no ``(N, m)`` array between), and equals
+    ``np.linalg.norm(tangential_error(), axis=1)``: zeros of either sign, nan and inf rows included."""
+    rng = np.random.default_rng(100 + 10 * r + m)
+    for k in range(30):
+        N = int(rng.integers(1, 900))
+        X = rng.standard_normal((N, m)) * 1e-2
+        X_d = X + rng.standard_normal((N, m)) * 10.0 ** rng.uniform(-8, -2)
+        if k % 3 == 0:
+            X_d[: N // 2] = X[: N // 2]
+        normal = rng.standard_normal((N, r, m))
+        if k % 4 == 0:
+            normal[:, :, 0] = -0.0
+        if k % 5 == 0:
+            X[N // 3] = np.nan
+            X_d[N // 4] = np.inf
+        zeros = np.zeros((N, 1))
+        run = SimulationResult(t=np.arange(N) * 1e-3, q=zeros, v=zeros, X=X, Xdot=X, X_d=X_d, Xdot_d=X_d,
+                               lam=zeros, lam_d=zeros, tau=zeros, phi=zeros, z=zeros, normal=normal, axes="xyz"[:m],
+                               joint_names=("j",))
+        with np.errstate(invalid="ignore"):
+            got, want = metrics.tangential_error_norm(run), np.linalg.norm(run.tangential_error(), axis=1)
+        assert got.shape == (N,)
+        assert np.array_equal(got, want, equal_nan=True) and np.array_equal(np.signbit(got), np.signbit(want))
+
+
+def test_the_fractions_are_numpys_mean_bit_for_bit_and_plain_floats():
+    rng = np.random.default_rng(7)
+    for _ in range(400):
+        flags = rng.random(int(rng.integers(1, 20_000))) < rng.random()
+        got = metrics._fraction(flags)
+        assert type(got) is float and got == float(np.mean(flags))
+
+
+def test_a_runs_fractions_are_plain_floats(batch):
+    for row in metrics.summaries(batch):
+        assert type(row["contact_fraction"]) is float and type(row["saturated_fraction"]) is float

@@ -73,7 +73,13 @@ class MetricsWindowWarning(UserWarning):
 
 def tangential_error_norm(result: SimulationResult) -> np.ndarray:
     """``‖Q_X ΔX‖`` at each output instant [m], shape ``(N,)``."""
-    return _row_norm(result.tangential_error())
+    columns = result._tangential_columns()  # up to two rows and axes: the columns, summed as _row_norm sums them
+    if columns is None:
+        return _row_norm(result.tangential_error())
+    acc = columns[0] * columns[0]
+    for x in columns[1:]:
+        acc = acc + x * x
+    return np.sqrt(acc)
 
 
 def _row_norm(x: np.ndarray) -> np.ndarray:
@@ -277,7 +283,7 @@ def saturated_fraction(result: SimulationResult) -> float:
     if limits is None or not len(result.t):
         return 0.0
     at_limit = np.abs(result.tau) >= np.asarray(limits, dtype=float) * (1.0 - 1e-12)
-    return float(np.mean(np.any(at_limit, axis=1)))
+    return _fraction(np.any(at_limit, axis=1))
 
 
 def contact_fraction(result: SimulationResult) -> float:
@@ -286,7 +292,13 @@ def contact_fraction(result: SimulationResult) -> float:
         return math.nan
     lam = result.lam
     inside = lam[:, 0] > 0 if lam.ndim == 2 and lam.shape[1] == 1 else np.all(lam > 0, axis=1)  # one row: no reduce
-    return float(np.mean(inside))
+    return _fraction(inside)
+
+
+def _fraction(flags: np.ndarray) -> float:
+    """``np.mean(flags)`` of a boolean array, bit for bit: the count over the size, both whole numbers (numpy's
+    float sum of ones is exact), divided once and correctly rounded by either."""
+    return int(np.count_nonzero(flags)) / flags.size
 
 
 def push_response(result: SimulationResult, t_push: float, *, t_end: float | None = None,

@@ -80,22 +80,36 @@ class SimulationResult:
 
     def tangential_error(self) -> np.ndarray:
         """``Q_X ΔX`` at each output instant, ``(N, m)`` [m]."""
-        dX = self.X - self.X_d
+        columns = self._tangential_columns()
+        if columns is None:
+            dX = self.X - self.X_d
+            normal_part = np.einsum("nrm,nm->nr", self.normal, dX)
+            return dX - np.einsum("nrm,nr->nm", self.normal, normal_part)
+        return np.stack(columns, axis=1)
+
+    def _tangential_columns(self) -> list[np.ndarray] | None:
+        """The columns of :meth:`tangential_error` for up to two rows and two axes (the paper's arm, a plane or
+        a wall and its line), else ``None``: the two sums of numpy's einsum as it adds them, term by term from
+        zero, bit for bit (tests/test_metrics_batch.py), one column at a time, without einsum's per-element
+        call; for three terms einsum's inner loop adds in another order."""
         normal = self.normal
         r, m = normal.shape[1:]
         if r > 2 or m > 2:
-            normal_part = np.einsum("nrm,nm->nr", normal, dX)
-            return dX - np.einsum("nrm,nr->nm", normal, normal_part)
-        # Up to two rows and two axes (the paper's arm, a plane or a wall and its line) the two sums as numpy's
-        # einsum adds them, term by term from zero, bit for bit (tests/test_metrics_batch.py), without its
-        # per-element call; for three terms einsum's inner loop adds in another order.
-        part = 0.0 + normal[:, :, 0] * dX[:, None, 0]
-        if m == 2:
-            part = part + normal[:, :, 1] * dX[:, None, 1]
-        along = 0.0 + normal[:, 0, :] * part[:, 0, None]
-        if r == 2:
-            along = along + normal[:, 1, :] * part[:, 1, None]
-        return dX - along
+            return None
+        dX = [self.X[:, j] - self.X_d[:, j] for j in range(m)]
+        part = []  # n_i · ΔX of each row i
+        for i in range(r):
+            p = 0.0 + normal[:, i, 0] * dX[0]
+            if m == 2:
+                p = p + normal[:, i, 1] * dX[1]
+            part.append(p)
+        out = []
+        for j in range(m):
+            along = 0.0 + normal[:, 0, j] * part[0]
+            if r == 2:
+                along = along + normal[:, 1, j] * part[1]
+            out.append(dX[j] - along)
+        return out
 
     def csv_columns(self) -> list[str]:
         """Column names of :meth:`save_csv`, in order (their units: :meth:`csv_units`)."""
