@@ -86,7 +86,7 @@ def test_a_whole_run_with_the_derived_estimate_is_the_parsed_ones_bit_for_bit(mo
         "estimate.model": "per_link", "estimate.delta": 0.2, "estimate.seed": 5, "sim.control": "sampled",
         "sim.period": 1e-3, "sim.duration": 0.3})
     derived = recipe.run()
-    monkeypatch.setattr(uncertainty, "_placements_edited", lambda robot, est: est)
+    monkeypatch.setattr(uncertainty, "_placements_edited", lambda robot, est, placements=None: est)
     parsed = recipe.run()
     assert derived.ok and parsed.ok
     for name in ("t", "q", "v", "tau", "lam", "X"):
@@ -123,3 +123,29 @@ def test_placements_of_the_wrong_shape_are_refused(scenarios):
         _core.engine.arm_with_placements(base, np.zeros((8, 4)), frames)
     with pytest.raises(ValueError, match="frame placements must be"):
         _core.engine.arm_with_placements(base, np.zeros((12, 4)), frames[:4])
+
+
+@pytest.mark.parametrize("name", ARMS)
+def test_an_estimates_placements_are_those_of_its_model_bit_for_bit(scenarios, name):
+    """A link-length estimate's placements (what the engine's arm is made with) are computed from the base's
+    placements read once; they equal the ones read back from the estimate's edited model, bit for bit, for
+    per-link and uniform scales and an estimate of an estimate."""
+    robot = scenarios[name].robot
+    made = [uncertainty.make_estimate(robot, "per_link", delta=0.3, seed=s) for s in range(6)]
+    made.append(uncertainty.make_estimate(robot, "scale", scale=1.3))
+    made.append(uncertainty.scaled_link_lengths(made[-1], 0.7))
+    for est in made:
+        joints, frames = uncertainty._placements(est.model)
+        edit = est.engine_placements
+        assert joints.view(np.uint64).tolist() == edit.joints.view(np.uint64).tolist()
+        assert frames.view(np.uint64).tolist() == edit.frames.view(np.uint64).tolist()
+    assert not np.array_equal(made[0].engine_placements.joints, made[1].engine_placements.joints)
+
+
+def test_a_copys_data_is_its_own_and_made_on_first_use(scenarios):
+    robot = scenarios["paper"].robot
+    est = uncertainty.make_estimate(robot, "per_link", delta=0.2, seed=1)
+    assert est._data is None  # the engine's run never asks for it
+    q = scenarios["paper"].q0
+    assert est.data is not robot.data and est.data is est.data
+    assert not np.allclose(est.position(q), robot.position(q))  # its own model's kinematics

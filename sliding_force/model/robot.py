@@ -84,6 +84,10 @@ class RobotModel:
     #: A copy of ``model`` that the estimates made from this robot share as their base's model
     #: (:func:`sliding_force.model.uncertainty._model_as_now`; renewed when ``model`` no longer equals it).
     _model_copy: pin.Model | None = None
+    #: That copy's joint and frame placements and parents (:func:`sliding_force.model.uncertainty._placements_now`).
+    _placements_kept: tuple | None = None
+    #: :attr:`data`, once made.
+    _data: pin.Data | None = None
 
     def __init__(self, model: pin.Model, frame: str, axes: str | Sequence[str] = "xyz", *, name: str | None = None):
         self.model = model
@@ -188,15 +192,27 @@ class RobotModel:
         return self._copy()
 
     def _copy(self, edit=None) -> RobotModel:
-        """:meth:`copy`, with ``edit(model)`` applied to the copy's ``pin.Model`` before its ``pin.Data`` is
-        made (an estimate's placements: one ``createData``, not one before the edit and one after)."""
+        """:meth:`copy`, with ``edit(model)`` applied to the copy's ``pin.Model``; the copy's ``pin.Data`` is made
+        from it when first asked for (:attr:`data`: an estimate that only the engine simulates needs none)."""
         new = _copy.copy(self)
         new.model = self.model.copy()
         if edit is not None:
             edit(new.model)
-        new.data = new.model.createData()
+        new._data = None
         new._zero_v = np.zeros(self.model.nv)
         return new
+
+    @property
+    def data(self) -> pin.Data:
+        """The ``pin.Data`` of :attr:`model` that this robot's kinematics and dynamics use (made on first use)."""
+        data = self._data
+        if data is None:
+            data = self._data = self.model.createData()
+        return data
+
+    @data.setter
+    def data(self, value: pin.Data) -> None:
+        self._data = value
 
     # -- sizes and names ----------------------------------------------------------
 

@@ -44,19 +44,39 @@ class PlacementEdit:
     frames: np.ndarray
 
 
-def _placements_edited(robot: RobotModel, est: RobotModel) -> RobotModel:
+def _placements_edited(robot: RobotModel, est: RobotModel, placements: tuple | None = None) -> RobotModel:
     """Mark ``est``, a copy of ``robot`` whose joint and frame placements only may differ, with its
-    :class:`PlacementEdit` (from ``robot``'s own base when ``robot`` is such an estimate, unchanged)."""
+    :class:`PlacementEdit` (from ``robot``'s own base when ``robot`` is such an estimate, unchanged).
+    ``placements``: ``est``'s joint and frame placements as :class:`PlacementEdit` holds them, when the
+    caller has them (else read from ``est.model``)."""
     prior = getattr(robot, "engine_placements", None)
     if prior is not None and prior.model == robot.model:
         base, base_model = prior.base, prior.base_model
     else:
         base, base_model = robot, _model_as_now(robot)
     model = est.model
-    est.engine_placements = PlacementEdit(
-        base, base_model, model.copy(), np.concatenate([p.homogeneous for p in model.jointPlacements]),
-        np.concatenate([f.placement.homogeneous for f in model.frames]))
+    joints, frames = _placements(model) if placements is None else placements
+    est.engine_placements = PlacementEdit(base, base_model, model.copy(), joints, frames)
     return est
+
+
+def _placements(model) -> tuple[np.ndarray, np.ndarray]:
+    """``model``'s joint and frame placements, ``(4 njoints, 4)`` and ``(4 nframes, 4)``: one homogeneous
+    matrix per joint (the universe first) and per frame."""
+    return (np.concatenate([p.homogeneous for p in model.jointPlacements]),
+            np.concatenate([f.placement.homogeneous for f in model.frames]))
+
+
+def _placements_now(robot: RobotModel) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``robot``'s placements (:func:`_placements`) and the parent joint of each joint and frame, read once per
+    copy of its model that :func:`_model_as_now` keeps (the estimates of a sweep edit the same ones)."""
+    kept = _model_as_now(robot)
+    cached = robot._placements_kept
+    if cached is None or cached[0] is not kept:
+        cached = (kept, *_placements(kept), np.array(kept.parents, dtype=np.intp),
+                  np.array([f.parentJoint for f in kept.frames], dtype=np.intp))
+        robot._placements_kept = cached
+    return cached[1:]
 
 
 def _model_as_now(robot: RobotModel):
@@ -111,9 +131,17 @@ def scaled_link_lengths(robot: RobotModel, scale) -> RobotModel:
                 placement.translation = placement.translation * s[frame.parentJoint - 1]
                 frame.placement = placement
 
-    est = robot._copy(scale_links)  # the copy's data made once, after the edit
+    est = robot._copy(scale_links)  # the copy's data made when first used, after the edit
     est.name = f"{robot.name} (links x {np.round(s, 4).tolist()})"
-    return _placements_edited(robot, est)
+    # the same edit of the placements' matrices as read from the robot's model: the products above, one by one
+    joints, frames, joint_parents, frame_parents = _placements_now(robot)
+    scaled = []
+    for matrices, parents in ((joints, joint_parents), (frames, frame_parents)):
+        out = matrices.reshape(-1, 4, 4).copy()
+        moved = np.nonzero(parents > 0)[0]
+        out[moved, :3, 3] = out[moved, :3, 3] * s[parents[moved] - 1][:, None]
+        scaled.append(out.reshape(-1, 4))
+    return _placements_edited(robot, est, (scaled[0], scaled[1]))
 
 
 def check_per_link_delta(delta: float, key: str = "per-link uncertainty delta") -> None:
