@@ -115,6 +115,20 @@ def test_rows_with_shipped_recipes_equal_rows_built_in_the_worker():
         run_batch(params, recipes=[r for _, r in expanded[:2]])
 
 
+def test_rows_with_the_parents_run_ids_are_the_rows_that_make_them():
+    """A sweep's parent ships each run's id with it: the rows are the ones whose ids the worker would make."""
+    expanded = _spec(2).runs_with_recipes()[:3]
+    params, recipes = [p for p, _ in expanded], [r for _, r in expanded]
+    given = run_batch(params, recipes=recipes, ids=[run_id(p) for p in params])
+    made = run_batch(params, recipes=recipes)
+    timing = {"wall_time_s", "wall_time_per_sim_s"}
+    for a, b, p in zip(given, made, params):
+        assert a["run_id"] == b["run_id"] == run_id(p)
+        assert {k: v for k, v in a.items() if k not in timing} == {k: v for k, v in b.items() if k not in timing}
+    with pytest.raises(ValueError, match="2 run ids for 3 runs"):
+        run_batch(params, ids=["a", "b"])
+
+
 # -- metrics: the window as a slice, against the mask statement ---------------------------------------
 
 

@@ -430,9 +430,10 @@ def load_spec(path: str | Path) -> SweepSpec:
 
 
 def _row(params: dict, result=None, error: Exception | None = None, wall: float = 0.0, metrics_from: float = 1.0,
-         metrics: dict | None = None) -> dict:
-    """A run's row; ``metrics``: its :func:`~sliding_force.analysis.metrics.summary` when the caller has it."""
-    row = {"run_id": run_id(params), **params}
+         metrics: dict | None = None, rid: str | None = None) -> dict:
+    """A run's row; ``metrics``: its :func:`~sliding_force.analysis.metrics.summary` when the caller has it;
+    ``rid``: its :func:`run_id` when the caller has it (the sweep's parent made every id)."""
+    row = {"run_id": run_id(params) if rid is None else rid, **params}
     if error is None:
         row.update(_metrics.summary(result, t_from=metrics_from) if metrics is None else metrics)
         row["cause"] = "" if result.ok else result.status
@@ -491,7 +492,8 @@ def _batch_key(params: dict):
 
 
 def run_batch(param_list: list[Mapping[str, Any]], save_dir: str | Path | None = None, *,
-              threads: int = 1, metrics_from: float = 1.0, recipes: list | None = None) -> list[dict]:
+              threads: int = 1, metrics_from: float = 1.0, recipes: list | None = None,
+              ids: list[str] | None = None) -> list[dict]:
     """Rows of several runs that share a :func:`_batch_key`, in one call of the compiled engine.
 
     The runs go to :func:`sliding_force.sim.engine_run.run_simulators` (``threads``
@@ -499,7 +501,8 @@ def run_batch(param_list: list[Mapping[str, Any]], save_dir: str | Path | None =
     its batch.  Falls back to :func:`run_one` when the runs cannot be built
     together (or use a scipy integrator).  ``metrics_from`` [s] starts the
     metrics' window (as in :func:`run_one`).  ``recipes``: each run's recipe when the
-    caller has them (:meth:`SweepSpec.runs_with_recipes`); default: built from the parameters.
+    caller has them (:meth:`SweepSpec.runs_with_recipes`); default: built from the parameters.  ``ids``: each
+    run's :func:`run_id` when the caller has them (a sweep's parent); default: made from the parameters.
     """
     import dataclasses
 
@@ -511,6 +514,8 @@ def run_batch(param_list: list[Mapping[str, Any]], save_dir: str | Path | None =
     given = [None] * len(params) if recipes is None else list(recipes)
     if len(given) != len(params):
         raise ValueError(f"run_batch: {len(given)} recipes for {len(params)} runs; give one per run or none")
+    if ids is not None and len(ids) != len(params):
+        raise ValueError(f"run_batch: {len(ids)} run ids for {len(params)} runs; give one per run or none")
     keys = {_batch_key(p) for p in params}
     if len(params) == 1 or len(keys) != 1:
         return [run_one(p, save_dir, metrics_from=metrics_from, recipe=r) for p, r in zip(params, given)]
@@ -539,7 +544,8 @@ def run_batch(param_list: list[Mapping[str, Any]], save_dir: str | Path | None =
     for p, r in zip(params, results):
         _save(r, save_dir, p)
     summaries = _metrics.summaries(results, t_from=metrics_from)  # the batch's times read once
-    return [_row(p, r, metrics=m) for p, r, m in zip(params, results, summaries)]
+    rids = [None] * len(params) if ids is None else ids
+    return [_row(p, r, metrics=m, rid=k) for p, r, m, k in zip(params, results, summaries, rids)]
 
 
 def _alike(sim, controller):
@@ -696,7 +702,7 @@ def _run_locked(spec, out: Path, *, workers, scheduler, progress, max_runs, batc
     if bad:  # dropped with a warning by read_rows; rewrite the table without them so that they run again
         rewrite_rows(out / ROWS_FILE, bad)
     done = {r["run_id"] for r in rows_before}
-    pending = [(i, p, r) for i, (p, r) in enumerate(expanded) if ids[i] not in done]
+    pending = [(i, p, r, ids[i]) for i, (p, r) in enumerate(expanded) if ids[i] not in done]
     if max_runs is not None:
         pending = pending[:max_runs]
     writer = RowWriter(out / ROWS_FILE, spec.columns())
@@ -728,8 +734,10 @@ def _run_locked(spec, out: Path, *, workers, scheduler, progress, max_runs, batc
 
 
 def _indexed_batch(items, save_dir=None):
-    rows = run_batch([p for _, p, _ in items], save_dir, recipes=[r for _, _, r in items])
-    return [(index, row) for (index, _, _), row in zip(items, rows)]
+    """The rows of ``items``, ``(index, parameters, recipe, run id)`` each, as ``(index, row)``."""
+    rows = run_batch([p for _, p, _, _ in items], save_dir, recipes=[r for _, _, r, _ in items],
+                     ids=[k for *_, k in items])
+    return [(item[0], row) for item, row in zip(items, rows)]
 
 
 #: Fewest runs in a task that :func:`_chunks` cuts smaller toward the sweep's end.
@@ -800,7 +808,7 @@ def _execute(pending: list, *, workers: int | None, scheduler: str | None, batch
 
 def _error_rows(items: list, exc: Exception) -> list:
     """The rows of runs given up (their worker died every time): ``error`` rows naming the cause."""
-    return [(index, _row(dict(params), error=exc)) for index, params, _ in items]
+    return [(index, _row(dict(params), error=exc, rid=rid)) for index, params, _, rid in items]
 
 
 def _run_pool(chunks: list, workers: int, save_dir) -> Iterable:
