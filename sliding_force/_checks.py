@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 __all__ = ["finite_numbers"]
@@ -19,6 +21,11 @@ def finite_numbers(value, key: str, allowed: str, error: type[Exception] = Value
     Raises:
         error: ``"{key} must be {allowed}; got {value!r}"``.
     """
+    if type(value) is float or type(value) is int:  # a plain number (most values): the same test, without numpy's
+        a = np.asarray(value, dtype=float)
+        if not math.isfinite(a):
+            raise error(f"{key} must be {allowed}; got {value!r}")
+        return a
     if isinstance(value, (str, bytes, bool, np.bool_)) or value is None:
         raise error(f"{key} must be {allowed}; got {value!r}")
     try:

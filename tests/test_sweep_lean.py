@@ -368,3 +368,23 @@ def test_the_resolved_columns_are_the_recipes_values(scenario):
                 if name.startswith("gain_") and isinstance(want, int) and not isinstance(want, bool):
                     want = float(want)
                 assert row[name] == want and type(row[name]) is type(want), (name, overrides)
+
+
+@pytest.mark.parametrize("value", [0, 1, -3, 2**60, 0.0, -0.0, 1.5, -2.25e-300, 1e308])
+def test_a_plain_number_is_the_finite_array_numpy_makes(value):
+    """``finite_numbers``' shortcut for a plain ``int`` or ``float``: the array ``np.asarray`` makes, sign of zero
+    included."""
+    from sliding_force._checks import finite_numbers
+
+    got = finite_numbers(value, "k", "a number")
+    want = np.asarray(value, dtype=float)
+    assert type(got) is np.ndarray and got.dtype == want.dtype and got.shape == () == want.shape
+    assert got.tobytes() == want.tobytes()
+
+
+@pytest.mark.parametrize("value", [math.inf, -math.inf, math.nan, True, False, None, "1", [1.0, math.nan]])
+def test_a_value_that_is_not_a_finite_number_is_refused_by_name(value):
+    from sliding_force._checks import finite_numbers
+
+    with pytest.raises(ValueError, match=r"estimate\.delta must be a finite number; got "):
+        finite_numbers(value, "estimate.delta", "a finite number")
