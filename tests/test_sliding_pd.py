@@ -124,3 +124,12 @@ def test_bad_controller_arguments(paper, kwargs, message):
 def test_surface_dimension_must_match_task(paper):
     with pytest.raises(ValueError, match="3-D task space but the task has 2 axes"):
         sf.CartesianSlidingPD(exact(paper.robot), sf.Plane([0, 0, 0], [1, 0, 0]), paper.reference)
+
+
+@pytest.mark.parametrize("Kd, want", [(150.0, 150.0), (np.diag([3.0, 3.0]), 3.0), (np.diag([3.0, 3.0 + 1e-9]), 3.0),
+                                      (np.diag([3.0, 4.0]), [[3.0, 0.0], [0.0, 4.0]]),
+                                      (np.array([[3.0, 1e-3], [0.0, 3.0]]), [[3.0, 1e-3], [0.0, 3.0]])])
+def test_the_reported_Kd_is_a_number_when_it_is_close_to_one_times_the_identity(paper, Kd, want):
+    ctrl = sf.CartesianSlidingPD(exact(paper.robot), paper.surface, paper.reference, Kd=Kd)
+    got = ctrl.parameters()["Kd"]
+    assert got == want and type(got) is type(want)

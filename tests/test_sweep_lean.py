@@ -388,3 +388,11 @@ def test_a_value_that_is_not_a_finite_number_is_refused_by_name(value):
 
     with pytest.raises(ValueError, match=r"estimate\.delta must be a finite number; got "):
         finite_numbers(value, "estimate.delta", "a finite number")
+
+
+def test_a_float_is_written_as_its_repr():
+    from sliding_force.experiments.sweep_store import format_value
+
+    for v in (0.0, -0.0, 1e-300, 1.2345678901234567, math.nan, math.inf, -math.inf, np.float64(0.1), 3, True, None):
+        want = "" if v is None else "true" if v is True else repr(float(v)) if isinstance(v, float) else str(v)
+        assert format_value(v) == want

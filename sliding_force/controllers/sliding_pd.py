@@ -414,7 +414,8 @@ class CartesianSlidingPD(Controller):
         for name in _OPTIONS:
             value = getattr(self, name)
             if name == "Kd":
-                value = float(value[0, 0]) if np.allclose(value, value[0, 0] * np.eye(self.n)) else value.tolist()
+                scalar = value[0, 0] * np.eye(self.n)  # equal to it (every gain a sweep gives), or close to it
+                value = float(value[0, 0]) if np.array_equal(value, scalar) or np.allclose(value, scalar) else value.tolist()
             elif name == "posture":
                 value = np.asarray(value, dtype=float).tolist() if self._fixed_posture else None
             elif name == "orientation":

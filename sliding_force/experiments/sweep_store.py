@@ -25,6 +25,8 @@ ROWS_FILE = "rows.csv"
 def format_value(v) -> str:
     """CSV text of a row value: ``repr`` floats (exact; ``nan``, ``inf``, ``-inf`` too), ``true``/``false``,
     ``""`` for ``None`` (the parameter does not apply)."""
+    if type(v) is float:  # most values: as below, without the checks before
+        return repr(v)
     if v is None:
         return ""
     if isinstance(v, (bool, np.bool_)):
