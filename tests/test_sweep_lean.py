@@ -396,3 +396,21 @@ def test_a_float_is_written_as_its_repr():
     for v in (0.0, -0.0, 1e-300, 1.2345678901234567, math.nan, math.inf, -math.inf, np.float64(0.1), 3, True, None):
         want = "" if v is None else "true" if v is True else repr(float(v)) if isinstance(v, float) else str(v)
         assert format_value(v) == want
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 4, 6, 7])
+def test_column_means_and_centred_columns_taken_two_at_a_time_are_numpys_bit_for_bit(n):
+    """An even number of columns is summed and centred as complex numbers (``metrics._pairs``): the same sums and
+    differences as column by column, signed zeros and nan included."""
+    rng = np.random.default_rng(50 + n)
+    for k in range(60):
+        x = rng.standard_normal((int(rng.integers(2, 6000)), n)) * 10 ** rng.uniform(-6, 3) + rng.uniform(-50, 50)
+        if k % 5 == 0:
+            x[rng.random(x.shape) < 0.2] = -0.0
+        if k % 7 == 0:
+            x[int(rng.integers(len(x))), 0] = np.nan
+        want = x.mean(axis=0)
+        got = metrics._column_mean(x)
+        assert got.tobytes() == want.tobytes()
+        centred = metrics._centred(x)
+        assert centred.shape == x.shape and centred.tobytes() == (x - want).tobytes()

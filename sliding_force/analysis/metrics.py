@@ -99,10 +99,33 @@ def _column_mean(x: np.ndarray) -> np.ndarray:
     one contiguous run, which numpy sums pairwise: left to it; ``tests/test_sweep_lean.py``)."""
     if x.ndim != 2 or not x.shape[0] or x.shape[1] < 2 or not x.flags.c_contiguous:
         return x.mean(axis=0)
+    pairs = _pairs(x)
+    if pairs is not None:  # two columns at a time: a complex sum adds the real and imaginary parts apart
+        total = np.add.accumulate(pairs[:, 0] if pairs.shape[1] == 1 else pairs, axis=0)[-1]
+        return np.atleast_1d(total).view(np.float64) / x.shape[0]
     total = np.empty(x.shape[1])
     for j in range(x.shape[1]):  # a running sum along one column (strided: no copy)
         total[j] = np.add.accumulate(x[:, j])[-1]
     return total / x.shape[0]
+
+
+def _pairs(x: np.ndarray) -> np.ndarray | None:
+    """A C-ordered ``(N, n)`` float array with ``n`` even as ``(N, n / 2)`` complex numbers (a view: columns
+    ``2k, 2k + 1`` are the real and imaginary parts of column ``k``), else ``None``.  A complex sum or difference
+    is the two real ones, rounded alike (IEEE 754 adds each part on its own), in one contiguous loop instead of
+    numpy's loop of ``n`` per row."""
+    if x.ndim != 2 or x.dtype != np.float64 or x.shape[1] % 2 or not x.flags.c_contiguous:
+        return None
+    return x.view(np.complex128)
+
+
+def _centred(x: np.ndarray) -> np.ndarray:
+    """``x - _column_mean(x)`` of an ``(N, n)`` array, bit for bit (:func:`_pairs`)."""
+    mean = _column_mean(x)
+    pairs = _pairs(x)
+    if pairs is None or not mean.flags.c_contiguous:
+        return x - mean
+    return (pairs - mean.view(np.complex128)).view(np.float64)
 
 
 def time_to_stay_below(t: np.ndarray, err: np.ndarray, bound: float) -> float:
@@ -183,7 +206,7 @@ def _high_frequency(result: SimulationResult, times: _Times) -> float:
     tau = result.tau[times.window]
     if len(tau) < 8:
         return math.nan
-    tau = tau - _column_mean(tau)
+    tau = _centred(tau)
     first = times.first  # the bins above the cutoff: spec[first:]
     if times.rader:
         return _prime_length_hf(tau, first)
