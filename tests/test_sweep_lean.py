@@ -414,3 +414,17 @@ def test_column_means_and_centred_columns_taken_two_at_a_time_are_numpys_bit_for
         assert got.tobytes() == want.tobytes()
         centred = metrics._centred(x)
         assert centred.shape == x.shape and centred.tobytes() == (x - want).tobytes()
+
+
+def test_a_run_id_is_the_hash_of_the_sorted_json_of_its_parameters():
+    """The id a sweep folder keeps across versions: the first 12 hex digits of the sha256 of the parameters'
+    JSON with sorted keys (floats for anything JSON has no type for), for a dict or any mapping."""
+    import hashlib
+    import json
+    import types
+
+    runs = [p for p, _ in _spec(3).runs_with_recipes()] + [{"b": 1, "a": [1.5, None], "c": np.float64(0.25)}]
+    for params in runs:
+        want = hashlib.sha256(json.dumps({k: params[k] for k in sorted(params)}, sort_keys=True,
+                                         default=float).encode()).hexdigest()[:12]
+        assert run_id(params) == want == run_id(types.MappingProxyType(params))

@@ -97,8 +97,12 @@ _RESULT = list(_metrics.METRIC_KEYS) + ["cause"]
 COLUMNS = _META + list(PARAMETERS) + _RESULT
 
 
+#: ``json.dumps(..., sort_keys=True, default=float)``'s encoder, made once (``dumps`` makes one per call).
+_CANONICAL = json.JSONEncoder(sort_keys=True, default=float)
+
+
 def _canonical(params: Mapping[str, Any]) -> str:
-    return json.dumps({k: params[k] for k in sorted(params)}, sort_keys=True, default=float)
+    return _CANONICAL.encode(params if type(params) is dict else dict(params))
 
 
 def run_id(params: Mapping[str, Any]) -> str:
