@@ -296,6 +296,31 @@ def test_runs_that_share_a_start_made_consistent_once_equal_each_alone():
     assert not np.array_equal(among[0].q[0], q0)  # the start was projected
 
 
+def test_a_batch_given_recipes_sets_each_on_its_result_and_nothing_else():
+    import sliding_force as sf
+    from sliding_force.model.uncertainty import make_estimate
+    from sliding_force.sim.engine_run import run_simulators
+
+    paper = Recipe.from_file("paper").build_scenario()
+    recipes = [Recipe.from_file("paper").with_overrides({"estimate.seed": s}) for s in (1, 2)]
+
+    def sims():
+        return [sf.Simulator(paper.robot, paper.surface,
+                             sf.CartesianSlidingPD(make_estimate(paper.robot, "per_link", delta=0.2, seed=s),
+                                                   paper.surface, paper.reference),
+                             paper.reference, control="sampled", period=1e-3, dt=1e-3) for s in (1, 2)]
+
+    given = run_simulators(sims(), [paper.q0] * 2, [paper.v0] * 2, 0.05, recipes=recipes)
+    plain = run_simulators(sims(), [paper.q0] * 2, [paper.v0] * 2, 0.05)
+    for a, b, recipe in zip(given, plain, recipes):
+        assert a.recipe is recipe and b.recipe is None
+        assert a.status == b.status and a.info == b.info
+        for key in ("t", "q", "v", "lam", "tau", "X", "normal"):
+            assert np.array_equal(getattr(a, key), getattr(b, key)), key
+    with pytest.raises(ValueError, match="1 recipes for 2 runs"):
+        run_simulators(sims(), [paper.q0] * 2, [paper.v0] * 2, 0.05, recipes=recipes[:1])
+
+
 # -- the parent's work: shared fields built once, tasks cut for the workers to finish together -----------
 
 

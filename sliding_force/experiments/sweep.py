@@ -508,8 +508,6 @@ def run_batch(param_list: list[Mapping[str, Any]], save_dir: str | Path | None =
     caller has them (:meth:`SweepSpec.runs_with_recipes`); default: built from the parameters.  ``ids``: each
     run's :func:`run_id` when the caller has them (a sweep's parent); default: made from the parameters.
     """
-    import dataclasses
-
     from ..sim.engine_run import run_simulators
     from ..sim.integrators import FIXED_STEP
     from ..sim.simulator import Simulator
@@ -541,10 +539,9 @@ def run_batch(param_list: list[Mapping[str, Any]], save_dir: str | Path | None =
         return [run_one(p, save_dir, metrics_from=metrics_from, recipe=r) for p, r in zip(params, given)]
     try:
         results = run_simulators(sims, [scenario.q0] * len(sims), [scenario.v0] * len(sims),
-                                 builts[0].duration, threads=threads)
+                                 builts[0].duration, threads=threads, recipes=recipes)
     except Exception as exc:
         return [_row(p, error=exc, wall=(time.perf_counter() - t0) / len(params)) for p in params]
-    results = [dataclasses.replace(r, recipe=rec) for r, rec in zip(results, recipes)]
     for p, r in zip(params, results):
         _save(r, save_dir, p)
     summaries = _metrics.summaries(results, t_from=metrics_from)  # the batch's times read once

@@ -11,6 +11,7 @@ not depend on the batch or the thread count.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time as _time
 
@@ -99,7 +100,7 @@ def _engine_label(ctrl_handle, sim) -> str:
     return "compiled+callbacks" if python else "compiled"
 
 
-def _result(sim, out: dict, duration: float, t0: float, wall: float, label: str):
+def _result(sim, out: dict, duration: float, t0: float, wall: float, label: str, recipe=None):
     status = out["status"]
     if status == "ok":
         cause = "ok"
@@ -135,7 +136,7 @@ def _result(sim, out: dict, duration: float, t0: float, wall: float, label: str)
 
         arrays.update(orientation_track(sim.robot, sim.controller, arrays["t"], arrays["q"]))
     result = SimulationResult(**arrays, axes=sim.robot.axes_names, joint_names=tuple(sim.robot.joint_names),
-                              status=cause, wall_time_s=wall, info=info)
+                              status=cause, wall_time_s=wall, info=info, recipe=recipe)
     return result, out["t_end"]
 
 
@@ -225,7 +226,7 @@ def _config_key(cfg) -> tuple:
 
 
 def run_simulators(sims, q0s, v0s, duration: float, *, t0: float = 0.0, threads: int | None = None,
-                   consistency_tolerance: float = 1e-3, plant_handle=None) -> list[SimulationResult]:
+                   consistency_tolerance: float = 1e-3, plant_handle=None, recipes=None) -> list[SimulationResult]:
     """Many runs at once, on ``threads`` threads (default: :func:`sliding_force._core.default_threads`).
 
     Every simulator must share one configuration (mode, steps, thresholds);
@@ -237,6 +238,7 @@ def run_simulators(sims, q0s, v0s, duration: float, *, t0: float = 0.0, threads:
         q0s, v0s: Initial states, ``B`` of each (made consistent first).
         duration: Simulated time [s].
         plant_handle: One :func:`sliding_force._core.plant` for all runs (when they share robot and surface).
+        recipes: ``B`` recipes, each set as its run's ``result.recipe`` (default: none).
 
     Returns:
         ``B`` :class:`~sliding_force.sim.result.SimulationResult`, in order; a
@@ -247,9 +249,13 @@ def run_simulators(sims, q0s, v0s, duration: float, *, t0: float = 0.0, threads:
     """
     if not sims:
         return []
+    recipes = [None] * len(sims) if recipes is None else list(recipes)
+    if len(recipes) != len(sims):
+        raise ValueError(f"run_simulators: {len(recipes)} recipes for {len(sims)} runs; give one per run or none")
     if any(_has_phases(s) for s in sims):  # a supervisor's switches are read from its own handle: one run each
-        return [run_simulator(s, q0, v0, duration, t0=t0, on_failure="return", consistency_tolerance=consistency_tolerance)
-                for s, q0, v0 in zip(sims, q0s, v0s, strict=True)]
+        alone = [run_simulator(s, q0, v0, duration, t0=t0, on_failure="return",
+                               consistency_tolerance=consistency_tolerance) for s, q0, v0 in zip(sims, q0s, v0s, strict=True)]
+        return [r if rec is None else dataclasses.replace(r, recipe=rec) for r, rec in zip(alone, recipes)]
     wall0 = _time.perf_counter()
     first = sims[0]
     n_steps = whole_multiple(duration, first.dt, "duration")
@@ -288,4 +294,5 @@ def run_simulators(sims, q0s, v0s, duration: float, *, t0: float = 0.0, threads:
         labels.append(_engine_label(c, s))
     outs = engine.run_batch(runs, cfg, threads=threads or _core.default_threads())
     wall = (_time.perf_counter() - wall0) / len(sims)
-    return [_result(s, out, duration, t0, wall, label)[0] for s, out, label in zip(sims, outs, labels)]
+    return [_result(s, out, duration, t0, wall, label, recipe)[0]
+            for s, out, label, recipe in zip(sims, outs, labels, recipes)]
