@@ -155,3 +155,20 @@ def test_the_fractions_are_numpys_mean_bit_for_bit_and_plain_floats():
 def test_a_runs_fractions_are_plain_floats(batch):
     for row in metrics.summaries(batch):
         assert type(row["contact_fraction"]) is float and type(row["saturated_fraction"]) is float
+
+
+def test_the_reductions_without_numpys_wrappers_are_numpys_bit_for_bit():
+    """``metrics._mean``, ``_rms`` and the whole-array reductions: ``np.mean``, ``np.sqrt(np.mean(x**2))``, ``np.max``,
+    ``np.min`` and ``np.sum`` of the same arrays (1-D and 2-D, one column or two, signed zeros, nan)."""
+    rng = np.random.default_rng(11)
+    for k in range(300):
+        shape = (int(rng.integers(1, 12_000)),) + ((int(rng.integers(1, 3)),) if k % 2 else ())
+        x = rng.standard_normal(shape) * 10.0 ** rng.uniform(-8, 3)
+        if k % 5 == 0:
+            x[rng.random(shape) < 0.3] = -0.0
+        if k % 9 == 0:
+            x[rng.random(shape) < 0.01] = np.nan
+        assert np.float64(metrics._mean(x)).tobytes() == np.mean(x).tobytes()
+        assert np.float64(metrics._rms(x)).tobytes() == np.sqrt(np.mean(x**2)).tobytes()
+        for ours, theirs in ((metrics._max, np.max), (metrics._min, np.min), (metrics._sum, np.sum)):
+            assert np.float64(ours(x, axis=None)).tobytes() == np.float64(theirs(x)).tobytes()

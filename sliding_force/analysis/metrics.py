@@ -186,7 +186,7 @@ def _total_variation(result: SimulationResult, window) -> float:
     tau, t = result.tau[window], result.t[window]
     if len(t) < 2:
         return math.nan
-    return float(np.sum(np.abs(np.diff(tau, axis=0))) / (t[-1] - t[0]))
+    return float(_sum(np.abs(np.diff(tau, axis=0)), axis=None) / (t[-1] - t[0]))
 
 
 def high_frequency_energy(result: SimulationResult, cutoff_hz: float = 50.0, t_from: float = 1.0) -> float:
@@ -357,8 +357,18 @@ def push_response(result: SimulationResult, t_push: float, *, t_end: float | Non
     }
 
 
+#: ``np.max``, ``np.min`` and ``np.sum`` of a whole array are these reductions over every axis (``axis=None``),
+#: called here without the wrappers' checks (a few microseconds each, a dozen per run).
+_max, _min, _sum = np.maximum.reduce, np.minimum.reduce, np.add.reduce
+
+
+def _mean(x: np.ndarray) -> float:
+    """``np.mean(x)`` of a float64 array, bit for bit: its sum over every axis divided by its size."""
+    return float(_sum(x, axis=None) / x.size)
+
+
 def _rms(x: np.ndarray) -> float:
-    return float(np.sqrt(np.mean(x**2))) if x.size else math.nan
+    return math.sqrt(_mean(x**2)) if x.size else math.nan
 
 
 def summary(result: SimulationResult, t_from: float = 1.0) -> dict:
@@ -428,15 +438,15 @@ def _summary(result: SimulationResult, t_from: float, times: _Times, stacklevel:
     sim_s = result.duration
     out = {
         "tangential_rms_m": _rms(etan_w),
-        "tangential_peak_m": float(np.max(etan_w)) if etan_w.size else math.nan,
+        "tangential_peak_m": float(_max(etan_w, axis=None)) if etan_w.size else math.nan,
         "time_to_1mm_s": time_to_stay_below(t, etan, 1e-3),
         "time_to_0_1mm_s": time_to_stay_below(t, etan, 1e-4),
         "force_rms_N": _rms(df),
-        "force_peak_N": float(np.max(np.abs(df))) if df.size else math.nan,
-        "force_mean_N": float(np.mean(df)) if df.size else math.nan,
-        "max_abs_phi_m": float(np.max(np.abs(result.phi))),
-        "min_lambda_N": float(np.min(result.lam)),
-        "peak_abs_tau_Nm": float(np.max(np.abs(result.tau))),
+        "force_peak_N": float(_max(np.abs(df), axis=None)) if df.size else math.nan,
+        "force_mean_N": _mean(df) if df.size else math.nan,
+        "max_abs_phi_m": float(_max(np.abs(result.phi), axis=None)),
+        "min_lambda_N": float(_min(result.lam, axis=None)),
+        "peak_abs_tau_Nm": float(_max(np.abs(result.tau), axis=None)),
         "torque_tv_per_s": _total_variation(result, times.whole),
         "torque_hf_fraction": _high_frequency(result, times),
         "saturated_fraction": saturated_fraction(result),
@@ -449,7 +459,7 @@ def _summary(result: SimulationResult, t_from: float, times: _Times, stacklevel:
     if result.orientation_error is not None:
         err = np.degrees(np.asarray(result.orientation_error)[window])
         out["orientation_rms_deg"] = _rms(err)
-        out["orientation_peak_deg"] = float(np.max(err)) if err.size else math.nan
+        out["orientation_peak_deg"] = float(_max(err, axis=None)) if err.size else math.nan
     if "phases" in result.info:  # a run with phases: touch, impact, bounces, settling, lift-off
         from .contact import contact_metrics
 
