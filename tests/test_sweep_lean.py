@@ -115,6 +115,20 @@ def test_rows_with_shipped_recipes_equal_rows_built_in_the_worker():
         run_batch(params, recipes=[r for _, r in expanded[:2]])
 
 
+def test_rows_with_the_parents_run_ids_are_the_rows_that_make_them():
+    """A sweep's parent ships each run's id with it: the rows are the ones whose ids the worker would make."""
+    expanded = _spec(2).runs_with_recipes()[:3]
+    params, recipes = [p for p, _ in expanded], [r for _, r in expanded]
+    given = run_batch(params, recipes=recipes, ids=[run_id(p) for p in params])
+    made = run_batch(params, recipes=recipes)
+    timing = {"wall_time_s", "wall_time_per_sim_s"}
+    for a, b, p in zip(given, made, params):
+        assert a["run_id"] == b["run_id"] == run_id(p)
+        assert {k: v for k, v in a.items() if k not in timing} == {k: v for k, v in b.items() if k not in timing}
+    with pytest.raises(ValueError, match="2 run ids for 3 runs"):
+        run_batch(params, ids=["a", "b"])
+
+
 # -- metrics: the window as a slice, against the mask statement ---------------------------------------
 
 
@@ -282,6 +296,31 @@ def test_runs_that_share_a_start_made_consistent_once_equal_each_alone():
     assert not np.array_equal(among[0].q[0], q0)  # the start was projected
 
 
+def test_a_batch_given_recipes_sets_each_on_its_result_and_nothing_else():
+    import sliding_force as sf
+    from sliding_force.model.uncertainty import make_estimate
+    from sliding_force.sim.engine_run import run_simulators
+
+    paper = Recipe.from_file("paper").build_scenario()
+    recipes = [Recipe.from_file("paper").with_overrides({"estimate.seed": s}) for s in (1, 2)]
+
+    def sims():
+        return [sf.Simulator(paper.robot, paper.surface,
+                             sf.CartesianSlidingPD(make_estimate(paper.robot, "per_link", delta=0.2, seed=s),
+                                                   paper.surface, paper.reference),
+                             paper.reference, control="sampled", period=1e-3, dt=1e-3) for s in (1, 2)]
+
+    given = run_simulators(sims(), [paper.q0] * 2, [paper.v0] * 2, 0.05, recipes=recipes)
+    plain = run_simulators(sims(), [paper.q0] * 2, [paper.v0] * 2, 0.05)
+    for a, b, recipe in zip(given, plain, recipes):
+        assert a.recipe is recipe and b.recipe is None
+        assert a.status == b.status and a.info == b.info
+        for key in ("t", "q", "v", "lam", "tau", "X", "normal"):
+            assert np.array_equal(getattr(a, key), getattr(b, key)), key
+    with pytest.raises(ValueError, match="1 recipes for 2 runs"):
+        run_simulators(sims(), [paper.q0] * 2, [paper.v0] * 2, 0.05, recipes=recipes[:1])
+
+
 # -- the parent's work: shared fields built once, tasks cut for the workers to finish together -----------
 
 
@@ -354,3 +393,63 @@ def test_the_resolved_columns_are_the_recipes_values(scenario):
                 if name.startswith("gain_") and isinstance(want, int) and not isinstance(want, bool):
                     want = float(want)
                 assert row[name] == want and type(row[name]) is type(want), (name, overrides)
+
+
+@pytest.mark.parametrize("value", [0, 1, -3, 2**60, 0.0, -0.0, 1.5, -2.25e-300, 1e308])
+def test_a_plain_number_is_the_finite_array_numpy_makes(value):
+    """``finite_numbers``' shortcut for a plain ``int`` or ``float``: the array ``np.asarray`` makes, sign of zero
+    included."""
+    from sliding_force._checks import finite_numbers
+
+    got = finite_numbers(value, "k", "a number")
+    want = np.asarray(value, dtype=float)
+    assert type(got) is np.ndarray and got.dtype == want.dtype and got.shape == () == want.shape
+    assert got.tobytes() == want.tobytes()
+
+
+@pytest.mark.parametrize("value", [math.inf, -math.inf, math.nan, True, False, None, "1", [1.0, math.nan]])
+def test_a_value_that_is_not_a_finite_number_is_refused_by_name(value):
+    from sliding_force._checks import finite_numbers
+
+    with pytest.raises(ValueError, match=r"estimate\.delta must be a finite number; got "):
+        finite_numbers(value, "estimate.delta", "a finite number")
+
+
+def test_a_float_is_written_as_its_repr():
+    from sliding_force.experiments.sweep_store import format_value
+
+    for v in (0.0, -0.0, 1e-300, 1.2345678901234567, math.nan, math.inf, -math.inf, np.float64(0.1), 3, True, None):
+        want = "" if v is None else "true" if v is True else repr(float(v)) if isinstance(v, float) else str(v)
+        assert format_value(v) == want
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 4, 6, 7])
+def test_column_means_and_centred_columns_taken_two_at_a_time_are_numpys_bit_for_bit(n):
+    """An even number of columns is summed and centred as complex numbers (``metrics._pairs``): the same sums and
+    differences as column by column, signed zeros and nan included."""
+    rng = np.random.default_rng(50 + n)
+    for k in range(60):
+        x = rng.standard_normal((int(rng.integers(2, 6000)), n)) * 10 ** rng.uniform(-6, 3) + rng.uniform(-50, 50)
+        if k % 5 == 0:
+            x[rng.random(x.shape) < 0.2] = -0.0
+        if k % 7 == 0:
+            x[int(rng.integers(len(x))), 0] = np.nan
+        want = x.mean(axis=0)
+        got = metrics._column_mean(x)
+        assert got.tobytes() == want.tobytes()
+        centred = metrics._centred(x)
+        assert centred.shape == x.shape and centred.tobytes() == (x - want).tobytes()
+
+
+def test_a_run_id_is_the_hash_of_the_sorted_json_of_its_parameters():
+    """The id a sweep folder keeps across versions: the first 12 hex digits of the sha256 of the parameters'
+    JSON with sorted keys (floats for anything JSON has no type for), for a dict or any mapping."""
+    import hashlib
+    import json
+    import types
+
+    runs = [p for p, _ in _spec(3).runs_with_recipes()] + [{"b": 1, "a": [1.5, None], "c": np.float64(0.25)}]
+    for params in runs:
+        want = hashlib.sha256(json.dumps({k: params[k] for k in sorted(params)}, sort_keys=True,
+                                         default=float).encode()).hexdigest()[:12]
+        assert run_id(params) == want == run_id(types.MappingProxyType(params))

@@ -73,7 +73,13 @@ class MetricsWindowWarning(UserWarning):
 
 def tangential_error_norm(result: SimulationResult) -> np.ndarray:
     """``‖Q_X ΔX‖`` at each output instant [m], shape ``(N,)``."""
-    return _row_norm(result.tangential_error())
+    columns = result._tangential_columns()  # up to two rows and axes: the columns, summed as _row_norm sums them
+    if columns is None:
+        return _row_norm(result.tangential_error())
+    acc = columns[0] * columns[0]
+    for x in columns[1:]:
+        acc = acc + x * x
+    return np.sqrt(acc)
 
 
 def _row_norm(x: np.ndarray) -> np.ndarray:
@@ -93,10 +99,33 @@ def _column_mean(x: np.ndarray) -> np.ndarray:
     one contiguous run, which numpy sums pairwise: left to it; ``tests/test_sweep_lean.py``)."""
     if x.ndim != 2 or not x.shape[0] or x.shape[1] < 2 or not x.flags.c_contiguous:
         return x.mean(axis=0)
+    pairs = _pairs(x)
+    if pairs is not None:  # two columns at a time: a complex sum adds the real and imaginary parts apart
+        total = np.add.accumulate(pairs[:, 0] if pairs.shape[1] == 1 else pairs, axis=0)[-1]
+        return np.atleast_1d(total).view(np.float64) / x.shape[0]
     total = np.empty(x.shape[1])
     for j in range(x.shape[1]):  # a running sum along one column (strided: no copy)
         total[j] = np.add.accumulate(x[:, j])[-1]
     return total / x.shape[0]
+
+
+def _pairs(x: np.ndarray) -> np.ndarray | None:
+    """A C-ordered ``(N, n)`` float array with ``n`` even as ``(N, n / 2)`` complex numbers (a view: columns
+    ``2k, 2k + 1`` are the real and imaginary parts of column ``k``), else ``None``.  A complex sum or difference
+    is the two real ones, rounded alike (IEEE 754 adds each part on its own), in one contiguous loop instead of
+    numpy's loop of ``n`` per row."""
+    if x.ndim != 2 or x.dtype != np.float64 or x.shape[1] % 2 or not x.flags.c_contiguous:
+        return None
+    return x.view(np.complex128)
+
+
+def _centred(x: np.ndarray) -> np.ndarray:
+    """``x - _column_mean(x)`` of an ``(N, n)`` array, bit for bit (:func:`_pairs`)."""
+    mean = _column_mean(x)
+    pairs = _pairs(x)
+    if pairs is None or not mean.flags.c_contiguous:
+        return x - mean
+    return (pairs - mean.view(np.complex128)).view(np.float64)
 
 
 def time_to_stay_below(t: np.ndarray, err: np.ndarray, bound: float) -> float:
@@ -157,7 +186,7 @@ def _total_variation(result: SimulationResult, window) -> float:
     tau, t = result.tau[window], result.t[window]
     if len(t) < 2:
         return math.nan
-    return float(np.sum(np.abs(np.diff(tau, axis=0))) / (t[-1] - t[0]))
+    return float(_sum(np.abs(np.diff(tau, axis=0)), axis=None) / (t[-1] - t[0]))
 
 
 def high_frequency_energy(result: SimulationResult, cutoff_hz: float = 50.0, t_from: float = 1.0) -> float:
@@ -177,7 +206,7 @@ def _high_frequency(result: SimulationResult, times: _Times) -> float:
     tau = result.tau[times.window]
     if len(tau) < 8:
         return math.nan
-    tau = tau - _column_mean(tau)
+    tau = _centred(tau)
     first = times.first  # the bins above the cutoff: spec[first:]
     if times.rader:
         return _prime_length_hf(tau, first)
@@ -277,7 +306,7 @@ def saturated_fraction(result: SimulationResult) -> float:
     if limits is None or not len(result.t):
         return 0.0
     at_limit = np.abs(result.tau) >= np.asarray(limits, dtype=float) * (1.0 - 1e-12)
-    return float(np.mean(np.any(at_limit, axis=1)))
+    return _fraction(np.any(at_limit, axis=1))
 
 
 def contact_fraction(result: SimulationResult) -> float:
@@ -286,7 +315,13 @@ def contact_fraction(result: SimulationResult) -> float:
         return math.nan
     lam = result.lam
     inside = lam[:, 0] > 0 if lam.ndim == 2 and lam.shape[1] == 1 else np.all(lam > 0, axis=1)  # one row: no reduce
-    return float(np.mean(inside))
+    return _fraction(inside)
+
+
+def _fraction(flags: np.ndarray) -> float:
+    """``np.mean(flags)`` of a boolean array, bit for bit: the count over the size, both whole numbers (numpy's
+    float sum of ones is exact), divided once and correctly rounded by either."""
+    return int(np.count_nonzero(flags)) / flags.size
 
 
 def push_response(result: SimulationResult, t_push: float, *, t_end: float | None = None,
@@ -322,8 +357,18 @@ def push_response(result: SimulationResult, t_push: float, *, t_end: float | Non
     }
 
 
+#: ``np.max``, ``np.min`` and ``np.sum`` of a whole array are these reductions over every axis (``axis=None``),
+#: called here without the wrappers' checks (a few microseconds each, a dozen per run).
+_max, _min, _sum = np.maximum.reduce, np.minimum.reduce, np.add.reduce
+
+
+def _mean(x: np.ndarray) -> float:
+    """``np.mean(x)`` of a float64 array, bit for bit: its sum over every axis divided by its size."""
+    return float(_sum(x, axis=None) / x.size)
+
+
 def _rms(x: np.ndarray) -> float:
-    return float(np.sqrt(np.mean(x**2))) if x.size else math.nan
+    return math.sqrt(_mean(x**2)) if x.size else math.nan
 
 
 def summary(result: SimulationResult, t_from: float = 1.0) -> dict:
@@ -393,15 +438,15 @@ def _summary(result: SimulationResult, t_from: float, times: _Times, stacklevel:
     sim_s = result.duration
     out = {
         "tangential_rms_m": _rms(etan_w),
-        "tangential_peak_m": float(np.max(etan_w)) if etan_w.size else math.nan,
+        "tangential_peak_m": float(_max(etan_w, axis=None)) if etan_w.size else math.nan,
         "time_to_1mm_s": time_to_stay_below(t, etan, 1e-3),
         "time_to_0_1mm_s": time_to_stay_below(t, etan, 1e-4),
         "force_rms_N": _rms(df),
-        "force_peak_N": float(np.max(np.abs(df))) if df.size else math.nan,
-        "force_mean_N": float(np.mean(df)) if df.size else math.nan,
-        "max_abs_phi_m": float(np.max(np.abs(result.phi))),
-        "min_lambda_N": float(np.min(result.lam)),
-        "peak_abs_tau_Nm": float(np.max(np.abs(result.tau))),
+        "force_peak_N": float(_max(np.abs(df), axis=None)) if df.size else math.nan,
+        "force_mean_N": _mean(df) if df.size else math.nan,
+        "max_abs_phi_m": float(_max(np.abs(result.phi), axis=None)),
+        "min_lambda_N": float(_min(result.lam, axis=None)),
+        "peak_abs_tau_Nm": float(_max(np.abs(result.tau), axis=None)),
         "torque_tv_per_s": _total_variation(result, times.whole),
         "torque_hf_fraction": _high_frequency(result, times),
         "saturated_fraction": saturated_fraction(result),
@@ -414,7 +459,7 @@ def _summary(result: SimulationResult, t_from: float, times: _Times, stacklevel:
     if result.orientation_error is not None:
         err = np.degrees(np.asarray(result.orientation_error)[window])
         out["orientation_rms_deg"] = _rms(err)
-        out["orientation_peak_deg"] = float(np.max(err)) if err.size else math.nan
+        out["orientation_peak_deg"] = float(_max(err, axis=None)) if err.size else math.nan
     if "phases" in result.info:  # a run with phases: touch, impact, bounces, settling, lift-off
         from .contact import contact_metrics
 
