@@ -121,6 +121,8 @@ class ArmData {
 
  private:
   struct Impl;
+  [[gnu::noinline]] void solve_constrained_general(const Vec& tau, const Mat& Jphi, const Vec& gamma, Vec& a,
+                                                   Vec& lam);
   void integrate_scaled(const Vec& q, double h, const Vec& v, Vec& out) const;  // Pinocchio's integrate
   std::unique_ptr<Impl> impl_;
   int nq_, nv_, m_;

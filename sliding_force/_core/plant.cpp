@@ -495,6 +495,11 @@ void ArmData::solve_constrained(const Vec& tau, const Mat& Jphi, const Vec& gamm
     impl_->solve_row(*impl_, tau, Jphi.data(), gamma[0], a, lam);
     return;
   }
+  solve_constrained_general(tau, Jphi, gamma, a, lam);
+}
+
+// The general case apart (its Eigen temporaries cost the one-row call's frame nothing).
+void ArmData::solve_constrained_general(const Vec& tau, const Mat& Jphi, const Vec& gamma, Vec& a, Vec& lam) {
   auto& data = impl_->data;
   auto& res = impl_->residual;
   const auto& K = impl_->MinvJt;

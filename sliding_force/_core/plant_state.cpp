@@ -107,6 +107,14 @@ void PlantState::set_friction(const Vec& viscous, const Vec& coulomb, double cou
 }
 
 void PlantState::solve(const Vec& tau, Vec& a, Vec& lam) {
+  if (!plant_.compliant && !open_ && wrench_.size() == 0 && !plant_.has_friction()) {  // as below, tau as it is
+    data_.solve_constrained(tau, Jphi, gamma, a, lam);
+    return;
+  }
+  solve_general(tau, a, lam);
+}
+
+void PlantState::solve_general(const Vec& tau, Vec& a, Vec& lam) {
   const Vec* t = &tau;
   if (plant_.has_friction()) {
     tau_eff_ = tau - fric;

@@ -93,6 +93,7 @@ class PlantState : public StateTerms {
   bool open_ = false;
   Plant plant_;
   Vec lam_c_, tau_eff_, wrench_;
+  [[gnu::noinline]] void solve_general(const Vec& tau, Vec& a, Vec& lam);  // friction, a wrench or no KKT
   Mat Jw_;
 };
 
