@@ -88,7 +88,7 @@ class PlantState : public StateTerms {
  private:
   ArmData data_;
   std::shared_ptr<const Surface> surface_;
-  const Plane* plane_ = nullptr;  // the surface when it is a plane (terms' one pass: ArmData::plane_terms)
+  const Plane* plane_ = nullptr;  // the surface when it is a plane (terms' one pass: ArmData::plane_state_terms)
   double w_;
   bool open_ = false;
   Plant plant_;
