@@ -36,7 +36,7 @@ class Plane final : public Surface {
                         Vec& drift) const override;
   void tangent_projector(const Vec& X, Mat& Q) const override;
   bool project_motion(const Vec& Y, const Vec& Yd, const Vec& Ydd, Vec& X, Vec& Xd, Vec& Xdd) const override;
-  // The plane n . X = offset (n unit): what the plant's one-pass terms read (ArmData::plane_terms).
+  // The plane n . X = offset (n unit): what the plant's one-pass terms read (ArmData::plane_state_terms).
   const Vec& unit_normal() const { return n_; }
   double offset() const { return offset_; }
 
