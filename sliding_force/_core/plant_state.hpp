@@ -88,11 +88,12 @@ class PlantState : public StateTerms {
  private:
   ArmData data_;
   std::shared_ptr<const Surface> surface_;
-  const Plane* plane_ = nullptr;  // the surface when it is a plane (terms' one pass: ArmData::plane_terms)
+  const Plane* plane_ = nullptr;  // the surface when it is a plane (terms' one pass: ArmData::plane_state_terms)
   double w_;
   bool open_ = false;
   Plant plant_;
   Vec lam_c_, tau_eff_, wrench_;
+  [[gnu::noinline]] void solve_general(const Vec& tau, Vec& a, Vec& lam);  // friction, a wrench or no KKT
   Mat Jw_;
 };
 
