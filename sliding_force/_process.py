@@ -11,7 +11,6 @@ the parent's handlers (pool shutdown, server terminate) are the only guard.
 from __future__ import annotations
 
 import ctypes
-import ctypes.util
 import os
 import signal
 import sys
@@ -34,7 +33,7 @@ def die_with_parent(sig: int = signal.SIGKILL, parent: int | None = None) -> boo
     """
     if not sys.platform.startswith("linux"):
         return False
-    libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+    libc = ctypes.CDLL(None, use_errno=True)  # this process's own symbols, libc's among them (find_library runs ldconfig)
     if libc.prctl(_PR_SET_PDEATHSIG, int(sig), 0, 0, 0) != 0:
         return False
     if parent is not None and os.getppid() != parent:  # the parent died before the request
