@@ -15,6 +15,7 @@ pairs, new seeds each time); prints each wall time, the median ratio and the loa
     python sims/bench_sweep.py --compare 1000 --repeats 3   # run_sweep / bare batch, interleaved
     python sims/bench_sweep.py --overhead 100   # CPU per run outside the engine (one process, workers=1)
     python sims/bench_sweep.py --parent 1000    # the parent's serial work before its pool starts
+    python sims/bench_sweep.py --scaling 200    # the bare batch on 1 and on 2 threads, alternated
 
 ``--overhead N`` runs an N-run sweep in this process (``workers=1``) and splits its CPU time: the engine's
 batch calls, and per run what is outside them (recipes, estimates, handles, metrics, rows), with the
@@ -187,6 +188,24 @@ def parent(n: int, repeats: int) -> None:
           f"(load {os.getloadavg()[0]:.2f})")
 
 
+def scaling(n: int, repeats: int) -> None:
+    """The bare batch of ``n`` runs on one thread and on two, alternated ``repeats`` times: CPU and wall per run.
+
+    On a VM whose two cores are one core's two hardware threads the runs of two threads each cost more CPU
+    than one thread's (they share the core's execution units), which bounds what two workers can do."""
+    one, two = [], []
+    for k in range(repeats):
+        for threads, into in ((1, one), (2, two)):
+            wall, cpu = bare_batch(n, 300_000 + 10_000 * (2 * k + threads), threads)
+            into.append((wall / n * 1e3, cpu / n * 1e3))
+            print(f"{threads} thread(s): {wall / n * 1e3:.2f} ms wall, {cpu / n * 1e3:.2f} ms CPU per run", flush=True)
+    w1, c1 = (statistics.median(x[i] for x in one) for i in (0, 1))
+    w2, c2 = (statistics.median(x[i] for x in two) for i in (0, 1))
+    print(f"{n} runs, medians of {repeats}: 1 thread {w1:.2f} ms wall / {c1:.2f} ms CPU per run, 2 threads {w2:.2f} "
+          f"ms wall / {c2:.2f} ms CPU per run; CPU per run 2 / 1 threads {c2 / c1:.3f}, speed-up {w1 / w2:.2f}  "
+          f"(load {os.getloadavg()[0]:.2f})")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--runs", type=int, default=20, help="runs for each of the serial and pool measurements")
@@ -201,7 +220,12 @@ def main() -> None:
                         help="only the CPU per run outside the engine, an N-run sweep in this process")
     parser.add_argument("--parent", type=int, default=0, metavar="N",
                         help="only the parent's serial work before its pool for an N-run sweep (--repeats times)")
+    parser.add_argument("--scaling", type=int, default=0, metavar="N",
+                        help="only the bare batch of N runs on 1 and 2 threads, alternated (--repeats times)")
     args = parser.parse_args()
+    if args.scaling:
+        scaling(args.scaling, args.repeats)
+        return
     if args.parent:
         parent(args.parent, args.repeats)
         return
