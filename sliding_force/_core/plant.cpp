@@ -192,6 +192,7 @@ struct ArmData::Impl {
   }
   void frame_jacobian(const CRef& q);
   void world_terms(const CRef& q, const CRef& v, Eigen::Vector3d& o, Eigen::Vector3d& linear, Eigen::Vector3d& angular);
+  void planar_task_terms(const CRef& q, const CRef& v, Vec& X, Mat& J, Vec& Jdq);
   void pinocchio_terms(const CRef& q, const CRef& v, pinocchio::SE3& oMf, pinocchio::Motion& acc);
 };
 
@@ -204,6 +205,15 @@ void ArmData::Impl::world_terms(const CRef& q, const CRef& v, Eigen::Vector3d& o
   pass.terms(q, v, data.M, data.nle);
   pass.frame(o, J6);
   pass.frame_acceleration(o, linear, angular);
+  rotation_pending = true;
+}
+
+// The same terms on a planar chain about a world axis (planar_axis), the task rows X, J (m x n) and Jdq
+// written straight from the 2-D pass (ChainPass::task_terms); the rotation left as world_terms leaves it.
+inline void ArmData::Impl::planar_task_terms(const CRef& q, const CRef& v, Vec& X, Mat& J, Vec& Jdq) {
+  const auto m = static_cast<Eigen::Index>(arm->rows.size()), n = static_cast<Eigen::Index>(arm->model.nv);
+  if (J.rows() != m || J.cols() != n) J.resize(m, n);
+  pass.task_terms(q, v, arm->rows, data.M, data.nle, X, J, Jdq);
   rotation_pending = true;
 }
 
@@ -237,9 +247,7 @@ void ArmData::dynamics_terms(const CRef& q, const CRef& v, Vec& X, Mat& J, Vec& 
   auto& I = *impl_;
   const auto& rows = I.arm->rows;
   if (I.planar_axis) {
-    if (J.rows() != m_ || J.cols() != nv_) J.resize(m_, nv_);
-    I.pass.task_terms(q, v, rows, I.data.M, I.data.nle, X, J, Jdq);
-    I.rotation_pending = true;
+    I.planar_task_terms(q, v, X, J, Jdq);
     return;
   }
   if (I.arm->one_dof_joints) {
@@ -431,13 +439,10 @@ bool ArmData::plane_state_terms(const CRef& q, const CRef& v, const Vec& c, doub
                                 StateTerms& out) {
   auto& I = *impl_;
   if (I.plane_row == nullptr) return false;
-  if (I.planar_axis) {  // dynamics_terms' planar path
-    if (out.J.rows() != m_ || out.J.cols() != nv_) out.J.resize(m_, nv_);
-    I.pass.task_terms(q, v, I.arm->rows, I.data.M, I.data.nle, out.X, out.J, out.Jdq);
-    I.rotation_pending = true;
-  } else {
+  if (I.planar_axis)  // dynamics_terms' planar path, without the call
+    I.planar_task_terms(q, v, out.X, out.J, out.Jdq);
+  else
     dynamics_terms(q, v, out.X, out.J, out.Jdq);
-  }
   I.plane_row(I, v, c.data(), offset, w, out);
   return true;
 }

@@ -67,11 +67,6 @@ void SlidingPD::decays(double t) {
 }
 
 namespace {
-// A copy of x's n entries into out (sized n already): a loop, not an Eigen assignment.
-inline void copy_into(const CRef& x, Vec& out) {
-  for (Eigen::Index i = 0; i < x.size(); ++i) out[i] = x[i];
-}
-
 // out = A x. The law's products are small: a coefficient loop when the inner size is at most 3
 // (sequential sums: what Eigen's lazy product computes at those sizes, so the bits stay), Eigen's
 // lazy product otherwise (its sums over 4 or more terms go in another order).
@@ -102,10 +97,10 @@ void SlidingPD::position_surface(double t, const Measurement& y, Vec& S_p, Vec& 
     S_p[i] = (y.Xdot[i] - d.Xd[i]) + g_.alpha * dX_[i];
   }
   if (g_.tangent_projection) {
-    copy_into(y.X, X_);  // the surface takes a Vec
+    copy_few(y.X.data(), y.X.size(), X_.data());  // the surface takes a Vec
     surface_->tangent_projector(X_, QX_);
     small_mul(QX_, S_p.data(), S_tmp_);
-    copy_into(S_tmp_, S_p);
+    copy_few(S_tmp_.data(), S_tmp_.size(), S_p.data());
   }
   for (int i = 0; i < m_; ++i) S_qp[i] = S_p[i] - S_p0_[i] * decay_p_;
 }
@@ -305,11 +300,11 @@ void SlidingPD::nominal_reference(double t, const CRef& z, const Measurement& y,
     dX_[i] = y.X[i] - d.X[i];
     v_p_[i] = ((d.Xd[i] - g_.alpha * dX_[i]) + S_p0_[i] * decay_p_) - g_.gamma_p * I_p[i];
   }
-  copy_into(y.X, X_);  // the surface takes a Vec: a copy into the workspace, not a temporary
+  copy_few(y.X.data(), y.X.size(), X_.data());  // the surface takes a Vec: a copy into the workspace
   if (g_.tangent_projection) {
     surface_->tangent_projector(X_, QX_);
     small_mul(QX_, v_p_.data(), tmp_m_);
-    copy_into(tmp_m_, v_p_);
+    copy_few(tmp_m_.data(), tmp_m_.size(), v_p_.data());
   }
   S_qf_.resize(r_);
   S_vf_.resize(r_);
