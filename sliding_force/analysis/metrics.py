@@ -73,23 +73,26 @@ class MetricsWindowWarning(UserWarning):
 
 def tangential_error_norm(result: SimulationResult) -> np.ndarray:
     """``‖Q_X ΔX‖`` at each output instant [m], shape ``(N,)``."""
-    columns = result._tangential_columns()  # up to two rows and axes: the columns, summed as _row_norm sums them
+    columns = result._tangential_columns()  # up to two rows and axes: the error's columns, without the array
     if columns is None:
         return _row_norm(result.tangential_error())
-    acc = columns[0] * columns[0]
-    for x in columns[1:]:
-        acc = acc + x * x
-    return np.sqrt(acc)
+    return _columns_norm(columns)
 
 
 def _row_norm(x: np.ndarray) -> np.ndarray:
     """``np.linalg.norm(x, axis=1)`` bit for bit, faster for the few columns of a task: numpy sums a row of
-    fewer than 8 squares left to right, as the columns are added here (``tests/test_sweep_lean.py``)."""
+    fewer than 8 squares left to right, as :func:`_columns_norm` adds them (``tests/test_sweep_lean.py``)."""
     if x.ndim != 2 or not 0 < x.shape[1] < 8:
         return np.linalg.norm(x, axis=1)
-    acc = x[:, 0] * x[:, 0]
-    for j in range(1, x.shape[1]):
-        acc = acc + x[:, j] * x[:, j]
+    return _columns_norm([x[:, j] for j in range(x.shape[1])])
+
+
+def _columns_norm(columns) -> np.ndarray:
+    """The Euclidean norm of each row of the matrix whose columns are ``columns`` (1-D, equal lengths): the
+    squares added left to right."""
+    acc = columns[0] * columns[0]
+    for x in columns[1:]:
+        acc = acc + x * x
     return np.sqrt(acc)
 
 
